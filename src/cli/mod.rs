@@ -1,0 +1,54 @@
+//! Command-line front end: argument parsing (clap) and dispatch; one file per subcommand.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod kin;
+
+#[derive(Parser)]
+#[command(name = "parsurg", version, about = "Parallel execution models for autonomous robotic surgery on simulated dVRK PSMs")]
+pub struct Cli {
+    /// The models folder (default: $PARSURG_MODELS, else the source tree's models/)
+    #[arg(long, global = true, value_name = "DIR")]
+    models: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// PSM kinematics over stdin: forward (joints → tool tip) or inverse (pose → joints)
+    #[command(subcommand)]
+    Kin(kin::KinCommand),
+}
+
+/// Shared context for subcommands.
+pub struct Context {
+    pub models: PathBuf,
+}
+
+pub fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("PARSURG_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let ctx = Context {
+        models: parsurg::models::models_dir(cli.models.as_deref()),
+    };
+    let result = match cli.command {
+        Command::Kin(cmd) => kin::run(&ctx, cmd),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("parsurg: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

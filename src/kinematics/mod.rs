@@ -1,0 +1,10 @@
+//! PSM kinematics: the dVRK JSON model loader and FK/IK/Jacobian over orocos KDL (through a cxx bridge).
+
+mod kdl_ffi;
+pub mod model;
+pub mod psm;
+
+pub use model::{DhRow, JawLimits, JointType, ModelError, MoveLimits, PsmModel};
+pub use psm::{
+    isometry_from_matrix, tool_down_rotation, JointPositions, KinematicsError, Psm, NUM_JOINTS,
+};

@@ -1,0 +1,8 @@
+//! parsurg: a co-simulation harness in which simulated dVRK PSMs carry out autonomous surgical
+//! subtasks under interchangeable execution models (sequential FSMs, parallel FSMs, HCSMs).
+//!
+//! Layers, bottom up (see `ARCHITECTURE.md`): [`kinematics`] (KDL), [`bus`] (LCM), [`world`] (the sim,
+//! Bullet), [`camera`] (renderer and OpenCV perception), [`exec`] (statecharts), [`experiment`].
+
+pub mod kinematics;
+pub mod models;
