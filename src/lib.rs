@@ -6,3 +6,4 @@
 
 pub mod kinematics;
 pub mod models;
+pub mod world;
