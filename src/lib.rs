@@ -4,6 +4,7 @@
 //! Layers, bottom up (see `ARCHITECTURE.md`): [`kinematics`] (KDL), [`bus`] (LCM), [`world`] (the sim,
 //! Bullet), [`camera`] (renderer and OpenCV perception), [`exec`] (statecharts), [`experiment`].
 
+pub mod bus;
 pub mod kinematics;
 pub mod models;
 pub mod world;
