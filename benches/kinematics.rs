@@ -14,7 +14,11 @@ fn random_q(psm: &Psm, rng: &mut impl Rng) -> JointPositions {
     let mut q = [0.0; 6];
     for i in 0..6 {
         // stay inside the limits, away from the insertion's lower end (too close to the RCM)
-        let (a, b) = if i == 2 { (0.08, hi[i]) } else { (0.8 * lo[i], 0.8 * hi[i]) };
+        let (a, b) = if i == 2 {
+            (0.08, hi[i])
+        } else {
+            (0.8 * lo[i], 0.8 * hi[i])
+        };
         q[i] = rng.gen_range(a..b);
     }
     q

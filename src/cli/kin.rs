@@ -20,7 +20,7 @@ pub enum KinCommand {
         #[command(flatten)]
         arm: ArmArgs,
         /// Joints to start the first line from (later lines start from the previous answer)
-        #[arg(long, value_delimiter = ',', num_args = 6, allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         seed: Option<Vec<f64>>,
     },
 }
@@ -56,7 +56,9 @@ pub fn run(ctx: &super::Context, cmd: KinCommand) -> anyhow::Result<ExitCode> {
         KinCommand::Ik { arm, seed } => {
             let psm = arm.load(ctx)?;
             let mut current: JointPositions = match seed {
-                Some(s) => s.try_into().map_err(|_| anyhow::anyhow!("--seed takes 6 values"))?,
+                Some(s) => s
+                    .try_into()
+                    .map_err(|_| anyhow::anyhow!("--seed takes 6 values"))?,
                 None => [0.0, 0.0, 0.12, 0.0, 0.0, 0.0],
             };
             batch(stdin, stdout, |line| {
@@ -66,7 +68,11 @@ pub fn run(ctx: &super::Context, cmd: KinCommand) -> anyhow::Result<ExitCode> {
             })?
         }
     };
-    Ok(if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+    Ok(if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
 }
 
 /// Runs `f` on every non-blank line; returns whether any line failed.

@@ -8,7 +8,11 @@ use clap::{Parser, Subcommand};
 mod kin;
 
 #[derive(Parser)]
-#[command(name = "parsurg", version, about = "Parallel execution models for autonomous robotic surgery on simulated dVRK PSMs")]
+#[command(
+    name = "parsurg",
+    version,
+    about = "Parallel execution models for autonomous robotic surgery on simulated dVRK PSMs"
+)]
 pub struct Cli {
     /// The models folder (default: $PARSURG_MODELS, else the source tree's models/)
     #[arg(long, global = true, value_name = "DIR")]

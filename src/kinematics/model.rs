@@ -87,8 +87,22 @@ impl Default for MoveLimits {
     fn default() -> Self {
         let deg = std::f64::consts::PI / 180.0;
         Self {
-            velocity: [90.0 * deg, 90.0 * deg, 0.2, 1080.0 * deg, 1080.0 * deg, 1080.0 * deg],
-            acceleration: [90.0 * deg, 90.0 * deg, 0.2, 720.0 * deg, 720.0 * deg, 720.0 * deg],
+            velocity: [
+                90.0 * deg,
+                90.0 * deg,
+                0.2,
+                1080.0 * deg,
+                1080.0 * deg,
+                1080.0 * deg,
+            ],
+            acceleration: [
+                90.0 * deg,
+                90.0 * deg,
+                0.2,
+                720.0 * deg,
+                720.0 * deg,
+                720.0 * deg,
+            ],
             jaw_velocity: 1080.0 * deg,
             jaw_acceleration: 720.0 * deg,
         }
@@ -234,7 +248,10 @@ fn check_dh(path: &Path, dh: &DhSection, expected: usize) -> Result<(), ModelErr
     if dh.convention != "modified" {
         return Err(invalid(
             "DH.convention".into(),
-            format!("`{}` is not supported; parsurg reads modified DH (Craig) only", dh.convention),
+            format!(
+                "`{}` is not supported; parsurg reads modified DH (Craig) only",
+                dh.convention
+            ),
         ));
     }
     if dh.joints.len() != expected {
@@ -246,7 +263,10 @@ fn check_dh(path: &Path, dh: &DhSection, expected: usize) -> Result<(), ModelErr
     for (i, j) in dh.joints.iter().enumerate() {
         let values = [j.alpha, j.a, j.theta, j.d, j.offset, j.qmin, j.qmax];
         if values.iter().any(|v| !v.is_finite()) {
-            return Err(invalid(format!("DH.joints[{i}]"), "non-finite value".into()));
+            return Err(invalid(
+                format!("DH.joints[{i}]"),
+                "non-finite value".into(),
+            ));
         }
         if j.qmin > j.qmax {
             return Err(invalid(
@@ -261,12 +281,14 @@ fn check_dh(path: &Path, dh: &DhSection, expected: usize) -> Result<(), ModelErr
 fn check_rigid(path: &Path, field: &str, m: &Matrix4<f64>) -> Result<(), ModelError> {
     let r = m.fixed_view::<3, 3>(0, 0);
     let orthonormal = (r.transpose() * r - nalgebra::Matrix3::identity()).norm() < 1e-6;
-    let bottom = (m.fixed_view::<1, 4>(3, 0) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).norm();
+    let bottom =
+        (m.fixed_view::<1, 4>(3, 0) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).norm();
     if !orthonormal || bottom > 1e-12 || r.determinant() < 0.0 {
         return Err(ModelError::Invalid {
             path: path.to_owned(),
             field: field.into(),
-            message: "not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)".into(),
+            message: "not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)"
+                .into(),
         });
     }
     Ok(())

@@ -53,7 +53,9 @@ pub struct Psm {
 
 impl std::fmt::Debug for Psm {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Psm").field("source", &self.model.source).finish()
+        f.debug_struct("Psm")
+            .field("source", &self.model.source)
+            .finish()
     }
 }
 
@@ -161,8 +163,7 @@ impl Psm {
         seed: &JointPositions,
     ) -> Result<JointPositions, KinematicsError> {
         let p = goal.translation.vector;
-        if !p.iter().all(|v| v.is_finite()) || !goal.rotation.coords.iter().all(|v| v.is_finite())
-        {
+        if !p.iter().all(|v| v.is_finite()) || !goal.rotation.coords.iter().all(|v| v.is_finite()) {
             return Err(KinematicsError::InvalidGoal("non-finite value".into()));
         }
         if p.norm() < MIN_DISTANCE_FROM_RCM_M {
@@ -199,7 +200,14 @@ impl Psm {
         let dir = p.normalize();
         let guess_yaw = (-dir.x).atan2(-dir.z);
         let guess_pitch = dir.y.asin();
-        starts.push(clamp(&[guess_yaw, guess_pitch, p.norm().min(hi[2]), 0.0, 0.0, 0.0]));
+        starts.push(clamp(&[
+            guess_yaw,
+            guess_pitch,
+            p.norm().min(hi[2]),
+            0.0,
+            0.0,
+            0.0,
+        ]));
 
         for start in &starts {
             if let Ok(out) = self.chain.ik_nr_jl(&target, start, 500, 1e-12) {
