@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod kin;
+mod scene;
 
 #[derive(Parser)]
 #[command(
@@ -26,6 +27,8 @@ enum Command {
     /// PSM kinematics over stdin: forward (joints → tool tip) or inverse (pose → joints)
     #[command(subcommand)]
     Kin(kin::KinCommand),
+    /// A scene's layout for one seed, as ground truth JSON (world frame, metres)
+    Scene(scene::SceneArgs),
 }
 
 /// Shared context for subcommands.
@@ -47,6 +50,7 @@ pub fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Kin(cmd) => kin::run(&ctx, cmd),
+        Command::Scene(args) => scene::run(&ctx, args),
     };
     match result {
         Ok(code) => code,

@@ -1,5 +1,13 @@
 //! The sim: dVRK PSMs in a Bullet world — arm controllers, contacts, tissue and bowl, needle and wound.
 
+pub mod layout;
+pub mod layout_visual;
+pub mod scene;
+mod scene_check;
+pub mod throw;
 pub mod visual;
 
+pub use layout::{ArmPlacement, Bowl, Layout, NeedleLayout, Piece, Surface, Wound};
+pub use scene::{SceneConfig, SceneError, Task};
+pub use throw::{Throw, ThrowArc, ThrowError};
 pub use visual::{Shape, VisualShape};
