@@ -2,11 +2,18 @@
 //! Each bridge is one `#[cxx::bridge]` module in `src/` paired with one facade in `cpp/`.
 
 /// (Rust file holding the `#[cxx::bridge]`, C++ facade source, pkg-config names it needs)
-const BRIDGES: &[(&str, &str, &[&str])] = &[(
-    "src/kinematics/kdl_ffi.rs",
-    "cpp/kdl_bridge.cc",
-    &["orocos-kdl"],
-)];
+const BRIDGES: &[(&str, &str, &[&str])] = &[
+    (
+        "src/kinematics/kdl_ffi.rs",
+        "cpp/kdl_bridge.cc",
+        &["orocos-kdl"],
+    ),
+    (
+        "src/world/bullet_ffi.rs",
+        "cpp/bullet_bridge.cc",
+        &["bullet"],
+    ),
+];
 
 fn main() {
     let mut includes = Vec::new();

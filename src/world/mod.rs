@@ -1,10 +1,15 @@
 //! The sim: dVRK PSMs in a Bullet world — arm controllers, contacts, tissue and bowl, needle and wound.
 
+pub mod arm;
+pub mod bullet;
+mod bullet_ffi;
+pub mod geometry;
 pub mod layout;
 pub mod layout_visual;
 pub mod scene;
 mod scene_check;
 pub mod throw;
+pub mod trajectory;
 pub mod visual;
 
 pub use layout::{ArmPlacement, Bowl, Layout, NeedleLayout, Piece, Surface, Wound};

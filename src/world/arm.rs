@@ -1,0 +1,305 @@
+//! One simulated PSM's controller with the dVRK's CRTK semantics: `move_jp`/`move_cp` (IK, then a
+//! time-synchronised trapezoid), `servo_jp`/`servo_cp` (one setpoint per control period), jaw `move_jp`.
+
+use nalgebra::Isometry3;
+
+use super::trajectory::JointTrajectory;
+use crate::kinematics::{JointPositions, Psm, NUM_JOINTS};
+
+/// A command to one arm (CRTK names). Poses are world-frame tool-tip goals.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ArmCommand {
+    MoveJp(JointPositions),
+    MoveCp(Isometry3<f64>),
+    ServoJp(JointPositions),
+    ServoCp(Isometry3<f64>),
+    /// Jaw opening (rad), as a trapezoidal move.
+    JawMoveJp(f64),
+}
+
+/// CRTK operating state, reduced to what an executive needs to know.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OperatingState {
+    Idle,
+    Busy,
+    Fault,
+}
+
+/// What the arm publishes each control period.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmState {
+    pub operating_state: OperatingState,
+    /// Reason of the current fault (cleared by the next accepted command).
+    pub fault: Option<String>,
+    pub measured_js: JointPositions,
+    /// Tool tip in the world frame.
+    pub measured_cp: Isometry3<f64>,
+    /// Tool tip in the arm's base (RCM) frame.
+    pub measured_cp_base: Isometry3<f64>,
+    /// The controller's current setpoint (world frame): FK of the trajectory's present point.
+    pub setpoint_cp: Isometry3<f64>,
+    pub jaw_measured_rad: f64,
+    pub jaw_setpoint_rad: f64,
+}
+
+/// A running joint motion: a planned trajectory or one servo interpolation step.
+#[derive(Debug, Clone)]
+enum Motion {
+    Hold,
+    Move {
+        trajectory: JointTrajectory,
+        ticks: u64,
+    },
+    Servo {
+        from: Vec<f64>,
+        to: Vec<f64>,
+        ticks: u64,
+        span: u64,
+    },
+}
+
+impl Motion {
+    fn busy(&self) -> bool {
+        matches!(self, Motion::Move { .. })
+    }
+
+    /// Advances one physics tick and writes the new setpoint; an ended motion becomes `Hold`.
+    fn advance(&mut self, dt_secs: f64, out: &mut [f64]) {
+        let done = match self {
+            Motion::Hold => return,
+            Motion::Move { trajectory, ticks } => {
+                *ticks += 1;
+                let t = *ticks as f64 * dt_secs;
+                trajectory.position_at(t, out);
+                t >= trajectory.duration_s()
+            }
+            Motion::Servo {
+                from,
+                to,
+                ticks,
+                span,
+            } => {
+                *ticks += 1;
+                let s = (*ticks as f64 / *span as f64).min(1.0);
+                for (o, (a, b)) in out.iter_mut().zip(from.iter().zip(to.iter())) {
+                    *o = a + (b - a) * s;
+                }
+                *ticks >= *span
+            }
+        };
+        if done {
+            *self = Motion::Hold;
+        }
+    }
+}
+
+/// One PSM: its kinematics, where it stands in the world, and its controller state.
+#[derive(Debug)]
+pub struct ArmController {
+    pub name: String,
+    psm: Psm,
+    world_from_rcm: Isometry3<f64>,
+    q: JointPositions,
+    jaw_setpoint: [f64; 1],
+    /// Set by the world while the jaws hold something: they cannot close further than this.
+    jaw_stop_rad: Option<f64>,
+    arm_motion: Motion,
+    jaw_motion: Motion,
+    fault: Option<String>,
+    faults: Vec<String>,
+    ticks_per_period: u64,
+}
+
+impl ArmController {
+    pub fn new(
+        name: impl Into<String>,
+        psm: Psm,
+        world_from_rcm: Isometry3<f64>,
+        q0: JointPositions,
+        jaw0_rad: f64,
+        ticks_per_period: u64,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            psm,
+            world_from_rcm,
+            q: q0,
+            jaw_setpoint: [jaw0_rad],
+            jaw_stop_rad: None,
+            arm_motion: Motion::Hold,
+            jaw_motion: Motion::Hold,
+            fault: None,
+            faults: Vec::new(),
+            ticks_per_period: ticks_per_period.max(1),
+        }
+    }
+
+    pub fn psm(&self) -> &Psm {
+        &self.psm
+    }
+
+    pub fn world_from_rcm(&self) -> &Isometry3<f64> {
+        &self.world_from_rcm
+    }
+
+    pub fn joints(&self) -> &JointPositions {
+        &self.q
+    }
+
+    /// Jaw opening as measured: the setpoint, unless something held between the jaws stops them.
+    pub fn jaw_rad(&self) -> f64 {
+        match self.jaw_stop_rad {
+            Some(stop) => self.jaw_setpoint[0].max(stop),
+            None => self.jaw_setpoint[0],
+        }
+    }
+
+    pub fn jaw_setpoint_rad(&self) -> f64 {
+        self.jaw_setpoint[0]
+    }
+
+    pub fn set_jaw_stop(&mut self, stop_rad: Option<f64>) {
+        self.jaw_stop_rad = stop_rad;
+    }
+
+    /// Every fault reason so far, in order.
+    pub fn faults(&self) -> &[String] {
+        &self.faults
+    }
+
+    pub fn operating_state(&self) -> OperatingState {
+        if self.fault.is_some() {
+            OperatingState::Fault
+        } else if self.arm_motion.busy() || self.jaw_motion.busy() {
+            OperatingState::Busy
+        } else {
+            OperatingState::Idle
+        }
+    }
+
+    fn set_fault(&mut self, reason: String) {
+        tracing::warn!(arm = %self.name, %reason, "command refused");
+        self.arm_motion = Motion::Hold;
+        self.faults.push(reason.clone());
+        self.fault = Some(reason);
+    }
+
+    fn check_joint_limits(&self, q: &JointPositions) -> Result<(), String> {
+        let (lo, hi) = self.psm.limits();
+        for i in 0..NUM_JOINTS {
+            if !q[i].is_finite() || q[i] < lo[i] || q[i] > hi[i] {
+                let name = &self.psm.model().joints[i].name;
+                return Err(format!(
+                    "joint {} ({name}) goal {:.6} outside [{:.6}, {:.6}]",
+                    i + 1,
+                    q[i],
+                    lo[i],
+                    hi[i]
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn ik_world(&self, world_from_goal: &Isometry3<f64>) -> Result<JointPositions, String> {
+        let base_goal = self.world_from_rcm.inverse() * world_from_goal;
+        self.psm
+            .ik(&base_goal, &self.q)
+            .map_err(|e| format!("unreachable goal: {e}"))
+    }
+
+    fn plan_move(&self, goal: &JointPositions) -> Result<Motion, String> {
+        let limits = &self.psm.model().move_limits;
+        let trajectory =
+            JointTrajectory::plan(&self.q, goal, &limits.velocity, &limits.acceleration)
+                .map_err(|e| e.to_string())?;
+        Ok(Motion::Move {
+            trajectory,
+            ticks: 0,
+        })
+    }
+
+    fn servo_to(&self, goal: &JointPositions) -> Motion {
+        Motion::Servo {
+            from: self.q.to_vec(),
+            to: goal.to_vec(),
+            ticks: 0,
+            span: self.ticks_per_period,
+        }
+    }
+
+    fn plan_jaw(&self, angle: f64) -> Result<Motion, String> {
+        let jaw = self.psm.model().jaw;
+        if !angle.is_finite() || angle < jaw.qmin || angle > jaw.qmax {
+            return Err(format!(
+                "jaw goal {angle:.6} rad outside [{:.6}, {:.6}]",
+                jaw.qmin, jaw.qmax
+            ));
+        }
+        let limits = &self.psm.model().move_limits;
+        let trajectory = JointTrajectory::plan(
+            &self.jaw_setpoint,
+            &[angle],
+            &[limits.jaw_velocity],
+            &[limits.jaw_acceleration],
+        )
+        .map_err(|e| e.to_string())?;
+        Ok(Motion::Move {
+            trajectory,
+            ticks: 0,
+        })
+    }
+
+    /// Accepts a command at the start of a control period. A refused command faults the arm, which then
+    /// holds still; an accepted one clears the fault. A jaw move leaves the arm's motion running.
+    pub fn command(&mut self, command: &ArmCommand) {
+        let result = match command {
+            ArmCommand::MoveJp(q) => self
+                .check_joint_limits(q)
+                .and_then(|()| self.plan_move(q))
+                .map(|m| self.arm_motion = m),
+            ArmCommand::MoveCp(goal) => self
+                .ik_world(goal)
+                .and_then(|q| self.plan_move(&q))
+                .map(|m| self.arm_motion = m),
+            ArmCommand::ServoJp(q) => self
+                .check_joint_limits(q)
+                .map(|()| self.arm_motion = self.servo_to(q)),
+            ArmCommand::ServoCp(goal) => self
+                .ik_world(goal)
+                .map(|q| self.arm_motion = self.servo_to(&q)),
+            ArmCommand::JawMoveJp(angle) => self.plan_jaw(*angle).map(|m| self.jaw_motion = m),
+        };
+        match result {
+            Ok(()) => self.fault = None,
+            Err(reason) => self.set_fault(reason),
+        }
+    }
+
+    /// Advances the controller by one physics tick (unless halted) and returns the new joints.
+    pub fn tick(&mut self, dt_secs: f64, halted: bool) -> &JointPositions {
+        if !halted {
+            self.arm_motion.advance(dt_secs, &mut self.q);
+            self.jaw_motion.advance(dt_secs, &mut self.jaw_setpoint);
+        }
+        &self.q
+    }
+
+    /// The published state (measured follows the setpoint exactly: an ideal joint servo).
+    pub fn state(&self) -> ArmState {
+        let measured_cp_base = self.psm.fk(&self.q);
+        let measured_cp = self.world_from_rcm * measured_cp_base;
+        ArmState {
+            operating_state: self.operating_state(),
+            fault: self.fault.clone(),
+            measured_js: self.q,
+            measured_cp,
+            measured_cp_base,
+            // An ideal joint servo: the setpoint is where the arm is.
+            setpoint_cp: measured_cp,
+            jaw_measured_rad: self.jaw_rad(),
+            jaw_setpoint_rad: self.jaw_setpoint[0],
+        }
+    }
+}
