@@ -5,3 +5,12 @@ pub mod message;
 pub mod wire;
 
 pub use message::{DecodeError, EncodeError, LcmMessage};
+
+pub mod eventlog;
+mod lcm_ffi;
+pub mod transport;
+pub mod transport_error;
+
+pub use eventlog::{EventLogError, EventLogReader, EventLogWriter, LogEvent};
+pub use transport::{Lcm, Received, SubscriptionId};
+pub use transport_error::TransportError;
