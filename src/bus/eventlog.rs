@@ -24,22 +24,41 @@ pub struct LogEvent {
 #[derive(Debug, thiserror::Error)]
 pub enum EventLogError {
     #[error("cannot open event log `{path}` for {mode}: {source}")]
-    Open { path: PathBuf, mode: &'static str, source: std::io::Error },
+    Open {
+        path: PathBuf,
+        mode: &'static str,
+        source: std::io::Error,
+    },
     #[error("event log path `{path}` contains a NUL byte")]
     BadPath { path: PathBuf },
     #[error("cannot write event {eventnum} (channel `{channel}`) to `{path}`: {source}")]
-    Write { path: PathBuf, channel: String, eventnum: i64, source: std::io::Error },
+    Write {
+        path: PathBuf,
+        channel: String,
+        eventnum: i64,
+        source: std::io::Error,
+    },
     #[error("event on channel `{channel}` cannot be logged: {reason}")]
     BadEvent { channel: String, reason: String },
     #[error("cannot flush event log `{path}`: {source}")]
-    Flush { path: PathBuf, source: std::io::Error },
+    Flush {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("event log `{path}` is truncated or corrupt: {trailing_bytes} bytes at offset {offset} (after {events_read} good events) do not form an event")]
-    Corrupt { path: PathBuf, offset: u64, trailing_bytes: u64, events_read: u64 },
+    Corrupt {
+        path: PathBuf,
+        offset: u64,
+        trailing_bytes: u64,
+        events_read: u64,
+    },
 }
 
 fn c_path(path: &Path) -> Result<CString, EventLogError> {
     use std::os::unix::ffi::OsStrExt;
-    CString::new(path.as_os_str().as_bytes()).map_err(|_| EventLogError::BadPath { path: path.to_owned() })
+    CString::new(path.as_os_str().as_bytes()).map_err(|_| EventLogError::BadPath {
+        path: path.to_owned(),
+    })
 }
 
 fn open(path: &Path, mode: &'static str) -> Result<NonNull<ffi::LcmEventlogT>, EventLogError> {
@@ -48,7 +67,11 @@ fn open(path: &Path, mode: &'static str) -> Result<NonNull<ffi::LcmEventlogT>, E
     // SAFETY: valid NUL-terminated strings; mode is one liblcm accepts.
     let raw = unsafe { ffi::lcm_eventlog_create(c.as_ptr(), c_mode.as_ptr()) };
     let os_error = std::io::Error::last_os_error();
-    NonNull::new(raw).ok_or_else(|| EventLogError::Open { path: path.to_owned(), mode, source: os_error })
+    NonNull::new(raw).ok_or_else(|| EventLogError::Open {
+        path: path.to_owned(),
+        mode,
+        source: os_error,
+    })
 }
 
 /// Writes an event log; flushed and closed on drop (use [`EventLogWriter::close`] to see errors).
@@ -66,7 +89,11 @@ impl EventLogWriter {
     pub fn create(path: impl AsRef<Path>) -> Result<Self, EventLogError> {
         let path = path.as_ref();
         let raw = open(path, "writing")?;
-        Ok(Self { raw: Some(raw), path: path.to_owned(), written: 0 })
+        Ok(Self {
+            raw: Some(raw),
+            path: path.to_owned(),
+            written: 0,
+        })
     }
 
     pub fn path(&self) -> &Path {
@@ -80,9 +107,13 @@ impl EventLogWriter {
 
     /// Appends one event.
     pub fn write(&mut self, utime: i64, channel: &str, data: &[u8]) -> Result<(), EventLogError> {
-        let bad = |reason: String| EventLogError::BadEvent { channel: channel.to_owned(), reason };
+        let bad = |reason: String| EventLogError::BadEvent {
+            channel: channel.to_owned(),
+            reason,
+        };
         let c_channel = checked_channel(channel).map_err(|e| bad(e.to_string()))?;
-        let datalen = i32::try_from(data.len()).map_err(|_| bad(format!("{} bytes do not fit a log event", data.len())))?;
+        let datalen = i32::try_from(data.len())
+            .map_err(|_| bad(format!("{} bytes do not fit a log event", data.len())))?;
         let mut event = ffi::LcmEventlogEventT {
             eventnum: 0,
             timestamp: utime,
@@ -112,7 +143,10 @@ impl EventLogWriter {
         // SAFETY: `f` is the open FILE* of this eventlog.
         let rc = unsafe { libc::fflush((*raw.as_ptr()).f) };
         if rc != 0 {
-            return Err(EventLogError::Flush { path: self.path.clone(), source: std::io::Error::last_os_error() });
+            return Err(EventLogError::Flush {
+                path: self.path.clone(),
+                source: std::io::Error::last_os_error(),
+            });
         }
         Ok(())
     }
@@ -154,17 +188,29 @@ impl EventLogReader {
     pub fn open(path: impl AsRef<Path>) -> Result<Self, EventLogError> {
         let path = path.as_ref();
         let file_len = std::fs::metadata(path)
-            .map_err(|source| EventLogError::Open { path: path.to_owned(), mode: "reading", source })?
+            .map_err(|source| EventLogError::Open {
+                path: path.to_owned(),
+                mode: "reading",
+                source,
+            })?
             .len();
         let raw = open(path, "reading")?;
-        Ok(Self { raw: Some(raw), path: path.to_owned(), file_len, read: 0 })
+        Ok(Self {
+            raw: Some(raw),
+            path: path.to_owned(),
+            file_len,
+            read: 0,
+        })
     }
 
     pub fn path(&self) -> &Path {
         &self.path
     }
 
-    fn next_event(&mut self, raw: NonNull<ffi::LcmEventlogT>) -> Option<Result<LogEvent, EventLogError>> {
+    fn next_event(
+        &mut self,
+        raw: NonNull<ffi::LcmEventlogT>,
+    ) -> Option<Result<LogEvent, EventLogError>> {
         // SAFETY: `f` is the open FILE* of this eventlog.
         let offset = unsafe { libc::ftello((*raw.as_ptr()).f) }.max(0) as u64;
         // SAFETY: `raw` is open; a non-NULL event is ours to read and free.
@@ -188,7 +234,12 @@ impl EventLogReader {
                 std::slice::from_raw_parts(e.data.cast::<u8>(), e.datalen as usize).to_vec()
             };
             let channel = CStr::from_ptr(e.channel).to_string_lossy().into_owned();
-            let out = LogEvent { eventnum: e.eventnum, utime: e.timestamp, channel, data };
+            let out = LogEvent {
+                eventnum: e.eventnum,
+                utime: e.timestamp,
+                channel,
+                data,
+            };
             ffi::lcm_eventlog_free_event(event.as_ptr());
             out
         };
@@ -238,9 +289,19 @@ mod tests {
         w.write(20, "sim/clock", &[]).unwrap();
         w.write(-5, "x", &vec![7u8; 100_000]).unwrap();
         w.close().unwrap();
-        let events: Vec<_> = EventLogReader::open(&path).unwrap().collect::<Result<_, _>>().unwrap();
+        let events: Vec<_> = EventLogReader::open(&path)
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap();
         assert_eq!(events.len(), 3);
-        assert_eq!((events[0].eventnum, events[0].utime, events[0].channel.as_str()), (0, 10, "PSM1/measured_js"));
+        assert_eq!(
+            (
+                events[0].eventnum,
+                events[0].utime,
+                events[0].channel.as_str()
+            ),
+            (0, 10, "PSM1/measured_js")
+        );
         assert_eq!(events[0].data, [1, 2, 3]);
         assert_eq!((events[1].eventnum, events[1].data.len()), (1, 0));
         assert_eq!((events[2].utime, events[2].data.len()), (-5, 100_000));
@@ -260,7 +321,11 @@ mod tests {
         let mut r = EventLogReader::open(&path).unwrap();
         assert!(r.next().unwrap().is_ok());
         match r.next() {
-            Some(Err(EventLogError::Corrupt { offset, events_read: 1, .. })) => assert_eq!(offset, first_len),
+            Some(Err(EventLogError::Corrupt {
+                offset,
+                events_read: 1,
+                ..
+            })) => assert_eq!(offset, first_len),
             other => panic!("expected Corrupt, got {other:?}"),
         }
         assert!(r.next().is_none());
@@ -272,8 +337,14 @@ mod tests {
         assert!(err.to_string().contains("/nonexistent/x.lcmlog"), "{err}");
         let dir = tempfile::tempdir().unwrap();
         let mut w = EventLogWriter::create(dir.path().join("c.lcmlog")).unwrap();
-        assert!(matches!(w.write(0, "", &[]), Err(EventLogError::BadEvent { .. })));
-        assert!(matches!(w.write(0, &"x".repeat(64), &[]), Err(EventLogError::BadEvent { .. })));
+        assert!(matches!(
+            w.write(0, "", &[]),
+            Err(EventLogError::BadEvent { .. })
+        ));
+        assert!(matches!(
+            w.write(0, &"x".repeat(64), &[]),
+            Err(EventLogError::BadEvent { .. })
+        ));
         assert!(EventLogWriter::create("/nonexistent/dir/c.lcmlog").is_err());
     }
 }

@@ -74,6 +74,9 @@ extern "C" {
     pub fn lcm_eventlog_create(path: *const c_char, mode: *const c_char) -> *mut LcmEventlogT;
     pub fn lcm_eventlog_read_next_event(eventlog: *mut LcmEventlogT) -> *mut LcmEventlogEventT;
     pub fn lcm_eventlog_free_event(event: *mut LcmEventlogEventT);
-    pub fn lcm_eventlog_write_event(eventlog: *mut LcmEventlogT, event: *mut LcmEventlogEventT) -> c_int;
+    pub fn lcm_eventlog_write_event(
+        eventlog: *mut LcmEventlogT,
+        event: *mut LcmEventlogEventT,
+    ) -> c_int;
     pub fn lcm_eventlog_destroy(eventlog: *mut LcmEventlogT);
 }

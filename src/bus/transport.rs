@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex, PoisonError, TryLockError};
 use std::time::Duration;
 
 use super::lcm_ffi as ffi;
-use super::transport_error::{diagnose_create_failure, TransportError};
+use super::transport_error::{check_url_options, diagnose_create_failure, TransportError};
 
 /// One message as liblcm delivered it; borrowed for the duration of the handler call.
 #[derive(Debug, Clone, Copy)]
@@ -49,6 +49,8 @@ struct Subscriptions {
     next_id: u64,
     live: BTreeMap<SubscriptionId, Subscription>,
     /// Unsubscribed while a dispatch may have been running: freed once no `handle` is in progress.
+    /// Boxed because liblcm may still hold the slot's address: it must not move.
+    #[allow(clippy::vec_box)]
     retired: Vec<Box<Slot>>,
 }
 
@@ -78,12 +80,34 @@ impl Lcm {
             reason: "the URL contains a NUL byte".into(),
             fix: "pass a plain URL such as memq:// or udpm://239.255.76.67:7667?ttl=0".into(),
         })?;
+        check_url_options(url).map_err(|(reason, fix)| TransportError::Create {
+            url: url.to_owned(),
+            reason,
+            fix,
+        })?;
         // SAFETY: a valid NUL-terminated string; liblcm copies what it needs.
         let raw = unsafe { ffi::lcm_create(c_url.as_ptr()) };
         let raw = NonNull::new(raw).ok_or_else(|| {
             let (reason, fix) = diagnose_create_failure(url);
-            TransportError::Create { url: url.to_owned(), reason, fix }
+            TransportError::Create {
+                url: url.to_owned(),
+                reason,
+                fix,
+            }
         })?;
+        // liblcm's tcpq provider "succeeds" without a hub and retries later; its fd is then -1, which
+        // `lcm_handle_timeout` would pass to FD_SET (an abort). Refuse it here, with the diagnosis.
+        // SAFETY: `raw` was just created.
+        if url.starts_with("tcpq://") && unsafe { ffi::lcm_get_fileno(raw.as_ptr()) } < 0 {
+            // SAFETY: created above, not shared.
+            unsafe { ffi::lcm_destroy(raw.as_ptr()) };
+            let (reason, fix) = diagnose_create_failure(url);
+            return Err(TransportError::Create {
+                url: url.to_owned(),
+                reason,
+                fix,
+            });
+        }
         tracing::debug!(url, "LCM bus open");
         Ok(Self {
             raw,
@@ -146,11 +170,15 @@ impl Lcm {
             disabled: AtomicBool::new(false),
             panics: Arc::clone(&self.panics),
         });
-        let user_data = std::ptr::from_ref::<Slot>(&slot).cast_mut().cast::<c_void>();
+        let user_data = std::ptr::from_ref::<Slot>(&slot)
+            .cast_mut()
+            .cast::<c_void>();
         let mut subs = self.subs.lock().unwrap_or_else(PoisonError::into_inner);
         // SAFETY: `user_data` points into a Box whose address is stable and which lives until
         // liblcm can no longer call `dispatch` with it (see `unsubscribe` and `drop`).
-        let raw = unsafe { ffi::lcm_subscribe(self.raw.as_ptr(), c_pattern.as_ptr(), dispatch, user_data) };
+        let raw = unsafe {
+            ffi::lcm_subscribe(self.raw.as_ptr(), c_pattern.as_ptr(), dispatch, user_data)
+        };
         let raw = NonNull::new(raw).ok_or_else(|| TransportError::BadPattern {
             pattern: pattern.to_owned(),
             reason: "liblcm rejected it as a POSIX extended regular expression",
@@ -165,14 +193,19 @@ impl Lcm {
     /// [`Lcm::handle_timeout`] is running (immediately, unless called from inside a handler).
     pub fn unsubscribe(&self, id: SubscriptionId) -> Result<(), TransportError> {
         let mut subs = self.subs.lock().unwrap_or_else(PoisonError::into_inner);
-        let sub = subs.live.remove(&id).ok_or(TransportError::UnknownSubscription { id: id.0 })?;
+        let sub = subs
+            .live
+            .remove(&id)
+            .ok_or(TransportError::UnknownSubscription { id: id.0 })?;
         // SAFETY: `sub.raw` came from `lcm_subscribe` on this handle and was not unsubscribed yet.
         unsafe { ffi::lcm_unsubscribe(self.raw.as_ptr(), sub.raw.as_ptr()) };
         sub.slot.disabled.store(true, Ordering::Release);
         match self.handling.try_lock() {
             // No dispatch in progress, and liblcm will not pick this subscription again.
             Ok(_idle) => drop(sub.slot),
-            Err(TryLockError::Poisoned(_)) | Err(TryLockError::WouldBlock) => subs.retired.push(sub.slot),
+            Err(TryLockError::Poisoned(_)) | Err(TryLockError::WouldBlock) => {
+                subs.retired.push(sub.slot)
+            }
         }
         Ok(())
     }
@@ -192,18 +225,36 @@ impl Lcm {
             Err(TryLockError::Poisoned(p)) => p.into_inner(),
             Err(TryLockError::WouldBlock) => self.handle_blocked()?,
         };
+        if self.fileno().is_none() {
+            // A tcpq:// handle whose hub went away: liblcm would FD_SET(-1) and abort.
+            return Err(TransportError::Disconnected {
+                url: self.url.clone(),
+            });
+        }
         let millis = i32::try_from(timeout.as_millis()).unwrap_or(i32::MAX);
         // SAFETY: `raw` is live; callbacks only touch slots that stay alive while `handling` is held.
         let rc = unsafe { ffi::lcm_handle_timeout(self.raw.as_ptr(), millis) };
-        self.subs.lock().unwrap_or_else(PoisonError::into_inner).retired.clear();
+        self.subs
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .retired
+            .clear();
         drop(guard);
-        if let Some(panic) = self.panics.lock().unwrap_or_else(PoisonError::into_inner).pop() {
+        if let Some(panic) = self
+            .panics
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .pop()
+        {
             return Err(panic);
         }
         match rc {
             0 => Ok(false),
             n if n > 0 => Ok(true),
-            code => Err(TransportError::Handle { url: self.url.clone(), code }),
+            code => Err(TransportError::Handle {
+                url: self.url.clone(),
+                code,
+            }),
         }
     }
 
@@ -219,7 +270,9 @@ impl Lcm {
     /// `handling` is held: either by a handler on this thread (re-entry) or by another thread.
     fn handle_blocked(&self) -> Result<std::sync::MutexGuard<'_, ()>, TransportError> {
         if IN_HANDLER.with(|h| h.get()) {
-            return Err(TransportError::ReentrantHandle { url: self.url.clone() });
+            return Err(TransportError::ReentrantHandle {
+                url: self.url.clone(),
+            });
         }
         Ok(self.handling.lock().unwrap_or_else(PoisonError::into_inner))
     }
@@ -246,7 +299,9 @@ impl Drop for Lcm {
 
 impl std::fmt::Debug for Lcm {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Lcm").field("url", &self.url).finish_non_exhaustive()
+        f.debug_struct("Lcm")
+            .field("url", &self.url)
+            .finish_non_exhaustive()
     }
 }
 
@@ -257,7 +312,10 @@ thread_local! {
 
 /// Checks a channel name against liblcm's rules and makes the C string.
 pub(crate) fn checked_channel(channel: &str) -> Result<CString, TransportError> {
-    let bad = |reason| TransportError::BadChannel { channel: channel.to_owned(), reason };
+    let bad = |reason| TransportError::BadChannel {
+        channel: channel.to_owned(),
+        reason,
+    };
     if channel.is_empty() {
         return Err(bad("it is empty"));
     }
@@ -268,7 +326,11 @@ pub(crate) fn checked_channel(channel: &str) -> Result<CString, TransportError> 
 }
 
 /// The C callback: liblcm passes back the `Slot` pointer given to `lcm_subscribe`.
-unsafe extern "C" fn dispatch(rbuf: *const ffi::LcmRecvBufT, channel: *const c_char, user_data: *mut c_void) {
+unsafe extern "C" fn dispatch(
+    rbuf: *const ffi::LcmRecvBufT,
+    channel: *const c_char,
+    user_data: *mut c_void,
+) {
     // Nothing may unwind into C: everything below runs inside catch_unwind.
     let _ = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: `user_data` is the `Slot` registered in `subscribe`; it outlives every dispatch
@@ -286,7 +348,11 @@ unsafe extern "C" fn dispatch(rbuf: *const ffi::LcmRecvBufT, channel: *const c_c
             // SAFETY: liblcm guarantees `data_size` readable bytes at `data` during the callback.
             unsafe { std::slice::from_raw_parts(rbuf.data.cast::<u8>(), rbuf.data_size as usize) }
         };
-        let msg = Received { channel: &channel, data, recv_utime: rbuf.recv_utime };
+        let msg = Received {
+            channel: &channel,
+            data,
+            recv_utime: rbuf.recv_utime,
+        };
         // The guard is taken outside the inner catch_unwind so a panic does not poison it.
         let mut handler = slot.handler.lock().unwrap_or_else(PoisonError::into_inner);
         IN_HANDLER.with(|h| h.set(true));
@@ -296,11 +362,14 @@ unsafe extern "C" fn dispatch(rbuf: *const ffi::LcmRecvBufT, channel: *const c_c
             slot.disabled.store(true, Ordering::Release);
             let message = panic_message(payload.as_ref());
             tracing::error!(channel = %channel, pattern = %slot.pattern, %message, "LCM handler panicked; disabled");
-            slot.panics.lock().unwrap_or_else(PoisonError::into_inner).push(TransportError::HandlerPanicked {
-                pattern: slot.pattern.clone(),
-                channel: channel.to_string(),
-                message,
-            });
+            slot.panics
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .push(TransportError::HandlerPanicked {
+                    pattern: slot.pattern.clone(),
+                    channel: channel.to_string(),
+                    message,
+                });
         }
     }));
 }
