@@ -60,6 +60,12 @@ struct KdlChain::Impl {
   std::unique_ptr<KDL::ChainFkSolverPos_recursive> fk;
   std::unique_ptr<KDL::ChainIkSolverVel_pinv> ik_vel;
   std::unique_ptr<KDL::ChainJntToJacSolver> jac;
+  // Position-IK solvers, built on first use for the (max_iterations, eps) asked for and reused:
+  // constructing them allocates, and the sim calls IK every control period of a move_cp.
+  std::unique_ptr<KDL::ChainIkSolverPos_NR_JL> nr_jl;
+  std::unique_ptr<KDL::ChainIkSolverPos_LMA> lma;
+  uint32_t nr_jl_iterations = 0, lma_iterations = 0;
+  double nr_jl_eps = 0.0, lma_eps = 0.0;
   // 1-based segment counts after which the chain sits on DH frame 1..n, then the tool tip.
   std::vector<int> dh_frame_segments;
 
@@ -147,9 +153,14 @@ IkOutcome KdlChain::ik_nr_jl(const Pose &goal, rust::Slice<const double> seed,
                              uint32_t max_iterations, double eps) const {
   KDL::JntArray init = impl_->to_array(seed);
   KDL::JntArray q(init.rows());
-  KDL::ChainIkSolverPos_NR_JL solver(impl_->chain, impl_->qmin, impl_->qmax, *impl_->fk,
-                                     *impl_->ik_vel, max_iterations, eps);
-  int status = solver.CartToJnt(init, to_kdl(goal), q);
+  Impl &m = *impl_;
+  if (!m.nr_jl || m.nr_jl_iterations != max_iterations || m.nr_jl_eps != eps) {
+    m.nr_jl.reset(new KDL::ChainIkSolverPos_NR_JL(m.chain, m.qmin, m.qmax, *m.fk, *m.ik_vel,
+                                                  max_iterations, eps));
+    m.nr_jl_iterations = max_iterations;
+    m.nr_jl_eps = eps;
+  }
+  int status = m.nr_jl->CartToJnt(init, to_kdl(goal), q);
   return impl_->outcome(status, q);
 }
 
@@ -157,8 +168,13 @@ IkOutcome KdlChain::ik_lma(const Pose &goal, rust::Slice<const double> seed,
                            uint32_t max_iterations, double eps) const {
   KDL::JntArray init = impl_->to_array(seed);
   KDL::JntArray q(init.rows());
-  KDL::ChainIkSolverPos_LMA solver(impl_->chain, eps, static_cast<int>(max_iterations));
-  int status = solver.CartToJnt(init, to_kdl(goal), q);
+  Impl &m = *impl_;
+  if (!m.lma || m.lma_iterations != max_iterations || m.lma_eps != eps) {
+    m.lma.reset(new KDL::ChainIkSolverPos_LMA(m.chain, eps, static_cast<int>(max_iterations)));
+    m.lma_iterations = max_iterations;
+    m.lma_eps = eps;
+  }
+  int status = m.lma->CartToJnt(init, to_kdl(goal), q);
   return impl_->outcome(status, q);
 }
 

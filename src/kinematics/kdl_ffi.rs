@@ -55,6 +55,6 @@ pub(crate) mod ffi {
     }
 }
 
-// SAFETY: a KdlChain owns its KDL chain and solvers and touches no global or thread-local state;
-// every method is `const` and builds its solver state per call, so moving it between threads is sound.
+// SAFETY: a KdlChain owns its KDL chain and solvers and touches no global or thread-local state, so
+// moving it to another thread is sound. It is not Sync: its `const` methods reuse solver scratch state.
 unsafe impl Send for ffi::KdlChain {}

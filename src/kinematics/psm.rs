@@ -210,17 +210,17 @@ impl Psm {
         ]));
 
         for start in &starts {
-            if let Ok(out) = self.chain.ik_nr_jl(&target, start, 500, 1e-12) {
+            if let Ok(out) = self.chain.ik_nr_jl(&target, start, 500, 1e-10) {
                 if consider(clamp(&out.q), &mut best) {
                     return self.checked(best.expect("just set").2);
                 }
             }
-            if let Ok(out) = self.chain.ik_lma(&target, start, 500, 1e-12) {
+            if let Ok(out) = self.chain.ik_lma(&target, start, 500, 1e-10) {
                 let q = clamp(&out.q);
                 if consider(q, &mut best) {
                     return self.checked(q);
                 }
-                if let Ok(refined) = self.chain.ik_nr_jl(&target, &q, 500, 1e-12) {
+                if let Ok(refined) = self.chain.ik_nr_jl(&target, &q, 500, 1e-10) {
                     if consider(clamp(&refined.q), &mut best) {
                         return self.checked(best.expect("just set").2);
                     }
