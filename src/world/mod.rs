@@ -6,6 +6,7 @@ mod bullet_ffi;
 pub mod geometry;
 pub mod layout;
 pub mod layout_visual;
+pub mod needle;
 pub mod scene;
 mod scene_check;
 pub mod throw;
@@ -13,6 +14,7 @@ pub mod trajectory;
 pub mod visual;
 
 pub use layout::{ArmPlacement, Bowl, Layout, NeedleLayout, Piece, Surface, Wound};
+pub use needle::{Needle, NeedleRules, NeedleStatus, ThrowEvent};
 pub use scene::{SceneConfig, SceneError, Task};
 pub use throw::{Throw, ThrowArc, ThrowError};
 pub use visual::{Shape, VisualShape};
