@@ -1,0 +1,130 @@
+//! Scene files load strictly: both shipped scenes load; a bad file (missing field, wrong type, bad value,
+//! unknown field) fails with an error that names the file and the field (and the value where it has one).
+
+use std::path::{Path, PathBuf};
+
+use parsurg::world::{SceneConfig, SceneError, Task};
+
+fn shipped(name: &str) -> PathBuf {
+    parsurg::models::models_dir(None)
+        .join("scenes")
+        .join(format!("{name}.toml"))
+}
+
+/// Loads the shipped scene `name` edited by `edit`, from a temporary folder (arm files made absolute).
+fn load_edited(
+    name: &str,
+    edit: impl Fn(String) -> String,
+) -> (PathBuf, Result<SceneConfig, SceneError>) {
+    let original = std::fs::read_to_string(shipped(name)).unwrap();
+    let edited = edit(original.clone());
+    assert_ne!(edited, original, "the edit must change the file");
+    let dvrk = parsurg::models::models_dir(None).join("dvrk");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join(format!("bad-{name}.toml"));
+    let text = edited.replace("\"../dvrk/", &format!("\"{}/", dvrk.display()));
+    std::fs::write(&file, text).unwrap();
+    let result = SceneConfig::load(&file);
+    (file, result)
+}
+
+fn assert_error(file: &Path, result: Result<SceneConfig, SceneError>, needles: &[&str]) {
+    let message = result
+        .expect_err("the bad file must be refused")
+        .to_string();
+    assert!(
+        message.contains(&file.display().to_string()),
+        "no file name in: {message}"
+    );
+    for n in needles {
+        assert!(message.contains(n), "`{n}` missing from: {message}");
+    }
+}
+
+#[test]
+fn both_shipped_scenes_load() {
+    let d = SceneConfig::load(&shipped("debridement")).unwrap();
+    assert_eq!(d.scene.task, Task::Debridement);
+    assert_eq!(d.pieces.as_ref().unwrap().count % 2, 0);
+    assert!(d.bowl.is_some() && d.throws.is_none() && d.needles.is_empty());
+    let m = SceneConfig::load(&shipped("mts")).unwrap();
+    assert_eq!(m.scene.task, Task::Mts);
+    assert_eq!(m.throws.as_ref().unwrap().count, 6);
+    let spacing = m.throws.as_ref().unwrap().spacing_m;
+    assert!((0.012..=0.016).contains(&spacing));
+    assert!(m.needles.iter().all(|n| (n.radius_m - 0.010).abs() < 0.001));
+    assert!(m.pieces.is_none() && m.bowl.is_none());
+    for c in [&d, &m] {
+        assert_eq!(c.arms.keys().collect::<Vec<_>>(), ["PSM1", "PSM2"]);
+    }
+}
+
+#[test]
+fn a_missing_field_is_named() {
+    let (file, r) = load_edited("debridement", |s| s.replace("min_spacing_m = 0.012\n", ""));
+    assert_error(&file, r, &["pieces", "min_spacing_m"]);
+}
+
+#[test]
+fn a_wrong_type_is_named_with_its_line() {
+    let (file, r) = load_edited("mts", |s| s.replace("bite_m = 0.014", "bite_m = \"wide\""));
+    assert_error(&file, r, &["throws.bite_m", "wide"]);
+}
+
+#[test]
+fn an_odd_piece_count_is_refused() {
+    let (file, r) = load_edited("debridement", |s| s.replace("count = 8", "count = 7"));
+    assert_error(&file, r, &["pieces.count", "7", "even"]);
+}
+
+#[test]
+fn a_negative_radius_is_refused() {
+    let (file, r) = load_edited("debridement", |s| {
+        s.replace("top_radius_m = 0.011", "top_radius_m = -0.011")
+    });
+    assert_error(&file, r, &["bowl.top_radius_m", "-0.011"]);
+    let (file, r) = load_edited("mts", |s| {
+        s.replacen("radius_m = 0.01018", "radius_m = -0.01", 1)
+    });
+    assert_error(&file, r, &["needles[0].radius_m", "-0.01"]);
+}
+
+#[test]
+fn an_unknown_field_is_refused() {
+    let (file, r) = load_edited("debridement", |s| {
+        s.replace("height_m = 0.012", "height_m = 0.012\ndepth_m = 0.01")
+    });
+    assert_error(&file, r, &["bowl", "depth_m"]);
+}
+
+#[test]
+fn a_bite_wider_than_the_needle_is_refused() {
+    let (file, r) = load_edited("mts", |s| s.replace("bite_m = 0.014", "bite_m = 0.025"));
+    assert_error(&file, r, &["throws.bite_m", "0.025", "diameter"]);
+}
+
+#[test]
+fn a_missing_arm_file_is_named() {
+    let (file, r) = load_edited("mts", |s| s.replace("arm/PSM2.json", "arm/PSM9.json"));
+    assert_error(&file, r, &["arms.PSM2.arm_file", "PSM9.json"]);
+}
+
+#[test]
+fn a_needle_held_by_no_arm_is_refused() {
+    let (file, r) = load_edited("mts", |s| {
+        s.replace("held_by = \"PSM2\"", "held_by = \"PSM3\"")
+    });
+    assert_error(&file, r, &["needles[1].held_by", "PSM3"]);
+}
+
+#[test]
+fn too_many_pieces_for_the_area_are_refused() {
+    let (file, r) = load_edited("debridement", |s| s.replace("count = 8", "count = 40"));
+    assert_error(&file, r, &["pieces.count", "40"]);
+}
+
+#[test]
+fn an_unreadable_file_is_named() {
+    let file = shipped("no-such-scene");
+    assert_error(&file.clone(), SceneConfig::load(&file), &["cannot read"]);
+}
