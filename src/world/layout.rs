@@ -128,8 +128,10 @@ fn rotation_from_columns(x: Vector3<f64>, y: Vector3<f64>, z: Vector3<f64>) -> U
 }
 
 /// How jaws hold a needle: the grasp point `grasp_angle_deg` from the tail sits `grasp_depth_m` along the
-/// jaw z; the needle's tangent there (towards the tip) is the jaw x (the jaw pivot axis, across the jaws);
-/// the needle's axis is `axis_sign` × jaw z.
+/// jaw z; the needle's tangent there (towards the tip) is the jaw −x (the jaw pivot axis, across the
+/// jaws); the needle's axis is `axis_sign` × jaw z. (Tangent along −x rather than +x puts the tool roll
+/// of a throw's start near 0 for both arms, leaving the roll range for the insertion; see
+/// tests/scene_needle_reach.rs.)
 pub fn jaw_from_needle(
     radius_m: f64,
     grasp_angle_deg: f64,
@@ -137,9 +139,9 @@ pub fn jaw_from_needle(
     axis_sign: f64,
 ) -> Isometry3<f64> {
     let s = grasp_angle_deg.to_radians();
-    let tangent = Vector3::x();
+    let tangent = -Vector3::x();
     let axis = Vector3::z() * axis_sign;
-    let radial = -Vector3::y() * axis_sign;
+    let radial = tangent.cross(&axis);
     let x = radial * s.cos() - tangent * s.sin();
     let y = radial * s.sin() + tangent * s.cos();
     let translation = Vector3::z() * grasp_depth_m - radial * radius_m;
