@@ -82,6 +82,55 @@ pub enum DecodeError {
     },
 }
 
+impl DecodeError {
+    /// The same error, its field named as a member of the struct field `outer` (`pose.position`).
+    pub fn in_field(self, outer: &str) -> Self {
+        let nest = |field: String| format!("{outer}.{field}");
+        match self {
+            DecodeError::Truncated {
+                type_name,
+                field,
+                needed,
+                available,
+            } => DecodeError::Truncated {
+                type_name,
+                field: nest(field),
+                needed,
+                available,
+            },
+            DecodeError::BadLength {
+                type_name,
+                field,
+                length,
+                reason,
+            } => DecodeError::BadLength {
+                type_name,
+                field: nest(field),
+                length,
+                reason,
+            },
+            DecodeError::UnterminatedString { type_name, field } => {
+                DecodeError::UnterminatedString {
+                    type_name,
+                    field: nest(field),
+                }
+            }
+            DecodeError::NonAsciiString {
+                type_name,
+                field,
+                offset,
+                byte,
+            } => DecodeError::NonAsciiString {
+                type_name,
+                field: nest(field),
+                offset,
+                byte,
+            },
+            other => other,
+        }
+    }
+}
+
 /// Why a message built by the program cannot be encoded as lcm-gen would.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 pub enum EncodeError {
@@ -103,4 +152,36 @@ pub enum EncodeError {
     /// A string or array too long for lcm-gen's 32-bit length prefix.
     #[error("field `{field}` is too long for a 32-bit length ({len} bytes)")]
     TooLong { field: String, len: usize },
+}
+
+impl EncodeError {
+    /// The same error, its field named as a member of the struct field `outer`.
+    pub fn in_field(self, outer: &str) -> Self {
+        match self {
+            EncodeError::LengthMismatch {
+                field,
+                length_field,
+                expected,
+                actual,
+            } => EncodeError::LengthMismatch {
+                field: format!("{outer}.{field}"),
+                length_field,
+                expected,
+                actual,
+            },
+            EncodeError::BadString {
+                field,
+                offset,
+                byte,
+            } => EncodeError::BadString {
+                field: format!("{outer}.{field}"),
+                offset,
+                byte,
+            },
+            EncodeError::TooLong { field, len } => EncodeError::TooLong {
+                field: format!("{outer}.{field}"),
+                len,
+            },
+        }
+    }
 }

@@ -49,6 +49,10 @@ pub fn encode_message<T: LcmStruct>(fingerprint: u64, msg: &T) -> Result<Vec<u8>
     Ok(buf)
 }
 
+/// The most elements accepted in one array of a struct type that encodes to no bytes (an empty
+/// struct): such lengths cannot be checked against the message size.
+const MAX_EMPTY_ELEMENTS: u128 = 1 << 16;
+
 /// A cursor over a received message that names the field at fault in its errors.
 pub struct Reader<'a> {
     type_name: &'static str,
@@ -159,6 +163,14 @@ impl<'a> Reader<'a> {
             }
             count = count.saturating_mul(d as u128);
         }
+        if min_elem_size == 0 && count > MAX_EMPTY_ELEMENTS {
+            let longest = dims.iter().copied().max().unwrap_or(0);
+            return Err(self.bad_length(
+                field,
+                longest,
+                "too many elements of a type that encodes to no bytes",
+            ));
+        }
         if count.saturating_mul(min_elem_size as u128) > self.remaining() as u128 {
             let longest = dims.iter().copied().max().unwrap_or(0);
             return Err(self.bad_length(
@@ -215,4 +227,32 @@ pub fn check_len(
         });
     }
     Ok(())
+}
+
+/// Reads a fixed-size array element by element.
+pub fn try_array<T, const N: usize>(
+    r: &mut Reader<'_>,
+    mut read: impl FnMut(&mut Reader<'_>) -> Result<T, DecodeError>,
+) -> Result<[T; N], DecodeError> {
+    let mut items = Vec::with_capacity(N);
+    for _ in 0..N {
+        items.push(read(r)?);
+    }
+    match items.try_into() {
+        Ok(array) => Ok(array),
+        Err(_) => unreachable!("exactly N elements were read"),
+    }
+}
+
+/// Reads `len` elements (a length already checked by [`Reader::dims`]).
+pub fn try_vec<T>(
+    r: &mut Reader<'_>,
+    len: usize,
+    mut read: impl FnMut(&mut Reader<'_>) -> Result<T, DecodeError>,
+) -> Result<Vec<T>, DecodeError> {
+    let mut items = Vec::with_capacity(len);
+    for _ in 0..len {
+        items.push(read(r)?);
+    }
+    Ok(items)
 }
