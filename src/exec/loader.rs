@@ -1,0 +1,654 @@
+//! Reads an SCXML plan with roxmltree into a [`Document`], rejecting anything outside the documented
+//! subset (unknown element, attribute, state id, guard or event) with `file:line:column` errors.
+
+use std::collections::BTreeSet;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use roxmltree::{Attribute, Node};
+
+use super::action::{
+    parse_keyword, Action, Arm, SkillAction, EXTRACT_UNTIL, JAW_TARGETS, MOVE_TARGETS,
+};
+use super::document::{Document, SourcePos, StateIdx, StateKind, StateNode, Transition};
+use super::event::{descriptor_matches, is_valid_descriptor, is_valid_event_name};
+use super::guard::parse_guard;
+
+/// The W3C SCXML namespace (every SCXML element lives in it).
+pub const SCXML_NS: &str = "http://www.w3.org/2005/07/scxml";
+/// The parsurg namespace for actions and the `ps:task` attribute.
+pub const PS_NS: &str = "https://parsurg.dev/scxml";
+
+/// One problem in a plan file, at a position.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlanError {
+    pub file: PathBuf,
+    pub pos: SourcePos,
+    pub message: String,
+}
+
+impl fmt::Display for PlanError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (line, col) = (self.pos.line, self.pos.column);
+        write!(f, "{}:{line}:{col}: {}", self.file.display(), self.message)
+    }
+}
+
+/// Every problem found in a plan file (at least one), in file order.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub struct PlanErrors(pub Vec<PlanError>);
+
+impl fmt::Display for PlanErrors {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, e) in self.0.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{e}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Loads and checks a plan file.
+pub fn load_plan(path: &Path) -> Result<Document, PlanErrors> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => load_plan_str(&text, path),
+        Err(e) => Err(PlanErrors(vec![PlanError {
+            file: path.to_owned(),
+            pos: SourcePos::default(),
+            message: format!("cannot read the plan: {e}"),
+        }])),
+    }
+}
+
+/// Loads and checks plan text; `file` names it in errors.
+pub fn load_plan_str(text: &str, file: &Path) -> Result<Document, PlanErrors> {
+    let xml = roxmltree::Document::parse(text).map_err(|e| {
+        let pos = e.pos();
+        PlanErrors(vec![PlanError {
+            file: file.to_owned(),
+            pos: SourcePos { line: pos.row, column: pos.col },
+            message: format!("not well-formed XML: {e}"),
+        }])
+    })?;
+    let mut loader = Loader {
+        xml: &xml,
+        file: file.to_owned(),
+        errors: Vec::new(),
+        states: Vec::new(),
+        transitions: Vec::new(),
+        raw: Vec::new(),
+    };
+    let doc = loader.run();
+    if loader.errors.is_empty() {
+        Ok(doc)
+    } else {
+        loader.errors.sort_by_key(|e| (e.pos.line, e.pos.column));
+        Err(PlanErrors(loader.errors))
+    }
+}
+
+/// Text to resolve once every state id is known.
+struct Raw {
+    /// `None` for a state's default initial transition.
+    transition: usize,
+    targets: Option<(String, SourcePos)>,
+    cond: Option<(String, SourcePos)>,
+    events: Option<(String, SourcePos)>,
+}
+
+struct Loader<'x, 'i> {
+    xml: &'x roxmltree::Document<'i>,
+    file: PathBuf,
+    errors: Vec<PlanError>,
+    states: Vec<StateNode>,
+    transitions: Vec<Transition>,
+    raw: Vec<Raw>,
+}
+
+const STATE_CHILDREN: &[&str] = &[
+    "onentry", "onexit", "transition", "initial", "state", "parallel", "final",
+];
+
+impl Loader<'_, '_> {
+    fn pos(&self, offset: usize) -> SourcePos {
+        let p = self.xml.text_pos_at(offset);
+        SourcePos { line: p.row, column: p.col }
+    }
+
+    fn error(&mut self, offset: usize, message: String) {
+        let pos = self.pos(offset);
+        self.errors.push(PlanError { file: self.file.clone(), pos, message });
+    }
+
+    fn attr_error(&mut self, attr: &Attribute, message: String) {
+        self.error(attr.range_value().start, message);
+    }
+
+    fn run(&mut self) -> Document {
+        let root = self.xml.root_element();
+        let mut doc = Document {
+            file: self.file.clone(),
+            name: None,
+            task: None,
+            states: Vec::new(),
+            transitions: Vec::new(),
+        };
+        if root.tag_name().name() != "scxml" || root.tag_name().namespace() != Some(SCXML_NS) {
+            self.error(
+                root.range().start,
+                format!("the root element must be <scxml xmlns=\"{SCXML_NS}\">"),
+            );
+            return doc;
+        }
+        self.check_attrs(root, &["version", "name", "initial", "datamodel"], &["task"]);
+        doc.name = root.attribute("name").map(str::to_owned);
+        doc.task = root.attribute((PS_NS, "task")).map(str::to_owned);
+        if let Some(attr) = find_attr(root, None, "datamodel") {
+            if attr.value() != "null" {
+                self.attr_error(&attr, "only datamodel=\"null\" is supported".into());
+            }
+        }
+        if let Some(task) = find_attr(root, Some(PS_NS), "task") {
+            if !["debridement", "mts"].contains(&task.value()) {
+                self.attr_error(&task, format!("ps:task `{}` is not debridement or mts", task.value()));
+            }
+        }
+        self.states.push(StateNode {
+            id: String::new(),
+            kind: StateKind::Root,
+            parent: None,
+            children: Vec::new(),
+            initial: None,
+            transitions: Vec::new(),
+            onentry: Vec::new(),
+            onexit: Vec::new(),
+            pos: self.pos(root.range().start),
+        });
+        for child in self.element_children(root, &["state", "parallel", "final"]) {
+            self.state(child, Document::ROOT);
+        }
+        self.default_initial(Document::ROOT, root);
+        self.resolve();
+        doc.states = std::mem::take(&mut self.states);
+        doc.transitions = std::mem::take(&mut self.transitions);
+        self.check_events(&doc);
+        doc
+    }
+
+    /// The element children of `node`, reporting text and elements not in `allowed`.
+    fn element_children<'a, 'i2>(&mut self, node: Node<'a, 'i2>, allowed: &[&str]) -> Vec<Node<'a, 'i2>> {
+        let mut out = Vec::new();
+        for child in node.children() {
+            if child.is_text() {
+                if !child.text().unwrap_or("").trim().is_empty() {
+                    self.error(child.range().start, format!("unexpected text in <{}>", qname(node)));
+                }
+                continue;
+            }
+            if !child.is_element() {
+                continue;
+            }
+            let name = child.tag_name();
+            if name.namespace() == Some(SCXML_NS) && allowed.contains(&name.name()) {
+                out.push(child);
+            } else {
+                self.error(
+                    child.range().start,
+                    format!(
+                        "unknown element <{}> in <{}> (allowed: {})",
+                        qname(child),
+                        qname(node),
+                        allowed.join(", ")
+                    ),
+                );
+            }
+        }
+        out
+    }
+
+    /// Reports attributes outside `plain` (no namespace) and `ps` (parsurg namespace).
+    fn check_attrs(&mut self, node: Node, plain: &[&str], ps: &[&str]) {
+        for attr in node.attributes() {
+            let ok = match attr.namespace() {
+                None => plain.contains(&attr.name()),
+                Some(PS_NS) => ps.contains(&attr.name()),
+                Some(_) => false,
+            };
+            if !ok {
+                let mut allowed: Vec<String> = plain.iter().map(|s| s.to_string()).collect();
+                allowed.extend(ps.iter().map(|s| format!("ps:{s}")));
+                self.error(
+                    attr.range().start,
+                    format!(
+                        "unknown attribute `{}` on <{}> (allowed: {})",
+                        attr_qname(&attr),
+                        qname(node),
+                        if allowed.is_empty() { "none".into() } else { allowed.join(", ") }
+                    ),
+                );
+            }
+        }
+    }
+
+    fn state(&mut self, node: Node, parent: StateIdx) {
+        let tag = node.tag_name().name();
+        let (kind, plain, children): (StateKind, &[&str], &[&str]) = match tag {
+            "state" => (StateKind::Atomic, &["id", "initial"], STATE_CHILDREN),
+            "parallel" => (
+                StateKind::Parallel,
+                &["id"],
+                &["onentry", "onexit", "transition", "state", "parallel"],
+            ),
+            _ => (StateKind::Final, &["id"], &["onentry", "onexit"]),
+        };
+        self.check_attrs(node, plain, &[]);
+        let id = match node.attribute("id") {
+            Some(id) => id.to_owned(),
+            None => {
+                self.error(node.range().start, format!("<{tag}> needs an id"));
+                format!("_{}", self.states.len())
+            }
+        };
+        if let Some(attr) = find_attr(node, None, "id") {
+            if !is_valid_id(&id) {
+                self.attr_error(&attr, format!("state id `{id}`: use letters, digits and `_` (not starting with a digit)"));
+            } else if let Some(prev) = self.states.iter().skip(1).find(|s| s.id == id) {
+                let p = prev.pos;
+                self.attr_error(&attr, format!("state id `{id}` is already used at {}:{}", p.line, p.column));
+            }
+        }
+        let idx = self.states.len();
+        self.states.push(StateNode {
+            id,
+            kind,
+            parent: Some(parent),
+            children: Vec::new(),
+            initial: None,
+            transitions: Vec::new(),
+            onentry: Vec::new(),
+            onexit: Vec::new(),
+            pos: self.pos(node.range().start),
+        });
+        self.states[parent].children.push(idx);
+        let mut initial_element = None;
+        for child in self.element_children(node, children) {
+            match child.tag_name().name() {
+                "onentry" | "onexit" => {
+                    self.check_attrs(child, &[], &[]);
+                    let actions = self.executable(child);
+                    let s = &mut self.states[idx];
+                    if child.tag_name().name() == "onentry" {
+                        s.onentry.push(actions);
+                    } else {
+                        s.onexit.push(actions);
+                    }
+                }
+                "transition" => {
+                    let t = self.transition(child, idx);
+                    self.states[idx].transitions.push(t);
+                }
+                "initial" => {
+                    if initial_element.is_some() {
+                        self.error(child.range().start, "a state has at most one <initial>".into());
+                    }
+                    initial_element = Some(child);
+                }
+                _ => self.state(child, idx),
+            }
+        }
+        if kind == StateKind::Atomic && !self.states[idx].children.is_empty() {
+            self.states[idx].kind = StateKind::Compound;
+        }
+        let compound = self.states[idx].kind == StateKind::Compound;
+        let initial_attr = find_attr(node, None, "initial");
+        match (initial_attr, initial_element) {
+            (Some(attr), Some(el)) => {
+                self.error(el.range().start, "use either initial= or <initial>, not both".into());
+                let _ = attr;
+            }
+            (Some(attr), None) if !compound => {
+                self.attr_error(&attr, "initial= on a state without child states".into());
+            }
+            (None, Some(el)) if !compound => {
+                self.error(el.range().start, "<initial> in a state without child states".into());
+            }
+            (Some(attr), None) => {
+                let value = (attr.value().to_owned(), self.pos(attr.range_value().start));
+                self.add_initial(idx, Some(value), Vec::new(), node);
+            }
+            (None, Some(el)) => self.initial_element(idx, el),
+            (None, None) if compound => self.default_initial(idx, node),
+            (None, None) => {}
+        }
+    }
+
+    /// `<initial><transition target=".."/></initial>`.
+    fn initial_element(&mut self, idx: StateIdx, el: Node) {
+        self.check_attrs(el, &[], &[]);
+        let transitions = self.element_children(el, &["transition"]);
+        let [t] = transitions.as_slice() else {
+            self.error(el.range().start, "<initial> holds exactly one <transition>".into());
+            return;
+        };
+        self.check_attrs(*t, &["target"], &[]);
+        let Some(attr) = find_attr(*t, None, "target") else {
+            self.error(t.range().start, "the <initial> transition needs a target".into());
+            return;
+        };
+        let value = (attr.value().to_owned(), self.pos(attr.range_value().start));
+        let actions = self.executable(*t);
+        self.add_initial(idx, Some(value), actions, *t);
+    }
+
+    /// A compound state's (or the root's) default initial transition: `initial=`, else the first child.
+    fn default_initial(&mut self, idx: StateIdx, node: Node) {
+        if idx == Document::ROOT {
+            if let Some(attr) = find_attr(node, None, "initial") {
+                let value = (attr.value().to_owned(), self.pos(attr.range_value().start));
+                self.add_initial(idx, Some(value), Vec::new(), node);
+                return;
+            }
+        }
+        match self.states[idx].children.first() {
+            Some(&first) => {
+                let t = self.push_transition(idx, vec![first], Vec::new(), node);
+                self.states[idx].initial = Some(t);
+            }
+            None => self.error(node.range().start, "<scxml> holds no state".into()),
+        }
+    }
+
+    fn add_initial(&mut self, idx: StateIdx, targets: Option<(String, SourcePos)>, actions: Vec<Action>, node: Node) {
+        let t = self.push_transition(idx, Vec::new(), actions, node);
+        self.states[idx].initial = Some(t);
+        self.raw.push(Raw { transition: t, targets, cond: None, events: None });
+    }
+
+    fn push_transition(&mut self, source: StateIdx, targets: Vec<StateIdx>, actions: Vec<Action>, node: Node) -> usize {
+        self.transitions.push(Transition {
+            source,
+            events: Vec::new(),
+            cond: None,
+            targets,
+            internal: false,
+            actions,
+            pos: self.pos(node.range().start),
+        });
+        self.transitions.len() - 1
+    }
+
+    fn transition(&mut self, node: Node, source: StateIdx) -> usize {
+        self.check_attrs(node, &["event", "cond", "target", "type"], &[]);
+        let actions = self.executable(node);
+        let t = self.push_transition(source, Vec::new(), actions, node);
+        let grab = |name: &str| {
+            find_attr(node, None, name).map(|a| (a.value().to_owned(), self.pos(a.range_value().start)))
+        };
+        let raw = Raw { transition: t, targets: grab("target"), cond: grab("cond"), events: grab("event") };
+        if let Some(attr) = find_attr(node, None, "type") {
+            match attr.value() {
+                "internal" => self.transitions[t].internal = true,
+                "external" => {}
+                other => self.attr_error(&attr, format!("type `{other}` is not internal or external")),
+            }
+        }
+        if raw.targets.is_none() && raw.events.is_none() && raw.cond.is_none() {
+            self.error(node.range().start, "a <transition> needs an event, a cond or a target".into());
+        }
+        self.raw.push(raw);
+        t
+    }
+
+    /// The actions inside `<onentry>`, `<onexit>` or a transition.
+    fn executable(&mut self, node: Node) -> Vec<Action> {
+        let mut actions = Vec::new();
+        for child in node.children() {
+            if child.is_text() {
+                if !child.text().unwrap_or("").trim().is_empty() {
+                    self.error(child.range().start, format!("unexpected text in <{}>", qname(node)));
+                }
+                continue;
+            }
+            if !child.is_element() {
+                continue;
+            }
+            if let Some(action) = self.action(child, node) {
+                actions.push(action);
+            }
+        }
+        actions
+    }
+
+    fn action(&mut self, node: Node, parent: Node) -> Option<Action> {
+        let (ns, name) = (node.tag_name().namespace(), node.tag_name().name());
+        let spec: Option<(&[&str], &[&str])> = match (ns, name) {
+            (Some(SCXML_NS), "raise") => Some((&["event"], &[])),
+            (Some(PS_NS), "move") => Some((&["arm", "to"], &[])),
+            (Some(PS_NS), "jaw") => Some((&["arm", "to"], &[])),
+            (Some(PS_NS), "look") => Some((&[], &["arm"])),
+            (Some(PS_NS), "assign") => Some((&["arms"], &[])),
+            (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
+            (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
+            (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
+            _ => None,
+        };
+        let Some((required, optional)) = spec else {
+            self.error(
+                node.range().start,
+                format!(
+                    "unknown action <{}> in <{}> (allowed: raise, ps:move, ps:jaw, ps:look, ps:assign, ps:pick, ps:next_throw, ps:insert, ps:extract, ps:acquire, ps:release)",
+                    qname(node),
+                    qname(parent)
+                ),
+            );
+            return None;
+        };
+        let all: Vec<&str> = required.iter().chain(optional).copied().collect();
+        self.check_attrs(node, &all, &[]);
+        for r in required {
+            if node.attribute(*r).is_none() {
+                self.error(node.range().start, format!("<{}> needs `{r}`", qname(node)));
+                return None;
+            }
+        }
+        for child in node.children() {
+            if child.is_element() || (child.is_text() && !child.text().unwrap_or("").trim().is_empty()) {
+                self.error(child.range().start, format!("<{}> holds nothing", qname(node)));
+            }
+        }
+        let mut bad = false;
+        let mut value = |loader: &mut Self, key: &str, parse: &dyn Fn(&str) -> Result<(), String>| {
+            if let Some(attr) = find_attr(node, None, key) {
+                if let Err(msg) = parse(attr.value()) {
+                    loader.attr_error(&attr, format!("<{}> {key}: {msg}", qname(node)));
+                    bad = true;
+                }
+            }
+        };
+        let arm_ok = |s: &str| s.parse::<Arm>().map(|_| ());
+        for key in ["arm"] {
+            value(self, key, &arm_ok);
+        }
+        value(self, "arms", &|s: &str| {
+            if s.split_whitespace().next().is_none() {
+                return Err("name at least one arm".into());
+            }
+            s.split_whitespace().try_for_each(arm_ok)
+        });
+        let resource_ok = |s: &str| {
+            if is_valid_id(s) { Ok(()) } else { Err(format!("`{s}` is not a resource name")) }
+        };
+        value(self, "resource", &resource_ok);
+        value(self, "event", &|s: &str| {
+            if is_valid_event_name(s) { Ok(()) } else { Err(format!("`{s}` is not an event name")) }
+        });
+        let to = node.attribute("to").unwrap_or("");
+        match name {
+            "move" => value(self, "to", &|s| parse_keyword(s, &MOVE_TARGETS).map(|_| ())),
+            "jaw" => value(self, "to", &|s| parse_keyword(s, &JAW_TARGETS).map(|_| ())),
+            "extract" => value(self, "until", &|s| parse_keyword(s, &EXTRACT_UNTIL).map(|_| ())),
+            _ => {}
+        }
+        if bad {
+            return None;
+        }
+        let arm = || node.attribute("arm").and_then(|a| a.parse::<Arm>().ok());
+        let resource = || node.attribute("resource").unwrap_or_default().to_owned();
+        Some(match name {
+            "raise" => Action::Raise { event: node.attribute("event")?.to_owned() },
+            "acquire" => Action::Acquire { resource: resource(), arm: arm()? },
+            "release" => Action::Release { resource: resource(), arm: arm()? },
+            other => Action::Skill(match other {
+                "move" => SkillAction::Move { arm: arm()?, to: parse_keyword(to, &MOVE_TARGETS).ok()? },
+                "jaw" => SkillAction::Jaw { arm: arm()?, to: parse_keyword(to, &JAW_TARGETS).ok()? },
+                "look" => SkillAction::Look { arm: arm() },
+                "assign" => SkillAction::Assign {
+                    arms: node.attribute("arms")?.split_whitespace().filter_map(|a| a.parse().ok()).collect(),
+                },
+                "pick" => SkillAction::Pick { arm: arm()? },
+                "next_throw" => SkillAction::NextThrow { arm: arm()? },
+                "insert" => SkillAction::Insert { arm: arm()? },
+                _ => SkillAction::Extract {
+                    arm: arm()?,
+                    until: parse_keyword(node.attribute("until")?, &EXTRACT_UNTIL).ok()?,
+                },
+            }),
+        })
+    }
+
+    /// Resolves targets and guards now that every state id is known.
+    fn resolve(&mut self) {
+        let raws = std::mem::take(&mut self.raw);
+        let ids: Vec<String> = self.states.iter().map(|s| s.id.clone()).collect();
+        let find = |id: &str| ids.iter().skip(1).position(|s| s == id).map(|i| i + 1);
+        for raw in raws {
+            let t = raw.transition;
+            if let Some((text, pos)) = raw.targets {
+                let mut targets = Vec::new();
+                for id in text.split_whitespace() {
+                    match find(id) {
+                        Some(s) => targets.push(s),
+                        None => self.push_at(pos, format!("no state has id `{id}`")),
+                    }
+                }
+                if targets.is_empty() && text.split_whitespace().next().is_none() {
+                    self.push_at(pos, "an empty target".into());
+                }
+                let source = self.transitions[t].source;
+                let is_initial = self.states[source].initial == Some(t);
+                if is_initial {
+                    for &s in &targets {
+                        if !is_descendant(&self.states, s, source) {
+                            let msg = format!("initial state `{}` is not inside `{}`", ids[s], display(&ids, source));
+                            self.push_at(pos, msg);
+                        }
+                    }
+                }
+                self.transitions[t].targets = targets;
+            }
+            if let Some((text, pos)) = raw.events {
+                let events: Vec<String> = text.split_whitespace().map(str::to_owned).collect();
+                if events.is_empty() {
+                    self.push_at(pos, "an empty event attribute (leave it out for an eventless transition)".into());
+                }
+                for e in &events {
+                    if !is_valid_descriptor(e) {
+                        self.push_at(pos, format!("`{e}` is not an event descriptor"));
+                    }
+                }
+                self.transitions[t].events = events;
+            }
+            if let Some((text, pos)) = raw.cond {
+                match parse_guard(&text, &find) {
+                    Ok(g) => self.transitions[t].cond = Some(g),
+                    Err(msg) => self.push_at(pos, msg),
+                }
+            }
+        }
+        for (idx, s) in self.states.iter().enumerate() {
+            if s.kind == StateKind::Final && !s.transitions.is_empty() {
+                let pos = self.transitions[s.transitions[0]].pos;
+                let msg = format!("final state `{}` cannot have transitions", ids[idx]);
+                self.errors.push(PlanError { file: self.file.clone(), pos, message: msg });
+            }
+        }
+    }
+
+    fn push_at(&mut self, pos: SourcePos, message: String) {
+        self.errors.push(PlanError { file: self.file.clone(), pos, message });
+    }
+
+    /// Every transition's descriptors must match an event this plan can raise.
+    fn check_events(&mut self, doc: &Document) {
+        let mut known = BTreeSet::new();
+        for action in doc.all_actions() {
+            match action {
+                Action::Raise { event } => {
+                    known.insert(event.clone());
+                }
+                Action::Acquire { resource, arm } => {
+                    known.insert(format!("{resource}.granted.{arm}"));
+                }
+                Action::Release { .. } => {}
+                Action::Skill(skill) => known.extend(skill.possible_events()),
+            }
+        }
+        for s in doc.states.iter().skip(1) {
+            if matches!(s.kind, StateKind::Compound | StateKind::Parallel) {
+                known.insert(format!("done.state.{}", s.id));
+            }
+        }
+        for t in &doc.transitions {
+            for d in &t.events {
+                if is_valid_descriptor(d) && !known.iter().any(|e| descriptor_matches(d, e)) {
+                    let msg = format!(
+                        "no action, raise, lock or state of this plan raises an event matching `{d}`"
+                    );
+                    self.push_at(t.pos, msg);
+                }
+            }
+        }
+    }
+}
+
+fn is_descendant(states: &[StateNode], a: StateIdx, b: StateIdx) -> bool {
+    let mut cur = states[a].parent;
+    while let Some(p) = cur {
+        if p == b {
+            return true;
+        }
+        cur = states[p].parent;
+    }
+    false
+}
+
+fn display(ids: &[String], idx: StateIdx) -> &str {
+    if idx == Document::ROOT { "scxml" } else { &ids[idx] }
+}
+
+fn is_valid_id(id: &str) -> bool {
+    let mut chars = id.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+fn find_attr<'a, 'i>(node: Node<'a, 'i>, ns: Option<&str>, name: &str) -> Option<Attribute<'a, 'i>> {
+    node.attributes().find(|a| a.namespace() == ns && a.name() == name)
+}
+
+fn qname(node: Node) -> String {
+    match node.tag_name().namespace() {
+        Some(PS_NS) => format!("ps:{}", node.tag_name().name()),
+        _ => node.tag_name().name().to_owned(),
+    }
+}
+
+fn attr_qname(attr: &Attribute) -> String {
+    match attr.namespace() {
+        Some(PS_NS) => format!("ps:{}", attr.name()),
+        Some(_) => format!("{{{}}}{}", attr.namespace().unwrap_or(""), attr.name()),
+        None => attr.name().to_owned(),
+    }
+}
