@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod kin;
 mod scene;
+mod plan;
 
 #[derive(Parser)]
 #[command(
@@ -29,6 +30,9 @@ enum Command {
     Kin(kin::KinCommand),
     /// A scene's layout for one seed, as ground truth JSON (world frame, metres)
     Scene(scene::SceneArgs),
+    /// Execution-model plans (SCXML): check them, or draw them as DOT or Mermaid
+    #[command(subcommand)]
+    Plan(plan::PlanCommand),
 }
 
 /// Shared context for subcommands.
@@ -51,6 +55,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Kin(cmd) => kin::run(&ctx, cmd),
         Command::Scene(args) => scene::run(&ctx, args),
+        Command::Plan(cmd) => plan::run(&ctx, cmd),
     };
     match result {
         Ok(code) => code,

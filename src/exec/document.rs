@@ -52,6 +52,8 @@ pub struct Transition {
     /// Event descriptors; empty for an eventless transition.
     pub events: Vec<String>,
     pub cond: Option<Guard>,
+    /// The `cond` as written (for drawings).
+    pub cond_text: Option<String>,
     pub targets: Vec<StateIdx>,
     /// `type="internal"`: does not exit a compound source when all targets are inside it.
     pub internal: bool,

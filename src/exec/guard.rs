@@ -23,7 +23,7 @@ pub enum NamedGuard {
     BowlFirst(Arm),
 }
 
-/// The named guards a plan may use: name, whether it takes an arm, description.
+/// The named guards a plan may use: name, and whether it takes an arm.
 pub const NAMED_GUARDS: [(&str, bool); 4] = [
     ("pieces_left", true),
     ("throws_left", true),
@@ -266,10 +266,19 @@ impl Parser<'_> {
                 arity(2)?;
                 Ok(Guard::Holds { resource: args[0].clone(), arm: arm(1)? })
             }
-            "pieces_left" => arity(1).and(Ok(Guard::Named(NamedGuard::PiecesLeft(arm(0)?)))),
-            "throws_left" => arity(1).and(Ok(Guard::Named(NamedGuard::ThrowsLeft(arm(0)?)))),
-            "bowl_first" => arity(1).and(Ok(Guard::Named(NamedGuard::BowlFirst(arm(0)?)))),
-            "grasped_together" => arity(0).and(Ok(Guard::Named(NamedGuard::GraspedTogether))),
+            "pieces_left" | "throws_left" | "bowl_first" => {
+                arity(1)?;
+                let arm = arm(0)?;
+                Ok(Guard::Named(match name {
+                    "pieces_left" => NamedGuard::PiecesLeft(arm),
+                    "throws_left" => NamedGuard::ThrowsLeft(arm),
+                    _ => NamedGuard::BowlFirst(arm),
+                }))
+            }
+            "grasped_together" => {
+                arity(0)?;
+                Ok(Guard::Named(NamedGuard::GraspedTogether))
+            }
             other => {
                 let known: Vec<&str> = NAMED_GUARDS.iter().map(|(n, _)| *n).collect();
                 Err(format!(

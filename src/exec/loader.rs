@@ -371,6 +371,7 @@ impl Loader<'_, '_> {
             source,
             events: Vec::new(),
             cond: None,
+            cond_text: None,
             targets,
             internal: false,
             actions,
@@ -561,6 +562,7 @@ impl Loader<'_, '_> {
                 self.transitions[t].events = events;
             }
             if let Some((text, pos)) = raw.cond {
+                self.transitions[t].cond_text = Some(text.clone());
                 match parse_guard(&text, &find) {
                     Ok(g) => self.transitions[t].cond = Some(g),
                     Err(msg) => self.push_at(pos, msg),

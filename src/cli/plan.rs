@@ -1,0 +1,79 @@
+//! `parsurg plan check|export`: validate an SCXML plan (errors as `file:line:column: message`) or
+//! draw it as Graphviz DOT or Mermaid, from the same file the executive runs.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Subcommand, ValueEnum};
+use parsurg::exec::{export, load_plan, StateKind};
+
+#[derive(Subcommand)]
+pub enum PlanCommand {
+    /// Check plans against the SCXML subset and the parsurg vocabulary; exit 1 on any error
+    Check {
+        /// Plan files (e.g. models/plans/hcsm.scxml)
+        #[arg(required = true, value_name = "FILE")]
+        files: Vec<PathBuf>,
+    },
+    /// Draw a plan on stdout (e.g. `| dot -Tpng -o hcsm.png`)
+    Export {
+        #[arg(value_name = "FILE")]
+        file: PathBuf,
+        #[arg(long, value_enum, default_value = "dot")]
+        format: Format,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Format {
+    Dot,
+    Mermaid,
+}
+
+pub fn run(_ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
+    match cmd {
+        PlanCommand::Check { files } => {
+            let mut failed = false;
+            for file in files {
+                match load_plan(&file) {
+                    Ok(doc) => {
+                        let count = |k: StateKind| doc.states.iter().filter(|s| s.kind == k).count();
+                        println!(
+                            "{}: ok ({} states: {} compound, {} parallel, {} final; {} transitions; {} actions)",
+                            file.display(),
+                            doc.states.len() - 1,
+                            count(StateKind::Compound),
+                            count(StateKind::Parallel),
+                            count(StateKind::Final),
+                            doc.transitions.len(),
+                            doc.all_actions().count()
+                        );
+                    }
+                    Err(errors) => {
+                        failed = true;
+                        for e in &errors.0 {
+                            eprintln!("{e}");
+                        }
+                    }
+                }
+            }
+            Ok(if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+        }
+        PlanCommand::Export { file, format } => match load_plan(&file) {
+            Ok(doc) => {
+                let text = match format {
+                    Format::Dot => export::to_dot(&doc),
+                    Format::Mermaid => export::to_mermaid(&doc),
+                };
+                print!("{text}");
+                Ok(ExitCode::SUCCESS)
+            }
+            Err(errors) => {
+                for e in &errors.0 {
+                    eprintln!("{e}");
+                }
+                Ok(ExitCode::FAILURE)
+            }
+        },
+    }
+}
