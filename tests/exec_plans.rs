@@ -9,15 +9,29 @@ use std::process::Command;
 use std::sync::Arc;
 
 use parsurg::exec::fake_skills::{run_fake, FakeRun, FakeScript};
-use parsurg::exec::{load_plan, load_plan_str, max_concurrent_moving_arms, Arm, Document, Status, TraceStep};
+use parsurg::exec::{
+    load_plan, load_plan_str, max_concurrent_moving_arms, Arm, Document, Status, TraceStep,
+};
 
-const DEBRIDEMENT: [&str; 4] = ["case1_one_arm", "case2_sequential", "case3_parallel", "hcsm"];
+const DEBRIDEMENT: [&str; 4] = [
+    "case1_one_arm",
+    "case2_sequential",
+    "case3_parallel",
+    "hcsm",
+];
 const MTS: [&str; 3] = ["caseA_single", "caseB_two_arm", "parallel"];
-const FSM_PLANS: [&str; 4] = ["case1_one_arm", "case2_sequential", "caseA_single", "caseB_two_arm"];
+const FSM_PLANS: [&str; 4] = [
+    "case1_one_arm",
+    "case2_sequential",
+    "caseA_single",
+    "caseB_two_arm",
+];
 const LIMIT_UTIME: i64 = 3_600 * 1_000_000;
 
 fn plan_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/plans").join(format!("{name}.scxml"))
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models/plans")
+        .join(format!("{name}.scxml"))
 }
 
 fn load(name: &str) -> Arc<Document> {
@@ -27,16 +41,31 @@ fn load(name: &str) -> Arc<Document> {
 fn run(name: &str, script: FakeScript) -> FakeRun {
     let run = run_fake(load(name), script, LIMIT_UTIME);
     assert!(run.error.is_none(), "{name}: {:?}", run.error);
-    assert!(!run.timed_out, "{name}: timed out in {:?}", run.interpreter.active_states());
+    assert!(
+        !run.timed_out,
+        "{name}: timed out in {:?}",
+        run.interpreter.active_states()
+    );
     run
 }
 
 fn debridement(pieces: u32, seed: u64) -> FakeScript {
-    FakeScript { pieces_total: pieces, jitter_ms: 300, seed, ..Default::default() }
+    FakeScript {
+        pieces_total: pieces,
+        jitter_ms: 300,
+        seed,
+        ..Default::default()
+    }
 }
 
 fn mts(throws: u32, seed: u64) -> FakeScript {
-    FakeScript { pieces_total: 0, throws_total: throws, jitter_ms: 300, seed, ..Default::default() }
+    FakeScript {
+        pieces_total: 0,
+        throws_total: throws,
+        jitter_ms: 300,
+        seed,
+        ..Default::default()
+    }
 }
 
 #[test]
@@ -46,10 +75,15 @@ fn the_seven_plans_are_there_and_load() {
         .unwrap()
         .filter_map(|e| {
             let p = e.unwrap().path();
-            (p.extension()? == "scxml").then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
+            (p.extension()? == "scxml")
+                .then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
         })
         .collect();
-    let expected: BTreeSet<String> = DEBRIDEMENT.iter().chain(&MTS).map(|s| s.to_string()).collect();
+    let expected: BTreeSet<String> = DEBRIDEMENT
+        .iter()
+        .chain(&MTS)
+        .map(|s| s.to_string())
+        .collect();
     assert_eq!(found, expected);
     for name in DEBRIDEMENT {
         assert_eq!(load(name).task.as_deref(), Some("debridement"), "{name}");
@@ -64,7 +98,14 @@ fn debridement_plans_put_every_piece_in_the_bowl() {
     for name in DEBRIDEMENT {
         for (pieces, seed) in [(2, 1), (4, 2), (6, 3), (8, 4), (6, 5)] {
             let r = run(name, debridement(pieces, seed));
-            assert_eq!(*r.status(), Status::Finished { state: "done".into() }, "{name} seed {seed}: {:?}", r.skills.faults);
+            assert_eq!(
+                *r.status(),
+                Status::Finished {
+                    state: "done".into()
+                },
+                "{name} seed {seed}: {:?}",
+                r.skills.faults
+            );
             assert_eq!(r.skills.pieces_delivered(), pieces, "{name} seed {seed}");
         }
     }
@@ -75,7 +116,14 @@ fn mts_plans_complete_every_throw() {
     for name in MTS {
         for (throws, seed) in [(2, 1), (4, 2), (6, 3), (6, 4)] {
             let r = run(name, mts(throws, seed));
-            assert_eq!(*r.status(), Status::Finished { state: "done".into() }, "{name} seed {seed}: {:?}", r.skills.faults);
+            assert_eq!(
+                *r.status(),
+                Status::Finished {
+                    state: "done".into()
+                },
+                "{name} seed {seed}: {:?}",
+                r.skills.faults
+            );
             assert_eq!(r.skills.throws_done(), throws, "{name} seed {seed}");
         }
     }
@@ -84,13 +132,20 @@ fn mts_plans_complete_every_throw() {
 #[test]
 fn fsm_plans_never_move_two_arms_at_once_and_parallel_plans_do() {
     for name in DEBRIDEMENT.iter().chain(&MTS) {
-        let script = if DEBRIDEMENT.contains(name) { debridement(6, 7) } else { mts(6, 7) };
+        let script = if DEBRIDEMENT.contains(name) {
+            debridement(6, 7)
+        } else {
+            mts(6, 7)
+        };
         let r = run(name, script);
         let max = max_concurrent_moving_arms(r.interpreter.trace());
         if FSM_PLANS.contains(name) {
             assert_eq!(max, 1, "{name}: an FSM moves one arm at a time");
         } else {
-            assert_eq!(max, 2, "{name}: a parallel plan should move both arms at once");
+            assert_eq!(
+                max, 2,
+                "{name}: a parallel plan should move both arms at once"
+            );
         }
     }
 }
@@ -101,9 +156,16 @@ fn the_hcsm_never_has_two_arms_in_the_bowl_area_and_case_three_does() {
     for seed in 0..8 {
         let r = run("hcsm", debridement(6, seed));
         assert_eq!(r.skills.max_in_bowl_area, 1, "hcsm seed {seed}");
-        case3_max = case3_max.max(run("case3_parallel", debridement(6, seed)).skills.max_in_bowl_area);
+        case3_max = case3_max.max(
+            run("case3_parallel", debridement(6, seed))
+                .skills
+                .max_in_bowl_area,
+        );
     }
-    assert_eq!(case3_max, 2, "uncoordinated arms should meet at the bowl in some trial");
+    assert_eq!(
+        case3_max, 2,
+        "uncoordinated arms should meet at the bowl in some trial"
+    );
 }
 
 /// The arm granted the bowl first in a run.
@@ -130,11 +192,24 @@ fn hcsm_ties_go_to_the_arm_nearer_the_bowl_then_to_the_seeded_rng() {
     };
     assert_eq!(first_to_bowl(&run("hcsm", tie(0, 0.08, 0.05))), "PSM2");
     assert_eq!(first_to_bowl(&run("hcsm", tie(0, 0.05, 0.08))), "PSM1");
-    let winners: BTreeSet<String> = (0..16).map(|seed| first_to_bowl(&run("hcsm", tie(seed, 0.05, 0.05)))).collect();
-    assert_eq!(winners.len(), 2, "equal distances: the seeded RNG should pick each arm sometimes");
+    let winners: BTreeSet<String> = (0..16)
+        .map(|seed| first_to_bowl(&run("hcsm", tie(seed, 0.05, 0.05))))
+        .collect();
+    assert_eq!(
+        winners.len(),
+        2,
+        "equal distances: the seeded RNG should pick each arm sometimes"
+    );
     for seed in 0..4 {
-        let (a, b) = (run("hcsm", tie(seed, 0.05, 0.05)), run("hcsm", tie(seed, 0.05, 0.05)));
-        assert_eq!(a.interpreter.trace(), b.interpreter.trace(), "seed {seed}: same inputs, same trace");
+        let (a, b) = (
+            run("hcsm", tie(seed, 0.05, 0.05)),
+            run("hcsm", tie(seed, 0.05, 0.05)),
+        );
+        assert_eq!(
+            a.interpreter.trace(),
+            b.interpreter.trace(),
+            "seed {seed}: same inputs, same trace"
+        );
         assert_eq!(a.skills.pieces_delivered(), 4);
     }
 }
@@ -143,14 +218,42 @@ fn hcsm_ties_go_to_the_arm_nearer_the_bowl_then_to_the_seeded_rng() {
 fn missed_grasps_are_retried_and_faults_end_in_failed() {
     for name in DEBRIDEMENT {
         let misses = [(Arm::PSM1, 0), (Arm::PSM2, 1)].into();
-        let r = run(name, FakeScript { misses, ..debridement(4, 9) });
-        assert_eq!(*r.status(), Status::Finished { state: "done".into() }, "{name}");
+        let r = run(
+            name,
+            FakeScript {
+                misses,
+                ..debridement(4, 9)
+            },
+        );
+        assert_eq!(
+            *r.status(),
+            Status::Finished {
+                state: "done".into()
+            },
+            "{name}"
+        );
         assert_eq!(r.skills.pieces_delivered(), 4, "{name}");
     }
     for name in DEBRIDEMENT.iter().chain(&MTS) {
-        let base = if DEBRIDEMENT.contains(name) { debridement(4, 3) } else { mts(4, 3) };
-        let r = run(name, FakeScript { fault: Some((Arm::PSM1, 3)), ..base });
-        assert_eq!(*r.status(), Status::Finished { state: "failed".into() }, "{name}");
+        let base = if DEBRIDEMENT.contains(name) {
+            debridement(4, 3)
+        } else {
+            mts(4, 3)
+        };
+        let r = run(
+            name,
+            FakeScript {
+                fault: Some((Arm::PSM1, 3)),
+                ..base
+            },
+        );
+        assert_eq!(
+            *r.status(),
+            Status::Finished {
+                state: "failed".into()
+            },
+            "{name}"
+        );
     }
 }
 
@@ -161,58 +264,112 @@ fn errors_of(text: &str) -> Vec<String> {
     }
 }
 
-const HEAD: &str = r#"<scxml xmlns="http://www.w3.org/2005/07/scxml" xmlns:ps="https://parsurg.dev/scxml">"#;
+const HEAD: &str =
+    r#"<scxml xmlns="http://www.w3.org/2005/07/scxml" xmlns:ps="https://parsurg.dev/scxml">"#;
 
 #[test]
 fn malformed_plans_give_file_line_column_errors() {
     let cases: [(&str, &str); 12] = [
         ("\n  <state id=\"a\"><bogus/></state>", "bad.scxml:2:17: unknown element <bogus> in <state>"),
         ("\n  <state id=\"a\" colour=\"red\"/>", "bad.scxml:2:17: unknown attribute `colour` on <state>"),
-        ("\n  <state id=\"a\"><transition target=\"nowhere\"/></state>", "bad.scxml:2:36: no state has id `nowhere`"),
-        ("\n  <state id=\"a\"><transition cond=\"pieces_lef(PSM1)\" target=\"a\"/></state>", "bad.scxml:2:34: unknown guard `pieces_lef`"),
-        ("\n  <state id=\"a\"><transition cond=\"In(b)\" target=\"a\"/></state>", "bad.scxml:2:34: `In(b)`: no state has id `b`"),
-        ("\n  <state id=\"a\"><transition event=\"PSM1.arived\" target=\"a\"/></state>", "bad.scxml:2:16: no action, raise, lock or state of this plan raises an event matching `PSM1.arived`"),
-        ("\n  <state id=\"a\"><onentry><ps:move arm=\"PSM7x\" to=\"home\"/></onentry></state>", "bad.scxml:2:42: <ps:move> arm: `PSM7x` is not an arm"),
-        ("\n  <state id=\"a\"><onentry><ps:move arm=\"PSM1\" to=\"bowl\"/></onentry></state>", "bad.scxml:2:52: <ps:move> to: `bowl` is not one of above_piece"),
-        ("\n  <state id=\"a\"><onentry><ps:fly arm=\"PSM1\"/></onentry></state>", "bad.scxml:2:25: unknown action <ps:fly> in <onentry>"),
-        ("\n  <state id=\"a\"/>\n  <state id=\"a\"/>", "bad.scxml:3:13: state id `a` is already used at 2:3"),
-        ("\n  <state id=\"a\"><onentry><ps:jaw arm=\"PSM1\"/></onentry></state>", "bad.scxml:2:25: <ps:jaw> needs `to`"),
-        ("\n  <state id=\"a\"><final id=\"f\"><transition target=\"a\"/></final></state>", "bad.scxml:2:30: unknown element <transition> in <final>"),
+        ("\n  <state id=\"a\"><transition target=\"nowhere\"/></state>", "bad.scxml:2:37: no state has id `nowhere`"),
+        ("\n  <state id=\"a\"><transition cond=\"pieces_lef(PSM1)\" target=\"a\"/></state>", "bad.scxml:2:35: unknown guard `pieces_lef`"),
+        ("\n  <state id=\"a\"><transition cond=\"In(b)\" target=\"a\"/></state>", "bad.scxml:2:35: `In(b)`: no state has id `b`"),
+        ("\n  <state id=\"a\"><transition event=\"PSM1.arived\" target=\"a\"/></state>", "bad.scxml:2:17: no action, raise, lock or state of this plan raises an event matching `PSM1.arived`"),
+        ("\n  <state id=\"a\"><onentry><ps:move arm=\"PSM7x\" to=\"home\"/></onentry></state>", "bad.scxml:2:40: <ps:move> arm: `PSM7x` is not an arm"),
+        ("\n  <state id=\"a\"><onentry><ps:move arm=\"PSM1\" to=\"bowl\"/></onentry></state>", "bad.scxml:2:50: <ps:move> to: `bowl` is not one of above_piece"),
+        ("\n  <state id=\"a\"><onentry><ps:fly arm=\"PSM1\"/></onentry></state>", "bad.scxml:2:26: unknown action <ps:fly> in <onentry>"),
+        ("\n  <state id=\"a\"/>\n  <state id=\"a\"/>", "bad.scxml:3:14: state id `a` is already used at 2:3"),
+        ("\n  <state id=\"a\"><onentry><ps:jaw arm=\"PSM1\"/></onentry></state>", "bad.scxml:2:26: <ps:jaw> needs `to`"),
+        ("\n  <state id=\"a\"><final id=\"f\"><transition target=\"a\"/></final></state>", "bad.scxml:2:31: unknown element <transition> in <final>"),
     ];
     for (body, expected) in cases {
         let errors = errors_of(&format!("{HEAD}{body}\n</scxml>"));
-        assert!(errors.iter().any(|e| e.starts_with(expected)), "expected `{expected}`, got {errors:#?}");
+        assert!(
+            errors.iter().any(|e| e.starts_with(expected)),
+            "expected `{expected}`, got {errors:#?}"
+        );
     }
-    let broken = errors_of("<scxml xmlns=\"http://www.w3.org/2005/07/scxml\">\n  <state id=\"a\">\n</scxml>");
-    assert!(broken[0].starts_with("bad.scxml:3:3: not well-formed XML"), "{broken:?}");
+    let broken = errors_of(
+        "<scxml xmlns=\"http://www.w3.org/2005/07/scxml\">\n  <state id=\"a\">\n</scxml>",
+    );
+    assert!(
+        broken[0].starts_with("bad.scxml:3:1: not well-formed XML"),
+        "{broken:?}"
+    );
     let wrong_ns = errors_of("<scxml><state id=\"a\"/></scxml>");
-    assert!(wrong_ns[0].contains("the root element must be <scxml xmlns="), "{wrong_ns:?}");
+    assert!(
+        wrong_ns[0].contains("the root element must be <scxml xmlns="),
+        "{wrong_ns:?}"
+    );
 }
 
 #[test]
 fn plan_check_and_export_on_the_command_line() {
     let bin = env!("CARGO_BIN_EXE_parsurg");
-    let files: Vec<PathBuf> = DEBRIDEMENT.iter().chain(&MTS).map(|n| plan_path(n)).collect();
-    let out = Command::new(bin).args(["plan", "check"]).args(&files).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(String::from_utf8_lossy(&out.stdout).lines().filter(|l| l.contains(": ok (")).count(), 7);
+    let files: Vec<PathBuf> = DEBRIDEMENT
+        .iter()
+        .chain(&MTS)
+        .map(|n| plan_path(n))
+        .collect();
+    let out = Command::new(bin)
+        .args(["plan", "check"])
+        .args(&files)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter(|l| l.contains(": ok ("))
+            .count(),
+        7
+    );
 
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.scxml");
-    std::fs::write(&bad, format!("{HEAD}\n  <state id=\"a\"><transition target=\"b\"/></state>\n</scxml>")).unwrap();
-    let out = Command::new(bin).args(["plan", "check"]).arg(&bad).output().unwrap();
+    std::fs::write(
+        &bad,
+        format!("{HEAD}\n  <state id=\"a\"><transition target=\"b\"/></state>\n</scxml>"),
+    )
+    .unwrap();
+    let out = Command::new(bin)
+        .args(["plan", "check"])
+        .arg(&bad)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.starts_with(&format!("{}:2:36: no state has id `b`", bad.display())), "{stderr}");
+    assert!(
+        stderr.starts_with(&format!("{}:2:37: no state has id `b`", bad.display())),
+        "{stderr}"
+    );
 
-    let out = Command::new(bin).args(["plan", "export", "--format", "dot"]).arg(plan_path("hcsm")).output().unwrap();
+    let out = Command::new(bin)
+        .args(["plan", "export", "--format", "dot"])
+        .arg(plan_path("hcsm"))
+        .output()
+        .unwrap();
     let dot = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success());
     assert!(dot.starts_with("digraph \"hcsm\" {"), "{dot}");
-    for cluster in ["cluster_open_jaws", "cluster_collecting", "cluster_PSM1_picking", "cluster_PSM2_dropping"] {
+    for cluster in [
+        "cluster_open_jaws",
+        "cluster_collecting",
+        "cluster_PSM1_picking",
+        "cluster_PSM2_dropping",
+    ] {
         assert!(dot.contains(cluster), "{cluster}");
     }
-    let out = Command::new(bin).args(["plan", "export", "--format", "mermaid"]).arg(plan_path("case3_parallel")).output().unwrap();
+    let out = Command::new(bin)
+        .args(["plan", "export", "--format", "mermaid"])
+        .arg(plan_path("case3_parallel"))
+        .output()
+        .unwrap();
     let mermaid = String::from_utf8_lossy(&out.stdout);
     assert!(mermaid.starts_with("stateDiagram-v2\n"), "{mermaid}");
     assert!(mermaid.contains("state arms {"), "{mermaid}");

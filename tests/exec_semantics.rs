@@ -90,14 +90,20 @@ fn a_deeper_transition_preempts_its_ancestors_own() {
 #[test]
 fn event_descriptors_match_token_prefixes() {
     let doc = plan(
-        r#"<state id="a"><onentry><ps:move arm="PSM1" to="home"/></onentry>
-             <transition event="PSM2 PSM1" target="b"/></state>
+        r#"<state id="a"><onentry><ps:move arm="PSM1" to="home"/><ps:look/></onentry>
+             <transition event="look PSM1" target="b"/></state>
            <state id="b"/>"#,
     );
     let mut rec = Recorder::default();
     let mut it = Interpreter::new(doc);
     it.start(&mut rec, 0).unwrap();
-    complete(&mut it, &mut rec, 5, "move PSM1 home", Outcome::Fault("ik".into()));
+    complete(
+        &mut it,
+        &mut rec,
+        5,
+        "move PSM1 home",
+        Outcome::Fault("ik".into()),
+    );
     assert_eq!(it.active_states(), ["b"]);
 }
 
@@ -117,15 +123,26 @@ fn a_parallel_state_is_done_when_every_region_is_final() {
     let mut it = Interpreter::new(doc);
     it.start(&mut rec, 0).unwrap();
     complete(&mut it, &mut rec, 5, "jaw PSM1 open", Outcome::Done);
-    assert_eq!(*it.status(), Status::Running, "one region final is not enough");
+    assert_eq!(
+        *it.status(),
+        Status::Running,
+        "one region final is not enough"
+    );
     assert_eq!(it.active_states(), ["p", "r1", "a_done", "r2", "b"]);
     complete(&mut it, &mut rec, 7, "jaw PSM2 open", Outcome::Done);
-    assert_eq!(*it.status(), Status::Finished { state: "end".into() });
+    assert_eq!(
+        *it.status(),
+        Status::Finished {
+            state: "end".into()
+        }
+    );
     let done: Vec<_> = it
         .trace()
         .iter()
         .filter_map(|e| match &e.step {
-            TraceStep::Transition { event: Some(ev), .. } if ev.starts_with("done.") => Some(ev.clone()),
+            TraceStep::Transition {
+                event: Some(ev), ..
+            } if ev.starts_with("done.") => Some(ev.clone()),
             _ => None,
         })
         .collect();
@@ -192,7 +209,10 @@ fn in_guards_see_the_other_regions() {
     assert!(it.is_active("wait"));
     complete(&mut it, &mut rec, 4, "move PSM2 home", Outcome::Done);
     assert!(it.is_active("go") && it.is_active("b2"));
-    assert_eq!(started(&rec), ["move PSM2 home", "move PSM2 clear", "look PSM1"]);
+    assert_eq!(
+        started(&rec),
+        ["move PSM2 home", "move PSM2 clear", "look PSM1"]
+    );
 }
 
 #[test]
@@ -204,12 +224,21 @@ fn a_final_child_raises_done_state_of_its_parent_and_named_guards_are_asked() {
              <state id="a"><transition target="a_end"/></state><final id="a_end"/></state>
            <final id="yes"/><final id="no"/>"#,
     );
-    for (pieces, first, expected) in [(true, false, "yes"), (true, true, "no"), (false, false, "no")] {
+    for (pieces, first, expected) in [
+        (true, false, "yes"),
+        (true, true, "no"),
+        (false, false, "no"),
+    ] {
         let mut rec = Recorder::default();
         rec.guards.insert("pieces_left(PSM1)".into(), pieces);
         rec.guards.insert("bowl_first(PSM2)".into(), first);
         let mut it = Interpreter::new(doc.clone());
-        assert_eq!(*it.start(&mut rec, 0).unwrap(), Status::Finished { state: expected.into() });
+        assert_eq!(
+            *it.start(&mut rec, 0).unwrap(),
+            Status::Finished {
+                state: expected.into()
+            }
+        );
     }
 }
 
@@ -226,7 +255,12 @@ fn raised_events_are_handled_before_the_next_external_event() {
     let mut it = Interpreter::new(doc);
     it.start(&mut rec, 0).unwrap();
     let ids: Vec<(ActionId, Outcome)> = it.pending().map(|(id, _)| (id, Outcome::Done)).collect();
-    assert_eq!(*it.complete_all(&mut rec, 9, ids).unwrap(), Status::Finished { state: "end".into() });
+    assert_eq!(
+        *it.complete_all(&mut rec, 9, ids).unwrap(),
+        Status::Finished {
+            state: "end".into()
+        }
+    );
 }
 
 const LOCKS: &str = r#"<parallel id="p">
@@ -258,7 +292,12 @@ fn locks_queue_in_request_order_and_never_grant_twice() {
     complete(&mut it, &mut rec, 10, "move PSM1 above_bowl", Outcome::Done);
     complete(&mut it, &mut rec, 20, "move PSM2 above_bowl", Outcome::Done);
     complete(&mut it, &mut rec, 30, "move PSM3 above_bowl", Outcome::Done);
-    assert_eq!(*it.status(), Status::Finished { state: "end".into() });
+    assert_eq!(
+        *it.status(),
+        Status::Finished {
+            state: "end".into()
+        }
+    );
     let mut holders = 0i32;
     let mut grants = Vec::new();
     for e in it.trace() {
@@ -304,9 +343,20 @@ fn a_plan_that_can_never_finish_is_a_deadlock_naming_the_active_states() {
     let status = it.start(&mut rec, 0).unwrap().clone();
     assert_eq!(
         status,
-        Status::Deadlock { active: vec!["p".into(), "r1".into(), "holding".into(), "r2".into(), "waiting".into()] }
+        Status::Deadlock {
+            active: vec![
+                "p".into(),
+                "r1".into(),
+                "holding".into(),
+                "r2".into(),
+                "waiting".into()
+            ]
+        }
     );
-    assert!(matches!(it.trace().last().unwrap().step, TraceStep::Deadlock { .. }));
+    assert!(matches!(
+        it.trace().last().unwrap().step,
+        TraceStep::Deadlock { .. }
+    ));
 }
 
 #[test]
@@ -319,12 +369,19 @@ fn no_deadlock_while_an_action_is_pending() {
     let mut it = Interpreter::new(doc);
     assert_eq!(*it.start(&mut rec, 0).unwrap(), Status::Running);
     complete(&mut it, &mut rec, 5, "move PSM1 home", Outcome::Done);
-    assert_eq!(*it.status(), Status::Deadlock { active: vec!["stuck".into()] });
+    assert_eq!(
+        *it.status(),
+        Status::Deadlock {
+            active: vec!["stuck".into()]
+        }
+    );
 }
 
 #[test]
 fn an_eventless_loop_is_reported_not_spun_forever() {
-    let doc = plan(r#"<state id="a"><transition target="b"/></state><state id="b"><transition target="a"/></state>"#);
+    let doc = plan(
+        r#"<state id="a"><transition target="b"/></state><state id="b"><transition target="a"/></state>"#,
+    );
     let mut rec = Recorder::default();
     let err = Interpreter::new(doc).start(&mut rec, 0).unwrap_err();
     assert!(matches!(err, ExecError::Livelock { .. }), "{err}");
@@ -336,9 +393,17 @@ fn a_skill_that_cannot_start_raises_its_fault_event() {
         r#"<state id="a"><onentry><ps:move arm="PSM2" to="needle"/></onentry>
              <transition event="PSM2.fault" target="failed"/></state><final id="failed"/>"#,
     );
-    let mut rec = Recorder { refuse: true, ..Default::default() };
+    let mut rec = Recorder {
+        refuse: true,
+        ..Default::default()
+    };
     let mut it = Interpreter::new(doc);
-    assert_eq!(*it.start(&mut rec, 0).unwrap(), Status::Finished { state: "failed".into() });
+    assert_eq!(
+        *it.start(&mut rec, 0).unwrap(),
+        Status::Finished {
+            state: "failed".into()
+        }
+    );
 }
 
 #[test]
@@ -347,10 +412,19 @@ fn completions_are_checked() {
     let mut rec = Recorder::default();
     let mut it = Interpreter::new(doc);
     it.start(&mut rec, 100).unwrap();
-    assert!(matches!(it.complete(&mut rec, 100, 99, Outcome::Done), Err(ExecError::UnknownAction { id: 99 })));
+    assert!(matches!(
+        it.complete(&mut rec, 100, 99, Outcome::Done),
+        Err(ExecError::UnknownAction { id: 99 })
+    ));
     let mut it2 = it.clone();
-    assert!(matches!(it.complete(&mut rec, 100, 1, Outcome::Missed), Err(ExecError::BadOutcome { .. })));
-    assert!(matches!(it2.complete(&mut rec, 50, 1, Outcome::Done), Err(ExecError::TimeWentBack { .. })));
+    assert!(matches!(
+        it.complete(&mut rec, 100, 1, Outcome::Missed),
+        Err(ExecError::BadOutcome { .. })
+    ));
+    assert!(matches!(
+        it2.complete(&mut rec, 50, 1, Outcome::Done),
+        Err(ExecError::TimeWentBack { .. })
+    ));
 }
 
 #[test]
@@ -373,7 +447,11 @@ fn same_inputs_give_the_same_trace() {
         let mut rec = Recorder::default();
         let mut it = Interpreter::new(doc);
         it.start(&mut rec, 0).unwrap();
-        for (t, a) in [(10, "move PSM1 above_bowl"), (20, "move PSM2 above_bowl"), (30, "move PSM3 above_bowl")] {
+        for (t, a) in [
+            (10, "move PSM1 above_bowl"),
+            (20, "move PSM2 above_bowl"),
+            (30, "move PSM3 above_bowl"),
+        ] {
             complete(&mut it, &mut rec, t, a, Outcome::Done);
         }
         serde_json::to_string(it.trace()).unwrap()

@@ -37,7 +37,8 @@ pub fn run(_ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> 
             for file in files {
                 match load_plan(&file) {
                     Ok(doc) => {
-                        let count = |k: StateKind| doc.states.iter().filter(|s| s.kind == k).count();
+                        let count =
+                            |k: StateKind| doc.states.iter().filter(|s| s.kind == k).count();
                         println!(
                             "{}: ok ({} states: {} compound, {} parallel, {} final; {} transitions; {} actions)",
                             file.display(),
@@ -57,7 +58,11 @@ pub fn run(_ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> 
                     }
                 }
             }
-            Ok(if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+            Ok(if failed {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            })
         }
         PlanCommand::Export { file, format } => match load_plan(&file) {
             Ok(doc) => {

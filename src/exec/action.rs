@@ -158,8 +158,14 @@ impl SkillAction {
             SkillAction::Look { arm: None } | SkillAction::Assign { .. } => "done",
             SkillAction::Pick { .. } => "picked",
             SkillAction::Move { .. } => "arrived",
-            SkillAction::Jaw { to: JawTarget::Open, .. } => "opened",
-            SkillAction::Jaw { to: JawTarget::Closed, .. } => "grasped",
+            SkillAction::Jaw {
+                to: JawTarget::Open,
+                ..
+            } => "opened",
+            SkillAction::Jaw {
+                to: JawTarget::Closed,
+                ..
+            } => "grasped",
             SkillAction::NextThrow { .. } => "throw_ready",
             SkillAction::Insert { .. } => "inserted",
             SkillAction::Extract { .. } => "extracted",
@@ -171,7 +177,15 @@ impl SkillAction {
     pub fn completion_event(&self, outcome: &Outcome) -> Option<String> {
         let word = match outcome {
             Outcome::Done => self.done_word(),
-            Outcome::Missed if matches!(self, SkillAction::Jaw { to: JawTarget::Closed, .. }) => {
+            Outcome::Missed
+                if matches!(
+                    self,
+                    SkillAction::Jaw {
+                        to: JawTarget::Closed,
+                        ..
+                    }
+                ) =>
+            {
                 "missed"
             }
             Outcome::Missed => return None,
@@ -186,7 +200,13 @@ impl SkillAction {
             format!("{}.{}", self.prefix(), self.done_word()),
             format!("{}.fault", self.prefix()),
         ];
-        if matches!(self, SkillAction::Jaw { to: JawTarget::Closed, .. }) {
+        if matches!(
+            self,
+            SkillAction::Jaw {
+                to: JawTarget::Closed,
+                ..
+            }
+        ) {
             events.push(format!("{}.missed", self.prefix()));
         }
         events
@@ -239,10 +259,13 @@ fn snake<T: Serialize>(value: &T) -> String {
 
 /// Parses a snake_case keyword into one of a unit enum's values.
 pub(crate) fn parse_keyword<T: Serialize + Copy>(value: &str, all: &[T]) -> Result<T, String> {
-    all.iter().copied().find(|v| snake(v) == value).ok_or_else(|| {
-        let names: Vec<String> = all.iter().map(snake).collect();
-        format!("`{value}` is not one of {}", names.join(", "))
-    })
+    all.iter()
+        .copied()
+        .find(|v| snake(v) == value)
+        .ok_or_else(|| {
+            let names: Vec<String> = all.iter().map(snake).collect();
+            format!("`{value}` is not one of {}", names.join(", "))
+        })
 }
 
 pub(crate) const MOVE_TARGETS: [MoveTarget; 8] = [
@@ -299,10 +322,22 @@ mod tests {
 
     #[test]
     fn completion_events_follow_the_vocabulary() {
-        let close = SkillAction::Jaw { arm: Arm::PSM1, to: JawTarget::Closed };
-        assert_eq!(close.completion_event(&Outcome::Done).unwrap(), "PSM1.grasped");
-        assert_eq!(close.completion_event(&Outcome::Missed).unwrap(), "PSM1.missed");
-        let mv = SkillAction::Move { arm: Arm::PSM2, to: MoveTarget::AboveBowl };
+        let close = SkillAction::Jaw {
+            arm: Arm::PSM1,
+            to: JawTarget::Closed,
+        };
+        assert_eq!(
+            close.completion_event(&Outcome::Done).unwrap(),
+            "PSM1.grasped"
+        );
+        assert_eq!(
+            close.completion_event(&Outcome::Missed).unwrap(),
+            "PSM1.missed"
+        );
+        let mv = SkillAction::Move {
+            arm: Arm::PSM2,
+            to: MoveTarget::AboveBowl,
+        };
         assert_eq!(mv.completion_event(&Outcome::Done).unwrap(), "PSM2.arrived");
         assert_eq!(mv.completion_event(&Outcome::Missed), None);
         assert_eq!(
@@ -312,13 +347,18 @@ mod tests {
         assert_eq!(mv.to_string(), "move PSM2 above_bowl");
         let look = SkillAction::Look { arm: None };
         assert_eq!(look.completion_event(&Outcome::Done).unwrap(), "look.done");
-        let assign = SkillAction::Assign { arms: vec![Arm::PSM1, Arm::PSM2] };
+        let assign = SkillAction::Assign {
+            arms: vec![Arm::PSM1, Arm::PSM2],
+        };
         assert_eq!(assign.possible_events(), ["assign.done", "assign.fault"]);
     }
 
     #[test]
     fn keywords_parse_with_a_helpful_error() {
-        assert_eq!(parse_keyword("above_bowl", &MOVE_TARGETS).unwrap(), MoveTarget::AboveBowl);
+        assert_eq!(
+            parse_keyword("above_bowl", &MOVE_TARGETS).unwrap(),
+            MoveTarget::AboveBowl
+        );
         let err = parse_keyword("bowl", &MOVE_TARGETS).unwrap_err();
         assert!(err.contains("above_bowl"), "{err}");
     }

@@ -82,7 +82,11 @@ impl Document {
 
     /// The state with this id (the root's id is never matched).
     pub fn find(&self, id: &str) -> Option<StateIdx> {
-        self.states.iter().skip(1).position(|s| s.id == id).map(|i| i + 1)
+        self.states
+            .iter()
+            .skip(1)
+            .position(|s| s.id == id)
+            .map(|i| i + 1)
     }
 
     pub fn kind(&self, idx: StateIdx) -> StateKind {

@@ -31,7 +31,9 @@ fn action_lines(doc: &Document, s: StateIdx) -> Vec<String> {
 }
 
 fn dot_escape(text: &str) -> String {
-    text.replace('\\', "\\\\").replace('"', "\\\"").replace('\n', "\\n")
+    text.replace('\\', "\\\\")
+        .replace('"', "\\\"")
+        .replace('\n', "\\n")
 }
 
 fn is_cluster(doc: &Document, s: StateIdx) -> bool {
@@ -64,7 +66,11 @@ pub fn to_dot(doc: &Document) -> String {
     }
     for (i, t) in doc.transitions.iter().enumerate() {
         let is_initial = doc.state(t.source).initial == Some(i);
-        let targets: Vec<StateIdx> = if t.targets.is_empty() { vec![t.source] } else { t.targets.clone() };
+        let targets: Vec<StateIdx> = if t.targets.is_empty() {
+            vec![t.source]
+        } else {
+            t.targets.clone()
+        };
         if is_initial && doc.kind(t.source) == StateKind::Parallel {
             continue;
         }
@@ -73,10 +79,15 @@ pub fn to_dot(doc: &Document) -> String {
             if !is_initial {
                 attrs.push(format!("label=\"{}\"", dot_escape(&transition_label(t))));
             }
-            if is_cluster(doc, t.source) && !is_initial && !doc.is_descendant(target, t.source) && target != t.source {
+            if is_cluster(doc, t.source)
+                && !is_initial
+                && !doc.is_descendant(target, t.source)
+                && target != t.source
+            {
                 attrs.push(format!("ltail=\"cluster_{}\"", doc.state(t.source).id));
             }
-            if is_cluster(doc, target) && !doc.is_descendant(t.source, target) && target != t.source {
+            if is_cluster(doc, target) && !doc.is_descendant(t.source, target) && target != t.source
+            {
                 attrs.push(format!("lhead=\"cluster_{}\"", doc.state(target).id));
             }
             writeln!(
@@ -108,15 +119,30 @@ fn dot_state(doc: &Document, s: StateIdx, depth: usize, out: &mut String) {
             writeln!(out, "{pad}subgraph \"cluster_{}\" {{", node.id).ok();
             let style = if parallel { "dashed" } else { "rounded" };
             let mark = if parallel { " (parallel)" } else { "" };
-            writeln!(out, "{pad}  label=\"{}{mark}\";\n{pad}  style={style};", label).ok();
-            writeln!(out, "{pad}  \"{}__start\" [shape=point, width=0.08];", node.id).ok();
+            writeln!(
+                out,
+                "{pad}  label=\"{}{mark}\";\n{pad}  style={style};",
+                label
+            )
+            .ok();
+            writeln!(
+                out,
+                "{pad}  \"{}__start\" [shape=point, width=0.08];",
+                node.id
+            )
+            .ok();
             for &child in &node.children {
                 dot_state(doc, child, depth + 1, out);
             }
             writeln!(out, "{pad}}}").ok();
         }
         StateKind::Final => {
-            writeln!(out, "{pad}\"{}\" [label=\"{label}\", peripheries=2];", node.id).ok();
+            writeln!(
+                out,
+                "{pad}\"{}\" [label=\"{label}\", peripheries=2];",
+                node.id
+            )
+            .ok();
         }
         _ => {
             writeln!(out, "{pad}\"{}\" [label=\"{label}\"];", node.id).ok();
@@ -165,7 +191,11 @@ fn mermaid_block(doc: &Document, parent: StateIdx, depth: usize, out: &mut Strin
         for &t in &c.transitions {
             let tr = &doc.transitions[t];
             let label = mermaid_text(&transition_label(tr));
-            let targets = if tr.targets.is_empty() { vec![child] } else { tr.targets.clone() };
+            let targets = if tr.targets.is_empty() {
+                vec![child]
+            } else {
+                tr.targets.clone()
+            };
             for target in targets {
                 let arrow = format!("{pad}{} --> {}", c.id, doc.state(target).id);
                 if label.is_empty() {
@@ -201,9 +231,18 @@ mod tests {
         assert!(dot.contains("subgraph \"cluster_p\""), "{dot}");
         assert!(dot.contains("label=\"p (parallel)\""), "{dot}");
         assert!(dot.contains("\"a\" [label=\"a\\njaw PSM1 open\"]"), "{dot}");
-        assert!(dot.contains("\"a\" -> \"a_done\" [label=\"PSM1.opened\"]"), "{dot}");
-        assert!(dot.contains("\"p__start\" -> \"end\" [label=\"done.state.p\", ltail=\"cluster_p\"]"), "{dot}");
-        assert!(dot.contains("\"__start\" -> \"p__start\" [lhead=\"cluster_p\"]"), "{dot}");
+        assert!(
+            dot.contains("\"a\" -> \"a_done\" [label=\"PSM1.opened\"]"),
+            "{dot}"
+        );
+        assert!(
+            dot.contains("\"p__start\" -> \"end\" [label=\"done.state.p\", ltail=\"cluster_p\"]"),
+            "{dot}"
+        );
+        assert!(
+            dot.contains("\"__start\" -> \"p__start\" [lhead=\"cluster_p\"]"),
+            "{dot}"
+        );
     }
 
     #[test]

@@ -100,7 +100,10 @@ pub struct FakeSkills {
 impl FakeSkills {
     pub fn new(script: FakeScript) -> Self {
         let rng = ChaCha8Rng::seed_from_u64(script.seed);
-        let arms = [Arm::PSM1, Arm::PSM2].into_iter().map(|a| (a, ArmState::default())).collect();
+        let arms = [Arm::PSM1, Arm::PSM2]
+            .into_iter()
+            .map(|a| (a, ArmState::default()))
+            .collect();
         Self {
             script,
             rng,
@@ -131,7 +134,11 @@ impl FakeSkills {
         if self.arms.get(&arm).is_some_and(|a| a.throws_assigned > 0) {
             return arm;
         }
-        self.arms.iter().find(|(_, a)| a.throws_assigned > 0).map(|(k, _)| *k).unwrap_or(arm)
+        self.arms
+            .iter()
+            .find(|(_, a)| a.throws_assigned > 0)
+            .map(|(k, _)| *k)
+            .unwrap_or(arm)
     }
 
     /// Applies an action's effects at its completion; `Err` is the reason it faults.
@@ -144,7 +151,10 @@ impl FakeSkills {
                 for (i, arm) in arms.iter().enumerate() {
                     let i = i as u32;
                     let share = |total: u32| total / n + u32::from(i < total % n);
-                    let (pieces, throws) = (share(self.script.pieces_total), share(self.script.throws_total));
+                    let (pieces, throws) = (
+                        share(self.script.pieces_total),
+                        share(self.script.throws_total),
+                    );
                     let a = self.arm(*arm);
                     a.pieces_assigned = pieces;
                     a.throws_assigned = throws;
@@ -156,7 +166,9 @@ impl FakeSkills {
             SkillAction::Pick { arm } => {
                 let a = self.arm(*arm);
                 if a.holding || a.pieces_delivered >= a.pieces_assigned {
-                    return Err(format!("{arm}: pick with no piece left or while holding one"));
+                    return Err(format!(
+                        "{arm}: pick with no piece left or while holding one"
+                    ));
                 }
                 a.has_target_piece = true;
                 Ok(Outcome::Done)
@@ -170,7 +182,9 @@ impl FakeSkills {
                         return Err(format!("{arm}: move to a piece with none picked"))
                     }
                     MoveTarget::Entry if !(a.throw_current && a.holding) => {
-                        return Err(format!("{arm}: move to an entry point without a throw and needle"))
+                        return Err(format!(
+                            "{arm}: move to an entry point without a throw and needle"
+                        ))
                     }
                     MoveTarget::Needle if !owner_current => {
                         return Err(format!("{arm}: move to a needle with no throw under way"))
@@ -183,7 +197,10 @@ impl FakeSkills {
                 }
                 Ok(Outcome::Done)
             }
-            SkillAction::Jaw { arm, to: JawTarget::Closed } => {
+            SkillAction::Jaw {
+                arm,
+                to: JawTarget::Closed,
+            } => {
                 let k = self.arm(*arm).jaw_closes;
                 self.arm(*arm).jaw_closes += 1;
                 let missed = self.script.misses.contains(&(*arm, k));
@@ -203,7 +220,10 @@ impl FakeSkills {
                     Ok(Outcome::Missed)
                 }
             }
-            SkillAction::Jaw { arm, to: JawTarget::Open } => {
+            SkillAction::Jaw {
+                arm,
+                to: JawTarget::Open,
+            } => {
                 let a = self.arm(*arm);
                 if a.holding && a.has_target_piece && a.last_move == Some(MoveTarget::AboveBowl) {
                     a.pieces_delivered += 1;
@@ -223,14 +243,17 @@ impl FakeSkills {
             SkillAction::Insert { arm } => {
                 let a = self.arm(*arm);
                 if !(a.holding && a.throw_current && a.last_move == Some(MoveTarget::Entry)) {
-                    return Err(format!("{arm}: insert without the needle at an entry point"));
+                    return Err(format!(
+                        "{arm}: insert without the needle at an entry point"
+                    ));
                 }
                 a.needle_inserted = true;
                 Ok(Outcome::Done)
             }
             SkillAction::Extract { arm, until } => {
                 let owner = self.needle_owner(*arm);
-                let holding = self.arm(*arm).holding && self.arm(*arm).last_move == Some(MoveTarget::Needle);
+                let holding =
+                    self.arm(*arm).holding && self.arm(*arm).last_move == Some(MoveTarget::Needle);
                 let o = self.arm(owner);
                 if !(holding && o.needle_inserted) {
                     return Err(format!("{arm}: extract without holding an inserted needle"));
@@ -253,7 +276,11 @@ impl FakeSkills {
     /// Completes everything due at `utime`, in action-id order.
     pub fn complete_due(&mut self, utime: i64) -> Vec<(ActionId, Outcome)> {
         self.now_utime = utime;
-        let due: Vec<(i64, ActionId)> = self.scheduled.range(..=(utime, ActionId::MAX)).map(|(k, _)| *k).collect();
+        let due: Vec<(i64, ActionId)> = self
+            .scheduled
+            .range(..=(utime, ActionId::MAX))
+            .map(|(k, _)| *k)
+            .collect();
         let mut out = Vec::new();
         for key in due {
             let (action, scripted_fault) = self.scheduled.remove(&key).expect("listed above");
@@ -262,10 +289,13 @@ impl FakeSkills {
             } else {
                 self.finish(&action)
             };
-            out.push((key.1, outcome.unwrap_or_else(|reason| {
-                self.faults.push(reason.clone());
-                Outcome::Fault(reason)
-            })));
+            out.push((
+                key.1,
+                outcome.unwrap_or_else(|reason| {
+                    self.faults.push(reason.clone());
+                    Outcome::Fault(reason)
+                }),
+            ));
         }
         out
     }
@@ -285,11 +315,18 @@ impl Skills for FakeSkills {
             self.arm(arm).actions += 1;
             scripted_fault = self.script.fault == Some((arm, k));
         }
-        if let SkillAction::Move { arm, to: MoveTarget::AboveBowl } = action {
+        if let SkillAction::Move {
+            arm,
+            to: MoveTarget::AboveBowl,
+        } = action
+        {
             self.in_bowl_area.insert(*arm);
             self.max_in_bowl_area = self.max_in_bowl_area.max(self.in_bowl_area.len());
         }
-        self.scheduled.insert((self.now_utime + duration_us, id), (action.clone(), scripted_fault));
+        self.scheduled.insert(
+            (self.now_utime + duration_us, id),
+            (action.clone(), scripted_fault),
+        );
         Ok(())
     }
 
@@ -306,10 +343,17 @@ impl Skills for FakeSkills {
             }
             NamedGuard::GraspedTogether => {
                 let (a, b) = (get(&Arm::PSM1), get(&Arm::PSM2));
-                a.holding && b.holding && a.last_grasp_utime.is_some() && a.last_grasp_utime == b.last_grasp_utime
+                a.holding
+                    && b.holding
+                    && a.last_grasp_utime.is_some()
+                    && a.last_grasp_utime == b.last_grasp_utime
             }
             NamedGuard::BowlFirst(arm) => {
-                let other = if *arm == Arm::PSM1 { Arm::PSM2 } else { Arm::PSM1 };
+                let other = if *arm == Arm::PSM1 {
+                    Arm::PSM2
+                } else {
+                    Arm::PSM1
+                };
                 let d = |a: &Arm| self.script.bowl_distance_m.get(a).copied().unwrap_or(0.0);
                 let (mine, theirs) = (d(arm), d(&other));
                 if mine != theirs {
@@ -318,7 +362,11 @@ impl Skills for FakeSkills {
                     let winner = match self.tie_draw {
                         Some((t, w)) if t == self.now_utime => w,
                         _ => {
-                            let w = if self.rng.gen_bool(0.5) { Arm::PSM1 } else { Arm::PSM2 };
+                            let w = if self.rng.gen_bool(0.5) {
+                                Arm::PSM1
+                            } else {
+                                Arm::PSM2
+                            };
                             self.tie_draw = Some((self.now_utime, w));
                             w
                         }
@@ -354,7 +402,9 @@ pub fn run_fake(doc: Arc<Document>, script: FakeScript, limit_utime: i64) -> Fak
     let mut error = interpreter.start(&mut skills, 0).err();
     let mut timed_out = false;
     while error.is_none() && *interpreter.status() == Status::Running {
-        let Some(t) = skills.next_completion_utime() else { break };
+        let Some(t) = skills.next_completion_utime() else {
+            break;
+        };
         if t > limit_utime {
             timed_out = true;
             break;
@@ -362,5 +412,10 @@ pub fn run_fake(doc: Arc<Document>, script: FakeScript, limit_utime: i64) -> Fak
         let done = skills.complete_due(t);
         error = interpreter.complete_all(&mut skills, t, done).err();
     }
-    FakeRun { interpreter, skills, error, timed_out }
+    FakeRun {
+        interpreter,
+        skills,
+        error,
+        timed_out,
+    }
 }

@@ -49,7 +49,10 @@ pub enum Guard {
     /// `In(id)`: the state is in the active configuration.
     In(StateIdx),
     /// `holds(resource, arm)`: the arm holds the resource lock (not merely queued).
-    Holds { resource: String, arm: Arm },
+    Holds {
+        resource: String,
+        arm: Arm,
+    },
     Named(NamedGuard),
     Not(Box<Guard>),
     And(Vec<Guard>),
@@ -84,12 +87,13 @@ impl Guard {
 }
 
 /// Parses a `cond`; `state` resolves the id inside `In(..)`. The error says what is wrong.
-pub fn parse_guard(
-    text: &str,
-    state: &dyn Fn(&str) -> Option<StateIdx>,
-) -> Result<Guard, String> {
+pub fn parse_guard(text: &str, state: &dyn Fn(&str) -> Option<StateIdx>) -> Result<Guard, String> {
     let tokens = tokenize(text)?;
-    let mut parser = Parser { tokens, pos: 0, state };
+    let mut parser = Parser {
+        tokens,
+        pos: 0,
+        state,
+    };
     let guard = parser.or()?;
     match parser.tokens.get(parser.pos) {
         None => Ok(guard),
@@ -140,7 +144,8 @@ fn tokenize(text: &str) -> Result<Vec<Token>, String> {
             }
             c if c.is_ascii_alphanumeric() || c == '_' => {
                 let mut word = c.to_string();
-                while let Some((_, d)) = chars.next_if(|&(_, d)| d.is_ascii_alphanumeric() || d == '_')
+                while let Some((_, d)) =
+                    chars.next_if(|&(_, d)| d.is_ascii_alphanumeric() || d == '_')
                 {
                     word.push(d);
                 }
@@ -181,7 +186,11 @@ impl Parser<'_> {
         while self.eat(&Token::Or) {
             terms.push(self.and()?);
         }
-        Ok(if terms.len() == 1 { terms.remove(0) } else { Guard::Or(terms) })
+        Ok(if terms.len() == 1 {
+            terms.remove(0)
+        } else {
+            Guard::Or(terms)
+        })
     }
 
     fn and(&mut self) -> Result<Guard, String> {
@@ -189,7 +198,11 @@ impl Parser<'_> {
         while self.eat(&Token::And) {
             terms.push(self.not()?);
         }
-        Ok(if terms.len() == 1 { terms.remove(0) } else { Guard::And(terms) })
+        Ok(if terms.len() == 1 {
+            terms.remove(0)
+        } else {
+            Guard::And(terms)
+        })
     }
 
     fn not(&mut self) -> Result<Guard, String> {
@@ -251,7 +264,10 @@ impl Parser<'_> {
             if args.len() == n {
                 Ok(())
             } else {
-                Err(format!("`{name}` takes {n} argument(s), got {}", args.len()))
+                Err(format!(
+                    "`{name}` takes {n} argument(s), got {}",
+                    args.len()
+                ))
             }
         };
         let arm = |i: usize| args[i].parse::<Arm>();
@@ -264,7 +280,10 @@ impl Parser<'_> {
             }
             "holds" => {
                 arity(2)?;
-                Ok(Guard::Holds { resource: args[0].clone(), arm: arm(1)? })
+                Ok(Guard::Holds {
+                    resource: args[0].clone(),
+                    arm: arm(1)?,
+                })
             }
             "pieces_left" | "throws_left" | "bowl_first" => {
                 arity(1)?;

@@ -24,11 +24,17 @@ pub enum Status {
     NotStarted,
     Running,
     /// A top-level `<final>` was entered (by convention `done` is success, `failed` failure).
-    Finished { state: String },
+    Finished {
+        state: String,
+    },
     /// No enabled transition, no pending action, no queued event: nothing can ever happen.
-    Deadlock { active: Vec<String> },
+    Deadlock {
+        active: Vec<String>,
+    },
     /// The run stopped on an error (see the `ExecError` returned then).
-    Stopped { reason: String },
+    Stopped {
+        reason: String,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -38,7 +44,11 @@ pub enum ExecError {
     #[error("action {id} is not pending (never started, or already completed)")]
     UnknownAction { id: ActionId },
     #[error("action {id} (`{action}`) cannot end with {outcome:?}")]
-    BadOutcome { id: ActionId, action: String, outcome: Outcome },
+    BadOutcome {
+        id: ActionId,
+        action: String,
+        outcome: Outcome,
+    },
     #[error("`{event}` is not an event name")]
     BadEvent { event: String },
     #[error("guard `{guard}` could not be decided: {source}")]
@@ -103,7 +113,10 @@ impl Interpreter {
 
     /// The active states' ids in document order.
     pub fn active_states(&self) -> Vec<String> {
-        self.config.iter().map(|s| self.doc.state(*s).id.clone()).collect()
+        self.config
+            .iter()
+            .map(|s| self.doc.state(*s).id.clone())
+            .collect()
     }
 
     pub fn is_active(&self, id: &str) -> bool {
@@ -122,12 +135,20 @@ impl Interpreter {
     /// Enters the initial configuration and runs the first macrostep.
     pub fn start(&mut self, skills: &mut dyn Skills, utime: i64) -> Result<&Status, ExecError> {
         if self.status != Status::NotStarted {
-            return Err(ExecError::NotRunning { status: self.status.clone() });
+            return Err(ExecError::NotRunning {
+                status: self.status.clone(),
+            });
         }
         self.status = Status::Running;
         self.utime = utime;
-        let initial = self.doc.state(Document::ROOT).initial.expect("a loaded plan has an initial state");
-        let result = self.enter_states(skills, &[initial]).and_then(|()| self.settle(skills));
+        let initial = self
+            .doc
+            .state(Document::ROOT)
+            .initial
+            .expect("a loaded plan has an initial state");
+        let result = self
+            .enter_states(skills, &[initial])
+            .and_then(|()| self.settle(skills));
         self.finish_call(result)
     }
 
@@ -152,14 +173,22 @@ impl Interpreter {
     ) -> Result<&Status, ExecError> {
         self.advance(utime)?;
         for (id, outcome) in completions {
-            let action = self.pending.get(&id).ok_or(ExecError::UnknownAction { id })?;
-            let event = action.completion_event(&outcome).ok_or_else(|| ExecError::BadOutcome {
-                id,
-                action: action.to_string(),
-                outcome: outcome.clone(),
-            })?;
+            let action = self
+                .pending
+                .get(&id)
+                .ok_or(ExecError::UnknownAction { id })?;
+            let event = action
+                .completion_event(&outcome)
+                .ok_or_else(|| ExecError::BadOutcome {
+                    id,
+                    action: action.to_string(),
+                    outcome: outcome.clone(),
+                })?;
             self.pending.remove(&id);
-            self.record(TraceStep::ActionCompleted { id, event: event.clone() });
+            self.record(TraceStep::ActionCompleted {
+                id,
+                event: event.clone(),
+            });
             self.external.push_back(event);
         }
         let result = self.settle(skills);
@@ -167,9 +196,16 @@ impl Interpreter {
     }
 
     /// Queues an external event that no action raised (an operator's `abort`, a test's stimulus).
-    pub fn deliver(&mut self, skills: &mut dyn Skills, utime: i64, event: &str) -> Result<&Status, ExecError> {
+    pub fn deliver(
+        &mut self,
+        skills: &mut dyn Skills,
+        utime: i64,
+        event: &str,
+    ) -> Result<&Status, ExecError> {
         if !is_valid_event_name(event) {
-            return Err(ExecError::BadEvent { event: event.into() });
+            return Err(ExecError::BadEvent {
+                event: event.into(),
+            });
         }
         self.advance(utime)?;
         self.external.push_back(event.to_owned());
@@ -179,10 +215,15 @@ impl Interpreter {
 
     fn advance(&mut self, utime: i64) -> Result<(), ExecError> {
         if self.status != Status::Running {
-            return Err(ExecError::NotRunning { status: self.status.clone() });
+            return Err(ExecError::NotRunning {
+                status: self.status.clone(),
+            });
         }
         if utime < self.utime {
-            return Err(ExecError::TimeWentBack { from_utime: self.utime, to_utime: utime });
+            return Err(ExecError::TimeWentBack {
+                from_utime: self.utime,
+                to_utime: utime,
+            });
         }
         self.utime = utime;
         Ok(())
@@ -192,21 +233,28 @@ impl Interpreter {
         match result {
             Ok(()) => Ok(&self.status),
             Err(e) => {
-                self.status = Status::Stopped { reason: e.to_string() };
+                self.status = Status::Stopped {
+                    reason: e.to_string(),
+                };
                 Err(e)
             }
         }
     }
 
     fn record(&mut self, step: TraceStep) {
-        self.trace.push(TraceEntry { utime: self.utime, step });
+        self.trace.push(TraceEntry {
+            utime: self.utime,
+            step,
+        });
     }
 
     /// Runs the macrostep, then each queued external event, then looks for a deadlock.
     fn settle(&mut self, skills: &mut dyn Skills) -> Result<(), ExecError> {
         self.macrostep(skills)?;
         while self.status == Status::Running {
-            let Some(event) = self.external.pop_front() else { break };
+            let Some(event) = self.external.pop_front() else {
+                break;
+            };
             let enabled = self.select_transitions(skills, Some(&event))?;
             if !enabled.is_empty() {
                 self.microstep(skills, &enabled, Some(&event))?;
@@ -215,7 +263,9 @@ impl Interpreter {
         }
         if self.status == Status::Running && self.pending.is_empty() && self.external.is_empty() {
             let active = self.active_states();
-            self.record(TraceStep::Deadlock { active: active.clone() });
+            self.record(TraceStep::Deadlock {
+                active: active.clone(),
+            });
             self.status = Status::Deadlock { active };
         }
         Ok(())
@@ -227,14 +277,18 @@ impl Interpreter {
         while self.status == Status::Running {
             microsteps += 1;
             if microsteps > MAX_MICROSTEPS {
-                return Err(ExecError::Livelock { active: self.active_states() });
+                return Err(ExecError::Livelock {
+                    active: self.active_states(),
+                });
             }
             let enabled = self.select_transitions(skills, None)?;
             if !enabled.is_empty() {
                 self.microstep(skills, &enabled, None)?;
                 continue;
             }
-            let Some(event) = self.internal.pop_front() else { break };
+            let Some(event) = self.internal.pop_front() else {
+                break;
+            };
             let enabled = self.select_transitions(skills, Some(&event))?;
             if !enabled.is_empty() {
                 self.microstep(skills, &enabled, Some(&event))?;
@@ -255,7 +309,11 @@ impl Interpreter {
     ) -> Result<Vec<TransitionIdx>, ExecError> {
         let doc = self.doc.clone();
         let mut enabled: Vec<TransitionIdx> = Vec::new();
-        for &atomic in self.config.iter().filter(|s| doc.state(**s).children.is_empty()) {
+        for &atomic in self
+            .config
+            .iter()
+            .filter(|s| doc.state(**s).children.is_empty())
+        {
             let mut chain = vec![atomic];
             chain.extend(doc.proper_ancestors(atomic, Some(Document::ROOT)));
             'chain: for s in chain {
@@ -282,9 +340,10 @@ impl Interpreter {
         cond.eval(&mut |leaf| match leaf {
             Guard::In(s) => Ok(self.config.contains(s)),
             Guard::Holds { resource, arm } => Ok(self.locks.holder(resource) == Some(*arm)),
-            Guard::Named(named) => skills
-                .guard(named)
-                .map_err(|source| ExecError::Guard { guard: named.to_string(), source }),
+            Guard::Named(named) => skills.guard(named).map_err(|source| ExecError::Guard {
+                guard: named.to_string(),
+                source,
+            }),
             other => unreachable!("Guard::eval only passes leaves, got {other:?}"),
         })
     }
@@ -321,7 +380,11 @@ impl Interpreter {
         let mut out = BTreeSet::new();
         for &t in transitions {
             if let Some(domain) = self.doc.transition_domain(t) {
-                out.extend(self.config.iter().filter(|s| self.doc.is_descendant(**s, domain)));
+                out.extend(
+                    self.config
+                        .iter()
+                        .filter(|s| self.doc.is_descendant(**s, domain)),
+                );
             }
         }
         out
@@ -338,7 +401,11 @@ impl Interpreter {
             let tr = &doc.transitions[t];
             self.record(TraceStep::Transition {
                 source: doc.display_id(tr.source).to_owned(),
-                targets: tr.targets.iter().map(|s| doc.state(*s).id.clone()).collect(),
+                targets: tr
+                    .targets
+                    .iter()
+                    .map(|s| doc.state(*s).id.clone())
+                    .collect(),
                 event: event.map(str::to_owned),
             });
         }
@@ -347,14 +414,20 @@ impl Interpreter {
             self.exit_state(skills, s)?;
         }
         for &t in enabled {
-            self.execute(skills, doc.transitions[t].source, &doc.transitions[t].actions)?;
+            self.execute(
+                skills,
+                doc.transitions[t].source,
+                &doc.transitions[t].actions,
+            )?;
         }
         self.enter_states(skills, enabled)
     }
 
     fn exit_state(&mut self, skills: &mut dyn Skills, s: StateIdx) -> Result<(), ExecError> {
         let doc = self.doc.clone();
-        self.record(TraceStep::Exit { state: doc.state(s).id.clone() });
+        self.record(TraceStep::Exit {
+            state: doc.state(s).id.clone(),
+        });
         for block in &doc.state(s).onexit {
             self.execute(skills, s, block)?;
         }
@@ -371,7 +444,11 @@ impl Interpreter {
         Ok(())
     }
 
-    fn enter_states(&mut self, skills: &mut dyn Skills, enabled: &[TransitionIdx]) -> Result<(), ExecError> {
+    fn enter_states(
+        &mut self,
+        skills: &mut dyn Skills,
+        enabled: &[TransitionIdx],
+    ) -> Result<(), ExecError> {
         let doc = self.doc.clone();
         let mut to_enter = BTreeSet::new();
         let mut default_entry = BTreeSet::new();
@@ -387,7 +464,9 @@ impl Interpreter {
         for s in to_enter {
             self.config.insert(s);
             let node = doc.state(s);
-            self.record(TraceStep::Enter { state: node.id.clone() });
+            self.record(TraceStep::Enter {
+                state: node.id.clone(),
+            });
             for block in &node.onentry {
                 self.execute(skills, s, block)?;
             }
@@ -399,15 +478,25 @@ impl Interpreter {
             if node.kind == StateKind::Final {
                 let parent = node.parent.expect("a final state has a parent");
                 if parent == Document::ROOT {
-                    self.record(TraceStep::Finished { state: node.id.clone() });
-                    self.status = Status::Finished { state: node.id.clone() };
+                    self.record(TraceStep::Finished {
+                        state: node.id.clone(),
+                    });
+                    self.status = Status::Finished {
+                        state: node.id.clone(),
+                    };
                 } else {
-                    self.internal.push_back(format!("done.state.{}", doc.state(parent).id));
+                    self.internal
+                        .push_back(format!("done.state.{}", doc.state(parent).id));
                     if let Some(grand) = doc.state(parent).parent {
                         if doc.kind(grand) == StateKind::Parallel
-                            && doc.state(grand).children.iter().all(|c| self.in_final_state(*c))
+                            && doc
+                                .state(grand)
+                                .children
+                                .iter()
+                                .all(|c| self.in_final_state(*c))
                         {
-                            self.internal.push_back(format!("done.state.{}", doc.state(grand).id));
+                            self.internal
+                                .push_back(format!("done.state.{}", doc.state(grand).id));
                         }
                     }
                 }
@@ -417,13 +506,21 @@ impl Interpreter {
     }
 
     /// W3C `addDescendantStatesToEnter` (no history states in this subset).
-    fn add_descendants(&self, s: StateIdx, to_enter: &mut BTreeSet<StateIdx>, default_entry: &mut BTreeSet<StateIdx>) {
+    fn add_descendants(
+        &self,
+        s: StateIdx,
+        to_enter: &mut BTreeSet<StateIdx>,
+        default_entry: &mut BTreeSet<StateIdx>,
+    ) {
         let doc = &self.doc;
         to_enter.insert(s);
         match doc.kind(s) {
             StateKind::Compound => {
                 default_entry.insert(s);
-                let init = doc.state(s).initial.expect("a compound state has an initial transition");
+                let init = doc
+                    .state(s)
+                    .initial
+                    .expect("a compound state has an initial transition");
                 for &t in &doc.transitions[init].targets {
                     self.add_descendants(t, to_enter, default_entry);
                 }
@@ -475,23 +572,41 @@ impl Interpreter {
                 .children
                 .iter()
                 .any(|c| doc.kind(*c) == StateKind::Final && self.config.contains(c)),
-            StateKind::Parallel => doc.state(s).children.iter().all(|c| self.in_final_state(*c)),
+            StateKind::Parallel => doc
+                .state(s)
+                .children
+                .iter()
+                .all(|c| self.in_final_state(*c)),
             _ => false,
         }
     }
 
     /// Runs executable content; `state` names where it sits (for errors).
-    fn execute(&mut self, skills: &mut dyn Skills, state: StateIdx, actions: &[Action]) -> Result<(), ExecError> {
-        let lock_error = |doc: &Document, source| ExecError::Lock { state: doc.display_id(state).to_owned(), source };
+    fn execute(
+        &mut self,
+        skills: &mut dyn Skills,
+        state: StateIdx,
+        actions: &[Action],
+    ) -> Result<(), ExecError> {
+        let lock_error = |doc: &Document, source| ExecError::Lock {
+            state: doc.display_id(state).to_owned(),
+            source,
+        };
         for action in actions {
             match action {
                 Action::Raise { event } => self.internal.push_back(event.clone()),
                 Action::Acquire { resource, arm } => {
-                    let change = self.locks.acquire(resource, *arm).map_err(|e| lock_error(&self.doc, e))?;
+                    let change = self
+                        .locks
+                        .acquire(resource, *arm)
+                        .map_err(|e| lock_error(&self.doc, e))?;
                     self.lock_changed(resource, *arm, change);
                 }
                 Action::Release { resource, arm } => {
-                    let changes = self.locks.release(resource, *arm).map_err(|e| lock_error(&self.doc, e))?;
+                    let changes = self
+                        .locks
+                        .release(resource, *arm)
+                        .map_err(|e| lock_error(&self.doc, e))?;
                     for change in changes {
                         self.lock_changed(resource, *arm, change);
                     }
@@ -512,7 +627,10 @@ impl Interpreter {
                         let event = skill
                             .completion_event(&Outcome::Fault(e.message))
                             .expect("every action can fault");
-                        self.record(TraceStep::ActionCompleted { id, event: event.clone() });
+                        self.record(TraceStep::ActionCompleted {
+                            id,
+                            event: event.clone(),
+                        });
                         self.external.push_back(event);
                     }
                 }
@@ -526,13 +644,22 @@ impl Interpreter {
         match change {
             LockChange::Granted(to) => {
                 if to != arm {
-                    self.record(TraceStep::LockReleased { resource: resource.clone(), arm });
+                    self.record(TraceStep::LockReleased {
+                        resource: resource.clone(),
+                        arm,
+                    });
                 }
                 self.internal.push_back(format!("{resource}.granted.{to}"));
                 self.record(TraceStep::LockGranted { resource, arm: to });
             }
-            LockChange::Queued { arm, place } => self.record(TraceStep::LockQueued { resource, arm, place }),
-            LockChange::Freed | LockChange::Withdrawn(_) => self.record(TraceStep::LockReleased { resource, arm }),
+            LockChange::Queued { arm, place } => self.record(TraceStep::LockQueued {
+                resource,
+                arm,
+                place,
+            }),
+            LockChange::Freed | LockChange::Withdrawn(_) => {
+                self.record(TraceStep::LockReleased { resource, arm })
+            }
         }
     }
 }

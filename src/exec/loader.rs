@@ -68,7 +68,10 @@ pub fn load_plan_str(text: &str, file: &Path) -> Result<Document, PlanErrors> {
         let pos = e.pos();
         PlanErrors(vec![PlanError {
             file: file.to_owned(),
-            pos: SourcePos { line: pos.row, column: pos.col },
+            pos: SourcePos {
+                line: pos.row,
+                column: pos.col,
+            },
             message: format!("not well-formed XML: {e}"),
         }])
     })?;
@@ -108,18 +111,31 @@ struct Loader<'x, 'i> {
 }
 
 const STATE_CHILDREN: &[&str] = &[
-    "onentry", "onexit", "transition", "initial", "state", "parallel", "final",
+    "onentry",
+    "onexit",
+    "transition",
+    "initial",
+    "state",
+    "parallel",
+    "final",
 ];
 
 impl Loader<'_, '_> {
     fn pos(&self, offset: usize) -> SourcePos {
         let p = self.xml.text_pos_at(offset);
-        SourcePos { line: p.row, column: p.col }
+        SourcePos {
+            line: p.row,
+            column: p.col,
+        }
     }
 
     fn error(&mut self, offset: usize, message: String) {
         let pos = self.pos(offset);
-        self.errors.push(PlanError { file: self.file.clone(), pos, message });
+        self.errors.push(PlanError {
+            file: self.file.clone(),
+            pos,
+            message,
+        });
     }
 
     fn attr_error(&mut self, attr: &Attribute, message: String) {
@@ -142,7 +158,11 @@ impl Loader<'_, '_> {
             );
             return doc;
         }
-        self.check_attrs(root, &["version", "name", "initial", "datamodel"], &["task"]);
+        self.check_attrs(
+            root,
+            &["version", "name", "initial", "datamodel"],
+            &["task"],
+        );
         doc.name = root.attribute("name").map(str::to_owned);
         doc.task = root.attribute((PS_NS, "task")).map(str::to_owned);
         if let Some(attr) = find_attr(root, None, "datamodel") {
@@ -152,7 +172,10 @@ impl Loader<'_, '_> {
         }
         if let Some(task) = find_attr(root, Some(PS_NS), "task") {
             if !["debridement", "mts"].contains(&task.value()) {
-                self.attr_error(&task, format!("ps:task `{}` is not debridement or mts", task.value()));
+                self.attr_error(
+                    &task,
+                    format!("ps:task `{}` is not debridement or mts", task.value()),
+                );
             }
         }
         self.states.push(StateNode {
@@ -178,12 +201,19 @@ impl Loader<'_, '_> {
     }
 
     /// The element children of `node`, reporting text and elements not in `allowed`.
-    fn element_children<'a, 'i2>(&mut self, node: Node<'a, 'i2>, allowed: &[&str]) -> Vec<Node<'a, 'i2>> {
+    fn element_children<'a, 'i2>(
+        &mut self,
+        node: Node<'a, 'i2>,
+        allowed: &[&str],
+    ) -> Vec<Node<'a, 'i2>> {
         let mut out = Vec::new();
         for child in node.children() {
             if child.is_text() {
                 if !child.text().unwrap_or("").trim().is_empty() {
-                    self.error(child.range().start, format!("unexpected text in <{}>", qname(node)));
+                    self.error(
+                        child.range().start,
+                        format!("unexpected text in <{}>", qname(node)),
+                    );
                 }
                 continue;
             }
@@ -225,7 +255,11 @@ impl Loader<'_, '_> {
                         "unknown attribute `{}` on <{}> (allowed: {})",
                         attr_qname(&attr),
                         qname(node),
-                        if allowed.is_empty() { "none".into() } else { allowed.join(", ") }
+                        if allowed.is_empty() {
+                            "none".into()
+                        } else {
+                            allowed.join(", ")
+                        }
                     ),
                 );
             }
@@ -253,10 +287,18 @@ impl Loader<'_, '_> {
         };
         if let Some(attr) = find_attr(node, None, "id") {
             if !is_valid_id(&id) {
-                self.attr_error(&attr, format!("state id `{id}`: use letters, digits and `_` (not starting with a digit)"));
+                self.attr_error(
+                    &attr,
+                    format!(
+                        "state id `{id}`: use letters, digits and `_` (not starting with a digit)"
+                    ),
+                );
             } else if let Some(prev) = self.states.iter().skip(1).find(|s| s.id == id) {
                 let p = prev.pos;
-                self.attr_error(&attr, format!("state id `{id}` is already used at {}:{}", p.line, p.column));
+                self.attr_error(
+                    &attr,
+                    format!("state id `{id}` is already used at {}:{}", p.line, p.column),
+                );
             }
         }
         let idx = self.states.len();
@@ -291,7 +333,10 @@ impl Loader<'_, '_> {
                 }
                 "initial" => {
                     if initial_element.is_some() {
-                        self.error(child.range().start, "a state has at most one <initial>".into());
+                        self.error(
+                            child.range().start,
+                            "a state has at most one <initial>".into(),
+                        );
                     }
                     initial_element = Some(child);
                 }
@@ -305,14 +350,20 @@ impl Loader<'_, '_> {
         let initial_attr = find_attr(node, None, "initial");
         match (initial_attr, initial_element) {
             (Some(attr), Some(el)) => {
-                self.error(el.range().start, "use either initial= or <initial>, not both".into());
+                self.error(
+                    el.range().start,
+                    "use either initial= or <initial>, not both".into(),
+                );
                 let _ = attr;
             }
             (Some(attr), None) if !compound => {
                 self.attr_error(&attr, "initial= on a state without child states".into());
             }
             (None, Some(el)) if !compound => {
-                self.error(el.range().start, "<initial> in a state without child states".into());
+                self.error(
+                    el.range().start,
+                    "<initial> in a state without child states".into(),
+                );
             }
             (Some(attr), None) => {
                 let value = (attr.value().to_owned(), self.pos(attr.range_value().start));
@@ -329,12 +380,18 @@ impl Loader<'_, '_> {
         self.check_attrs(el, &[], &[]);
         let transitions = self.element_children(el, &["transition"]);
         let [t] = transitions.as_slice() else {
-            self.error(el.range().start, "<initial> holds exactly one <transition>".into());
+            self.error(
+                el.range().start,
+                "<initial> holds exactly one <transition>".into(),
+            );
             return;
         };
         self.check_attrs(*t, &["target"], &[]);
         let Some(attr) = find_attr(*t, None, "target") else {
-            self.error(t.range().start, "the <initial> transition needs a target".into());
+            self.error(
+                t.range().start,
+                "the <initial> transition needs a target".into(),
+            );
             return;
         };
         let value = (attr.value().to_owned(), self.pos(attr.range_value().start));
@@ -360,13 +417,30 @@ impl Loader<'_, '_> {
         }
     }
 
-    fn add_initial(&mut self, idx: StateIdx, targets: Option<(String, SourcePos)>, actions: Vec<Action>, node: Node) {
+    fn add_initial(
+        &mut self,
+        idx: StateIdx,
+        targets: Option<(String, SourcePos)>,
+        actions: Vec<Action>,
+        node: Node,
+    ) {
         let t = self.push_transition(idx, Vec::new(), actions, node);
         self.states[idx].initial = Some(t);
-        self.raw.push(Raw { transition: t, targets, cond: None, events: None });
+        self.raw.push(Raw {
+            transition: t,
+            targets,
+            cond: None,
+            events: None,
+        });
     }
 
-    fn push_transition(&mut self, source: StateIdx, targets: Vec<StateIdx>, actions: Vec<Action>, node: Node) -> usize {
+    fn push_transition(
+        &mut self,
+        source: StateIdx,
+        targets: Vec<StateIdx>,
+        actions: Vec<Action>,
+        node: Node,
+    ) -> usize {
         self.transitions.push(Transition {
             source,
             events: Vec::new(),
@@ -385,18 +459,29 @@ impl Loader<'_, '_> {
         let actions = self.executable(node);
         let t = self.push_transition(source, Vec::new(), actions, node);
         let grab = |name: &str| {
-            find_attr(node, None, name).map(|a| (a.value().to_owned(), self.pos(a.range_value().start)))
+            find_attr(node, None, name)
+                .map(|a| (a.value().to_owned(), self.pos(a.range_value().start)))
         };
-        let raw = Raw { transition: t, targets: grab("target"), cond: grab("cond"), events: grab("event") };
+        let raw = Raw {
+            transition: t,
+            targets: grab("target"),
+            cond: grab("cond"),
+            events: grab("event"),
+        };
         if let Some(attr) = find_attr(node, None, "type") {
             match attr.value() {
                 "internal" => self.transitions[t].internal = true,
                 "external" => {}
-                other => self.attr_error(&attr, format!("type `{other}` is not internal or external")),
+                other => {
+                    self.attr_error(&attr, format!("type `{other}` is not internal or external"))
+                }
             }
         }
         if raw.targets.is_none() && raw.events.is_none() && raw.cond.is_none() {
-            self.error(node.range().start, "a <transition> needs an event, a cond or a target".into());
+            self.error(
+                node.range().start,
+                "a <transition> needs an event, a cond or a target".into(),
+            );
         }
         self.raw.push(raw);
         t
@@ -408,7 +493,10 @@ impl Loader<'_, '_> {
         for child in node.children() {
             if child.is_text() {
                 if !child.text().unwrap_or("").trim().is_empty() {
-                    self.error(child.range().start, format!("unexpected text in <{}>", qname(node)));
+                    self.error(
+                        child.range().start,
+                        format!("unexpected text in <{}>", qname(node)),
+                    );
                 }
                 continue;
             }
@@ -455,19 +543,25 @@ impl Loader<'_, '_> {
             }
         }
         for child in node.children() {
-            if child.is_element() || (child.is_text() && !child.text().unwrap_or("").trim().is_empty()) {
-                self.error(child.range().start, format!("<{}> holds nothing", qname(node)));
+            if child.is_element()
+                || (child.is_text() && !child.text().unwrap_or("").trim().is_empty())
+            {
+                self.error(
+                    child.range().start,
+                    format!("<{}> holds nothing", qname(node)),
+                );
             }
         }
         let mut bad = false;
-        let mut value = |loader: &mut Self, key: &str, parse: &dyn Fn(&str) -> Result<(), String>| {
-            if let Some(attr) = find_attr(node, None, key) {
-                if let Err(msg) = parse(attr.value()) {
-                    loader.attr_error(&attr, format!("<{}> {key}: {msg}", qname(node)));
-                    bad = true;
+        let mut value =
+            |loader: &mut Self, key: &str, parse: &dyn Fn(&str) -> Result<(), String>| {
+                if let Some(attr) = find_attr(node, None, key) {
+                    if let Err(msg) = parse(attr.value()) {
+                        loader.attr_error(&attr, format!("<{}> {key}: {msg}", qname(node)));
+                        bad = true;
+                    }
                 }
-            }
-        };
+            };
         let arm_ok = |s: &str| s.parse::<Arm>().map(|_| ());
         for key in ["arm"] {
             value(self, key, &arm_ok);
@@ -479,17 +573,27 @@ impl Loader<'_, '_> {
             s.split_whitespace().try_for_each(arm_ok)
         });
         let resource_ok = |s: &str| {
-            if is_valid_id(s) { Ok(()) } else { Err(format!("`{s}` is not a resource name")) }
+            if is_valid_id(s) {
+                Ok(())
+            } else {
+                Err(format!("`{s}` is not a resource name"))
+            }
         };
         value(self, "resource", &resource_ok);
         value(self, "event", &|s: &str| {
-            if is_valid_event_name(s) { Ok(()) } else { Err(format!("`{s}` is not an event name")) }
+            if is_valid_event_name(s) {
+                Ok(())
+            } else {
+                Err(format!("`{s}` is not an event name"))
+            }
         });
         let to = node.attribute("to").unwrap_or("");
         match name {
             "move" => value(self, "to", &|s| parse_keyword(s, &MOVE_TARGETS).map(|_| ())),
             "jaw" => value(self, "to", &|s| parse_keyword(s, &JAW_TARGETS).map(|_| ())),
-            "extract" => value(self, "until", &|s| parse_keyword(s, &EXTRACT_UNTIL).map(|_| ())),
+            "extract" => value(self, "until", &|s| {
+                parse_keyword(s, &EXTRACT_UNTIL).map(|_| ())
+            }),
             _ => {}
         }
         if bad {
@@ -498,15 +602,33 @@ impl Loader<'_, '_> {
         let arm = || node.attribute("arm").and_then(|a| a.parse::<Arm>().ok());
         let resource = || node.attribute("resource").unwrap_or_default().to_owned();
         Some(match name {
-            "raise" => Action::Raise { event: node.attribute("event")?.to_owned() },
-            "acquire" => Action::Acquire { resource: resource(), arm: arm()? },
-            "release" => Action::Release { resource: resource(), arm: arm()? },
+            "raise" => Action::Raise {
+                event: node.attribute("event")?.to_owned(),
+            },
+            "acquire" => Action::Acquire {
+                resource: resource(),
+                arm: arm()?,
+            },
+            "release" => Action::Release {
+                resource: resource(),
+                arm: arm()?,
+            },
             other => Action::Skill(match other {
-                "move" => SkillAction::Move { arm: arm()?, to: parse_keyword(to, &MOVE_TARGETS).ok()? },
-                "jaw" => SkillAction::Jaw { arm: arm()?, to: parse_keyword(to, &JAW_TARGETS).ok()? },
+                "move" => SkillAction::Move {
+                    arm: arm()?,
+                    to: parse_keyword(to, &MOVE_TARGETS).ok()?,
+                },
+                "jaw" => SkillAction::Jaw {
+                    arm: arm()?,
+                    to: parse_keyword(to, &JAW_TARGETS).ok()?,
+                },
                 "look" => SkillAction::Look { arm: arm() },
                 "assign" => SkillAction::Assign {
-                    arms: node.attribute("arms")?.split_whitespace().filter_map(|a| a.parse().ok()).collect(),
+                    arms: node
+                        .attribute("arms")?
+                        .split_whitespace()
+                        .filter_map(|a| a.parse().ok())
+                        .collect(),
                 },
                 "pick" => SkillAction::Pick { arm: arm()? },
                 "next_throw" => SkillAction::NextThrow { arm: arm()? },
@@ -542,7 +664,11 @@ impl Loader<'_, '_> {
                 if is_initial {
                     for &s in &targets {
                         if !is_descendant(&self.states, s, source) {
-                            let msg = format!("initial state `{}` is not inside `{}`", ids[s], display(&ids, source));
+                            let msg = format!(
+                                "initial state `{}` is not inside `{}`",
+                                ids[s],
+                                display(&ids, source)
+                            );
                             self.push_at(pos, msg);
                         }
                     }
@@ -552,7 +678,11 @@ impl Loader<'_, '_> {
             if let Some((text, pos)) = raw.events {
                 let events: Vec<String> = text.split_whitespace().map(str::to_owned).collect();
                 if events.is_empty() {
-                    self.push_at(pos, "an empty event attribute (leave it out for an eventless transition)".into());
+                    self.push_at(
+                        pos,
+                        "an empty event attribute (leave it out for an eventless transition)"
+                            .into(),
+                    );
                 }
                 for e in &events {
                     if !is_valid_descriptor(e) {
@@ -573,13 +703,21 @@ impl Loader<'_, '_> {
             if s.kind == StateKind::Final && !s.transitions.is_empty() {
                 let pos = self.transitions[s.transitions[0]].pos;
                 let msg = format!("final state `{}` cannot have transitions", ids[idx]);
-                self.errors.push(PlanError { file: self.file.clone(), pos, message: msg });
+                self.errors.push(PlanError {
+                    file: self.file.clone(),
+                    pos,
+                    message: msg,
+                });
             }
         }
     }
 
     fn push_at(&mut self, pos: SourcePos, message: String) {
-        self.errors.push(PlanError { file: self.file.clone(), pos, message });
+        self.errors.push(PlanError {
+            file: self.file.clone(),
+            pos,
+            message,
+        });
     }
 
     /// Every transition's descriptors must match an event this plan can raise.
@@ -627,7 +765,11 @@ fn is_descendant(states: &[StateNode], a: StateIdx, b: StateIdx) -> bool {
 }
 
 fn display(ids: &[String], idx: StateIdx) -> &str {
-    if idx == Document::ROOT { "scxml" } else { &ids[idx] }
+    if idx == Document::ROOT {
+        "scxml"
+    } else {
+        &ids[idx]
+    }
 }
 
 fn is_valid_id(id: &str) -> bool {
@@ -636,8 +778,13 @@ fn is_valid_id(id: &str) -> bool {
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
-fn find_attr<'a, 'i>(node: Node<'a, 'i>, ns: Option<&str>, name: &str) -> Option<Attribute<'a, 'i>> {
-    node.attributes().find(|a| a.namespace() == ns && a.name() == name)
+fn find_attr<'a, 'i>(
+    node: Node<'a, 'i>,
+    ns: Option<&str>,
+    name: &str,
+) -> Option<Attribute<'a, 'i>> {
+    node.attributes()
+        .find(|a| a.namespace() == ns && a.name() == name)
 }
 
 fn qname(node: Node) -> String {

@@ -45,24 +45,36 @@ impl Locks {
     pub fn acquire(&mut self, resource: &str, arm: Arm) -> Result<LockChange, LockError> {
         let lock = self.locks.entry(resource.to_owned()).or_default();
         if lock.holder == Some(arm) {
-            return Err(LockError::AlreadyHeld { resource: resource.into(), arm });
+            return Err(LockError::AlreadyHeld {
+                resource: resource.into(),
+                arm,
+            });
         }
         if lock.waiting.contains(&arm) {
-            return Err(LockError::AlreadyQueued { resource: resource.into(), arm });
+            return Err(LockError::AlreadyQueued {
+                resource: resource.into(),
+                arm,
+            });
         }
         if lock.holder.is_none() {
             lock.holder = Some(arm);
             Ok(LockChange::Granted(arm))
         } else {
             lock.waiting.push_back(arm);
-            Ok(LockChange::Queued { arm, place: lock.waiting.len() - 1 })
+            Ok(LockChange::Queued {
+                arm,
+                place: lock.waiting.len() - 1,
+            })
         }
     }
 
     /// Frees the resource held by `arm` and grants it to the first waiting arm, or withdraws `arm`'s
     /// queued request. Returns what changed (a grant to the next arm, if any, comes first).
     pub fn release(&mut self, resource: &str, arm: Arm) -> Result<Vec<LockChange>, LockError> {
-        let not_held = || LockError::NotHeld { resource: resource.into(), arm };
+        let not_held = || LockError::NotHeld {
+            resource: resource.into(),
+            arm,
+        };
         let lock = self.locks.get_mut(resource).ok_or_else(not_held)?;
         if lock.holder == Some(arm) {
             lock.holder = lock.waiting.pop_front();
@@ -87,7 +99,10 @@ impl Locks {
 
     /// The arms waiting for the resource, first in line first.
     pub fn waiting(&self, resource: &str) -> Vec<Arm> {
-        self.locks.get(resource).map(|l| l.waiting.iter().copied().collect()).unwrap_or_default()
+        self.locks
+            .get(resource)
+            .map(|l| l.waiting.iter().copied().collect())
+            .unwrap_or_default()
     }
 }
 
@@ -99,19 +114,37 @@ mod tests {
     fn waiting_arms_are_served_in_request_order() {
         let psm3: Arm = "PSM3".parse().unwrap();
         let mut locks = Locks::default();
-        assert_eq!(locks.acquire("bowl", Arm::PSM2).unwrap(), LockChange::Granted(Arm::PSM2));
+        assert_eq!(
+            locks.acquire("bowl", Arm::PSM2).unwrap(),
+            LockChange::Granted(Arm::PSM2)
+        );
         assert_eq!(
             locks.acquire("bowl", psm3).unwrap(),
-            LockChange::Queued { arm: psm3, place: 0 }
+            LockChange::Queued {
+                arm: psm3,
+                place: 0
+            }
         );
         assert_eq!(
             locks.acquire("bowl", Arm::PSM1).unwrap(),
-            LockChange::Queued { arm: Arm::PSM1, place: 1 }
+            LockChange::Queued {
+                arm: Arm::PSM1,
+                place: 1
+            }
         );
-        assert_eq!(locks.release("bowl", Arm::PSM2).unwrap(), [LockChange::Granted(psm3)]);
+        assert_eq!(
+            locks.release("bowl", Arm::PSM2).unwrap(),
+            [LockChange::Granted(psm3)]
+        );
         assert_eq!(locks.holder("bowl"), Some(psm3));
-        assert_eq!(locks.release("bowl", psm3).unwrap(), [LockChange::Granted(Arm::PSM1)]);
-        assert_eq!(locks.release("bowl", Arm::PSM1).unwrap(), [LockChange::Freed]);
+        assert_eq!(
+            locks.release("bowl", psm3).unwrap(),
+            [LockChange::Granted(Arm::PSM1)]
+        );
+        assert_eq!(
+            locks.release("bowl", Arm::PSM1).unwrap(),
+            [LockChange::Freed]
+        );
         assert_eq!(locks.holder("bowl"), None);
     }
 
@@ -119,9 +152,15 @@ mod tests {
     fn never_granted_twice() {
         let mut locks = Locks::default();
         locks.acquire("bowl", Arm::PSM1).unwrap();
-        assert!(matches!(locks.acquire("bowl", Arm::PSM1), Err(LockError::AlreadyHeld { .. })));
+        assert!(matches!(
+            locks.acquire("bowl", Arm::PSM1),
+            Err(LockError::AlreadyHeld { .. })
+        ));
         locks.acquire("bowl", Arm::PSM2).unwrap();
-        assert!(matches!(locks.acquire("bowl", Arm::PSM2), Err(LockError::AlreadyQueued { .. })));
+        assert!(matches!(
+            locks.acquire("bowl", Arm::PSM2),
+            Err(LockError::AlreadyQueued { .. })
+        ));
         assert_eq!(locks.holder("bowl"), Some(Arm::PSM1));
         assert_eq!(locks.waiting("bowl"), [Arm::PSM2]);
     }
@@ -129,11 +168,20 @@ mod tests {
     #[test]
     fn releases_are_checked_and_can_withdraw() {
         let mut locks = Locks::default();
-        assert!(matches!(locks.release("bowl", Arm::PSM1), Err(LockError::NotHeld { .. })));
+        assert!(matches!(
+            locks.release("bowl", Arm::PSM1),
+            Err(LockError::NotHeld { .. })
+        ));
         locks.acquire("bowl", Arm::PSM1).unwrap();
         locks.acquire("bowl", Arm::PSM2).unwrap();
-        assert_eq!(locks.release("bowl", Arm::PSM2).unwrap(), [LockChange::Withdrawn(Arm::PSM2)]);
-        assert_eq!(locks.release("bowl", Arm::PSM1).unwrap(), [LockChange::Freed]);
+        assert_eq!(
+            locks.release("bowl", Arm::PSM2).unwrap(),
+            [LockChange::Withdrawn(Arm::PSM2)]
+        );
+        assert_eq!(
+            locks.release("bowl", Arm::PSM1).unwrap(),
+            [LockChange::Freed]
+        );
         assert!(locks.waiting("bowl").is_empty());
     }
 }

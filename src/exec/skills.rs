@@ -16,7 +16,9 @@ pub struct SkillError {
 
 impl SkillError {
     pub fn new(message: impl Into<String>) -> Self {
-        Self { message: message.into() }
+        Self {
+            message: message.into(),
+        }
     }
 }
 

@@ -19,20 +19,50 @@ pub struct TraceEntry {
 pub enum TraceStep {
     /// A transition was taken; `event` is `None` for an eventless one, `targets` empty for a
     /// targetless one.
-    Transition { source: String, targets: Vec<String>, event: Option<String> },
-    Enter { state: String },
-    Exit { state: String },
+    Transition {
+        source: String,
+        targets: Vec<String>,
+        event: Option<String>,
+    },
+    Enter {
+        state: String,
+    },
+    Exit {
+        state: String,
+    },
     /// A skill was handed to the skills; `motion` is true for arm motion (move, jaw, insert, extract).
-    ActionStarted { id: ActionId, action: String, arm: Option<Arm>, motion: bool },
+    ActionStarted {
+        id: ActionId,
+        action: String,
+        arm: Option<Arm>,
+        motion: bool,
+    },
     /// A skill completed, raising `event` (queued as an external event).
-    ActionCompleted { id: ActionId, event: String },
-    LockGranted { resource: String, arm: Arm },
-    LockQueued { resource: String, arm: Arm, place: usize },
-    LockReleased { resource: String, arm: Arm },
+    ActionCompleted {
+        id: ActionId,
+        event: String,
+    },
+    LockGranted {
+        resource: String,
+        arm: Arm,
+    },
+    LockQueued {
+        resource: String,
+        arm: Arm,
+        place: usize,
+    },
+    LockReleased {
+        resource: String,
+        arm: Arm,
+    },
     /// A top-level `<final>` was reached: the run is over.
-    Finished { state: String },
+    Finished {
+        state: String,
+    },
     /// Nothing can happen any more: no enabled transition, no pending action, no queued event.
-    Deadlock { active: Vec<String> },
+    Deadlock {
+        active: Vec<String>,
+    },
 }
 
 impl TraceEntry {
@@ -40,7 +70,11 @@ impl TraceEntry {
     /// A state entry puts the state in `target`, an exit in `source`, an action its id in `source`.
     pub fn fields(&self) -> (&'static str, String, String, String) {
         match &self.step {
-            TraceStep::Transition { source, targets, event } => (
+            TraceStep::Transition {
+                source,
+                targets,
+                event,
+            } => (
                 "transition",
                 source.clone(),
                 targets.join(" "),
@@ -48,23 +82,42 @@ impl TraceEntry {
             ),
             TraceStep::Enter { state } => ("enter", String::new(), state.clone(), String::new()),
             TraceStep::Exit { state } => ("exit", state.clone(), String::new(), String::new()),
-            TraceStep::ActionStarted { id, action, .. } => {
-                ("action_started", id.to_string(), action.clone(), String::new())
+            TraceStep::ActionStarted { id, action, .. } => (
+                "action_started",
+                id.to_string(),
+                action.clone(),
+                String::new(),
+            ),
+            TraceStep::ActionCompleted { id, event } => (
+                "action_completed",
+                id.to_string(),
+                String::new(),
+                event.clone(),
+            ),
+            TraceStep::LockGranted { resource, arm } => (
+                "lock_granted",
+                resource.clone(),
+                arm.to_string(),
+                format!("{resource}.granted.{arm}"),
+            ),
+            TraceStep::LockQueued { resource, arm, .. } => (
+                "lock_queued",
+                resource.clone(),
+                arm.to_string(),
+                String::new(),
+            ),
+            TraceStep::LockReleased { resource, arm } => (
+                "lock_released",
+                resource.clone(),
+                arm.to_string(),
+                String::new(),
+            ),
+            TraceStep::Finished { state } => {
+                ("finished", String::new(), state.clone(), String::new())
             }
-            TraceStep::ActionCompleted { id, event } => {
-                ("action_completed", id.to_string(), String::new(), event.clone())
+            TraceStep::Deadlock { active } => {
+                ("deadlock", active.join(" "), String::new(), String::new())
             }
-            TraceStep::LockGranted { resource, arm } => {
-                ("lock_granted", resource.clone(), arm.to_string(), format!("{resource}.granted.{arm}"))
-            }
-            TraceStep::LockQueued { resource, arm, .. } => {
-                ("lock_queued", resource.clone(), arm.to_string(), String::new())
-            }
-            TraceStep::LockReleased { resource, arm } => {
-                ("lock_released", resource.clone(), arm.to_string(), String::new())
-            }
-            TraceStep::Finished { state } => ("finished", String::new(), state.clone(), String::new()),
-            TraceStep::Deadlock { active } => ("deadlock", active.join(" "), String::new(), String::new()),
         }
     }
 }
@@ -76,7 +129,12 @@ pub fn max_concurrent_moving_arms(trace: &[TraceEntry]) -> usize {
     let mut max = 0;
     for entry in trace {
         match &entry.step {
-            TraceStep::ActionStarted { id, arm: Some(arm), motion: true, .. } => {
+            TraceStep::ActionStarted {
+                id,
+                arm: Some(arm),
+                motion: true,
+                ..
+            } => {
                 outstanding.insert(*id, *arm);
                 let arms: BTreeSet<Arm> = outstanding.values().copied().collect();
                 max = max.max(arms.len());
@@ -97,12 +155,23 @@ mod tests {
     fn started(utime: i64, id: ActionId, arm: Arm, motion: bool) -> TraceEntry {
         TraceEntry {
             utime,
-            step: TraceStep::ActionStarted { id, action: "move".into(), arm: Some(arm), motion },
+            step: TraceStep::ActionStarted {
+                id,
+                action: "move".into(),
+                arm: Some(arm),
+                motion,
+            },
         }
     }
 
     fn completed(utime: i64, id: ActionId) -> TraceEntry {
-        TraceEntry { utime, step: TraceStep::ActionCompleted { id, event: "x".into() } }
+        TraceEntry {
+            utime,
+            step: TraceStep::ActionCompleted {
+                id,
+                event: "x".into(),
+            },
+        }
     }
 
     #[test]
@@ -116,7 +185,10 @@ mod tests {
             completed(9, 2),
         ];
         assert_eq!(max_concurrent_moving_arms(&sequential), 1);
-        let parallel = [started(0, 1, Arm::PSM1, true), started(1, 2, Arm::PSM2, true)];
+        let parallel = [
+            started(0, 1, Arm::PSM1, true),
+            started(1, 2, Arm::PSM2, true),
+        ];
         assert_eq!(max_concurrent_moving_arms(&parallel), 2);
     }
 
@@ -130,7 +202,15 @@ mod tests {
                 event: Some("PSM1.arrived".into()),
             },
         };
-        assert_eq!(e.fields(), ("transition", "a".into(), "b c".into(), "PSM1.arrived".into()));
+        assert_eq!(
+            e.fields(),
+            (
+                "transition",
+                "a".into(),
+                "b c".into(),
+                "PSM1.arrived".into()
+            )
+        );
         let json = serde_json::to_string(&e).unwrap();
         assert!(json.contains("\"kind\":\"transition\""), "{json}");
     }
