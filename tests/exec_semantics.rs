@@ -460,3 +460,38 @@ fn same_inputs_give_the_same_trace() {
     assert!(first.len() > 500, "{first}");
     assert_eq!(first, run());
 }
+
+#[test]
+fn an_initial_element_runs_its_actions_on_default_entry_only() {
+    let doc = plan(
+        r#"<state id="c"><initial><transition target="y"><ps:look arm="PSM1"/></transition></initial>
+             <state id="x"/><state id="y"><transition event="PSM1.seen" target="x"/></state></state>"#,
+    );
+    let mut rec = Recorder::default();
+    let mut it = Interpreter::new(doc);
+    it.start(&mut rec, 0).unwrap();
+    assert_eq!(it.active_states(), ["c", "y"]);
+    assert_eq!(started(&rec), ["look PSM1"]);
+    complete(&mut it, &mut rec, 1, "look PSM1", Outcome::Done);
+    assert_eq!(it.active_states(), ["c", "x"]);
+    assert_eq!(started(&rec), ["look PSM1"], "x was entered by a transition, not by default");
+}
+
+#[test]
+fn an_internal_transition_does_not_exit_its_compound_source() {
+    let body = |kind: &str| {
+        format!(
+            r#"<state id="c"><onexit><ps:look arm="PSM2"/></onexit>
+                 <transition event="PSM1.arrived" type="{kind}" target="b"/>
+                 <state id="a"><onentry><ps:move arm="PSM1" to="home"/></onentry></state><state id="b"/></state>"#
+        )
+    };
+    for (kind, expected) in [("internal", vec!["move PSM1 home"]), ("external", vec!["move PSM1 home", "look PSM2"])] {
+        let mut rec = Recorder::default();
+        let mut it = Interpreter::new(plan(&body(kind)));
+        it.start(&mut rec, 0).unwrap();
+        complete(&mut it, &mut rec, 2, "move PSM1 home", Outcome::Done);
+        assert_eq!(it.active_states(), ["c", "b"], "{kind}");
+        assert_eq!(started(&rec), expected, "{kind}");
+    }
+}
