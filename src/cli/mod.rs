@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod kin;
 mod scene;
 mod plan;
+mod sim;
 
 #[derive(Parser)]
 #[command(
@@ -33,6 +34,8 @@ enum Command {
     /// Execution-model plans (SCXML): check them, or draw them as DOT or Mermaid
     #[command(subcommand)]
     Plan(plan::PlanCommand),
+    /// Run the sim under a scripted executive (JSON lines of timed commands); print a JSON summary
+    Sim(sim::SimArgs),
 }
 
 /// Shared context for subcommands.
@@ -56,6 +59,7 @@ pub fn main() -> ExitCode {
         Command::Kin(cmd) => kin::run(&ctx, cmd),
         Command::Scene(args) => scene::run(&ctx, args),
         Command::Plan(cmd) => plan::run(&ctx, cmd),
+        Command::Sim(args) => sim::run(&ctx, args),
     };
     match result {
         Ok(code) => code,

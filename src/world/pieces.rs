@@ -1,0 +1,290 @@
+//! The debridement world's dynamic part: tissue pieces as Bullet rigid bodies, grasped when jaws close
+//! on them, carried kinematically, dropped, and counted as removed once at rest inside the bowl.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+use super::bullet::{BodyId, BulletError, ConvexShape, DynamicsWorld, Material};
+use super::geometry::{contact_jaw_rad, JAW_HALF_WIDTH_M, JAW_LENGTH_M};
+use super::layout::{Bowl, Piece};
+use super::visual::{Shape, VisualShape};
+
+/// Soft-tissue density ≈ 1060 kg/m³ (IT'IS tissue database, muscle); sets a piece's mass from its size.
+pub const TISSUE_DENSITY_KG_M3: f64 = 1060.0;
+/// Tissue on tissue: no bounce, high friction. Chosen (no source measures cut tissue pieces).
+pub const TISSUE_MATERIAL: Material = Material {
+    friction: 0.8,
+    restitution: 0.0,
+};
+/// The bowl: a smooth plastic cup. Chosen.
+pub const BOWL_MATERIAL: Material = Material {
+    friction: 0.5,
+    restitution: 0.0,
+};
+/// The bowl's wall and bottom thickness (m). Chosen: 1 mm, a thin cup.
+pub const BOWL_WALL_M: f64 = 0.001;
+/// Wall segments of the bowl's collision compound (a 24-gon, within 1 % of the circle's radius).
+pub const BOWL_SEGMENTS: usize = 24;
+/// A piece is at rest below these speeds... (chosen: well below a dropped piece's ~1 m/s)
+pub const REST_SPEED_M_S: f64 = 0.005;
+pub const REST_ANGULAR_SPEED_RAD_S: f64 = 0.5;
+/// ...held for this many consecutive physics ticks (0.1 s at 1 kHz).
+pub const REST_TICKS: u32 = 100;
+/// Jaws holding a piece let go once opened this far beyond the angle at which they grip it (rad).
+pub const RELEASE_MARGIN_RAD: f64 = 0.05;
+
+/// Where a piece is, as the ground truth tells it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case", tag = "state", content = "arm")]
+pub enum PieceState {
+    /// Lying, sliding or falling under Bullet dynamics.
+    Free,
+    /// Held between the jaws of arm `index` (order of the layout's arms).
+    Grasped(usize),
+    /// Came to rest inside the bowl: removed (stays there under dynamics).
+    InBowl,
+}
+
+/// Ground truth of one piece.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PieceTruth {
+    pub id: usize,
+    pub color: String,
+    pub world_from_piece: Isometry3<f64>,
+    pub state: PieceState,
+}
+
+#[derive(Debug)]
+struct PieceBody {
+    layout: Piece,
+    body: BodyId,
+    state: PieceState,
+    world_from_piece: Isometry3<f64>,
+    tip_from_piece: Isometry3<f64>,
+    grip_jaw_rad: f64,
+    still_ticks: u32,
+}
+
+/// All pieces and the bowl.
+#[derive(Debug)]
+pub struct Pieces {
+    pieces: Vec<PieceBody>,
+    bowl: Option<Bowl>,
+}
+
+/// Half-width of a box (half extents `h`, posed by `rotation`) along the unit direction `dir`.
+fn support(h: &Vector3<f64>, rotation: &UnitQuaternion<f64>, dir: &Vector3<f64>) -> f64 {
+    let local = rotation.inverse_transform_vector(dir);
+    local.x.abs() * h.x + local.y.abs() * h.y + local.z.abs() * h.z
+}
+
+/// The bowl as convex parts in its own frame (origin: centre of its bottom, z up).
+pub fn bowl_parts(bowl: &Bowl) -> Vec<(ConvexShape, Isometry3<f64>)> {
+    let t = BOWL_WALL_M;
+    let mut parts = vec![(
+        ConvexShape::Cylinder {
+            radius_m: bowl.bottom_radius_m + t,
+            half_height_m: t / 2.0,
+        },
+        Isometry3::translation(0.0, 0.0, -t / 2.0),
+    )];
+    let (r0, r1, h) = (bowl.bottom_radius_m, bowl.top_radius_m, bowl.height_m);
+    let slant = ((r1 - r0).powi(2) + h * h).sqrt();
+    let tilt = (r1 - r0).atan2(h);
+    let r_mid = (r0 + r1) / 2.0 + t / 2.0;
+    // Segments overlap a little so that no gap opens between them.
+    let half_width = (std::f64::consts::PI * r_mid / BOWL_SEGMENTS as f64) * 1.1;
+    for k in 0..BOWL_SEGMENTS {
+        let yaw = std::f64::consts::TAU * k as f64 / BOWL_SEGMENTS as f64;
+        let pose = Isometry3::from_parts(
+            Translation3::new(r_mid * yaw.cos(), r_mid * yaw.sin(), h / 2.0),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+                * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), tilt),
+        );
+        parts.push((
+            ConvexShape::Box {
+                half_extents_m: Vector3::new(t / 2.0, half_width, slant / 2.0),
+            },
+            pose,
+        ));
+    }
+    parts
+}
+
+impl Pieces {
+    /// Adds the pieces (dynamic) and the bowl (static compound) to `world`.
+    pub fn new(
+        world: &mut DynamicsWorld,
+        pieces: &[Piece],
+        bowl: Option<&Bowl>,
+    ) -> Result<Self, BulletError> {
+        if let Some(b) = bowl {
+            let at = Isometry3::translation(b.position.x, b.position.y, b.position.z);
+            world.add_static_compound(&bowl_parts(b), &at, BOWL_MATERIAL)?;
+        }
+        let mut out = Vec::with_capacity(pieces.len());
+        for p in pieces {
+            let shape = ConvexShape::Box {
+                half_extents_m: p.size_m / 2.0,
+            };
+            let mass_kg = p.size_m.x * p.size_m.y * p.size_m.z * TISSUE_DENSITY_KG_M3;
+            let body = world.add_dynamic(&shape, &p.world_from_piece, mass_kg, TISSUE_MATERIAL)?;
+            out.push(PieceBody {
+                layout: p.clone(),
+                body,
+                state: PieceState::Free,
+                world_from_piece: p.world_from_piece,
+                tip_from_piece: Isometry3::identity(),
+                grip_jaw_rad: 0.0,
+                still_ticks: 0,
+            });
+        }
+        Ok(Self {
+            pieces: out,
+            bowl: bowl.cloned(),
+        })
+    }
+
+    /// The piece held by arm `arm`, if any.
+    pub fn held_by(&self, arm: usize) -> Option<usize> {
+        self.pieces
+            .iter()
+            .position(|p| p.state == PieceState::Grasped(arm))
+    }
+
+    /// One physics tick of arm `arm`'s jaws: carry, release or grasp. Returns the jaw angle below which
+    /// a held piece stops the jaws (`None`: nothing held).
+    pub fn update_jaws(
+        &mut self,
+        world: &mut DynamicsWorld,
+        arm: usize,
+        world_from_tip: &Isometry3<f64>,
+        jaw_before_rad: f64,
+        jaw_now_rad: f64,
+    ) -> Result<Option<f64>, BulletError> {
+        if let Some(i) = self.held_by(arm) {
+            let p = &mut self.pieces[i];
+            if jaw_now_rad > p.grip_jaw_rad + RELEASE_MARGIN_RAD {
+                world.set_kinematic(p.body, false)?;
+                p.state = PieceState::Free;
+                p.still_ticks = 0;
+                return Ok(None);
+            }
+            p.world_from_piece = world_from_tip * p.tip_from_piece;
+            world.set_pose(p.body, &p.world_from_piece)?;
+            return Ok(Some(p.grip_jaw_rad));
+        }
+        if jaw_now_rad >= jaw_before_rad {
+            return Ok(None);
+        }
+        let x = world_from_tip.rotation * Vector3::x();
+        let y = world_from_tip.rotation * Vector3::y();
+        for p in self
+            .pieces
+            .iter_mut()
+            .filter(|p| p.state == PieceState::Free)
+        {
+            let h = p.layout.size_m / 2.0;
+            let c = world_from_tip
+                .inverse_transform_point(&Point3::from(p.world_from_piece.translation.vector));
+            let rot = &p.world_from_piece.rotation;
+            let half_across = support(&h, rot, &y);
+            let half_along_axis = support(&h, rot, &x);
+            // Between the jaws: centre within their length, overlapping their width, straddling
+            // their mid-plane.
+            let between = c.z > 0.0
+                && c.z <= JAW_LENGTH_M
+                && c.x.abs() <= JAW_HALF_WIDTH_M + half_along_axis
+                && c.y.abs() < half_across;
+            if !between {
+                continue;
+            }
+            // The jaws were open enough to take it, and have now closed onto it.
+            let touch = contact_jaw_rad(half_across + c.y.abs(), c.z);
+            let grip = contact_jaw_rad(half_across, c.z);
+            if jaw_before_rad > touch && jaw_now_rad <= grip {
+                // The closing jaws centre the piece between them.
+                let mut tip_from_piece = world_from_tip.inverse() * p.world_from_piece;
+                tip_from_piece.translation.vector.y = 0.0;
+                p.tip_from_piece = tip_from_piece;
+                p.grip_jaw_rad = grip;
+                p.state = PieceState::Grasped(arm);
+                p.world_from_piece = world_from_tip * tip_from_piece;
+                world.set_kinematic(p.body, true)?;
+                world.set_pose(p.body, &p.world_from_piece)?;
+                return Ok(Some(grip));
+            }
+        }
+        Ok(None)
+    }
+
+    /// After a dynamics step: read back free pieces, and mark those at rest inside the bowl.
+    pub fn after_step(&mut self, world: &DynamicsWorld) -> Result<(), BulletError> {
+        for p in &mut self.pieces {
+            if matches!(p.state, PieceState::Grasped(_)) {
+                continue;
+            }
+            let s = world.body_state(p.body)?;
+            p.world_from_piece = s.world_from_body;
+            if p.state == PieceState::InBowl {
+                continue;
+            }
+            let still = s.linear_velocity_m_s.norm() < REST_SPEED_M_S
+                && s.angular_velocity_rad_s.norm() < REST_ANGULAR_SPEED_RAD_S;
+            p.still_ticks = if still { p.still_ticks + 1 } else { 0 };
+            if p.still_ticks >= REST_TICKS {
+                if let Some(b) = &self.bowl {
+                    if inside_bowl(b, &Point3::from(p.world_from_piece.translation.vector)) {
+                        p.state = PieceState::InBowl;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub fn in_bowl(&self) -> usize {
+        self.pieces
+            .iter()
+            .filter(|p| p.state == PieceState::InBowl)
+            .count()
+    }
+
+    /// The pieces where they are now, as the camera sees them.
+    pub fn visual_shapes(&self) -> Vec<VisualShape> {
+        self.pieces
+            .iter()
+            .map(|p| VisualShape {
+                name: format!("piece{}", p.layout.id),
+                class: Some(format!("piece_{}", p.layout.color)),
+                world_from_shape: p.world_from_piece,
+                shape: Shape::Box {
+                    half_extents_m: p.layout.size_m / 2.0,
+                },
+                color_rgb: p.layout.rgb,
+            })
+            .collect()
+    }
+
+    pub fn truth(&self) -> Vec<PieceTruth> {
+        self.pieces
+            .iter()
+            .map(|p| PieceTruth {
+                id: p.layout.id,
+                color: p.layout.color.clone(),
+                world_from_piece: p.world_from_piece,
+                state: p.state,
+            })
+            .collect()
+    }
+}
+
+/// Whether a point lies within the bowl's cup (above its bottom, below its rim, inside its wall).
+pub fn inside_bowl(bowl: &Bowl, point: &Point3<f64>) -> bool {
+    let local = point - bowl.position;
+    let z = local.z;
+    if z < 0.0 || z > bowl.height_m {
+        return false;
+    }
+    let r = bowl.bottom_radius_m + (bowl.top_radius_m - bowl.bottom_radius_m) * z / bowl.height_m;
+    local.xy().norm() < r
+}
