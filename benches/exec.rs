@@ -9,7 +9,9 @@ use parsurg::exec::fake_skills::{run_fake, FakeScript};
 use parsurg::exec::load_plan;
 
 fn plan(name: &str) -> Arc<parsurg::exec::Document> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/plans").join(format!("{name}.scxml"));
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models/plans")
+        .join(format!("{name}.scxml"));
     Arc::new(load_plan(&path).expect("plan loads"))
 }
 
@@ -17,19 +19,32 @@ fn bench_trials(c: &mut Criterion) {
     let hcsm = plan("hcsm");
     c.bench_function("exec_hcsm_trial_8_pieces", |b| {
         b.iter(|| {
-            let script = FakeScript { pieces_total: 8, jitter_ms: 300, seed: 3, ..Default::default() };
+            let script = FakeScript {
+                pieces_total: 8,
+                jitter_ms: 300,
+                seed: 3,
+                ..Default::default()
+            };
             run_fake(hcsm.clone(), script, i64::MAX)
         })
     });
     let mts = plan("parallel");
     c.bench_function("exec_mts_parallel_trial_6_throws", |b| {
         b.iter(|| {
-            let script = FakeScript { pieces_total: 0, throws_total: 6, jitter_ms: 300, seed: 3, ..Default::default() };
+            let script = FakeScript {
+                pieces_total: 0,
+                throws_total: 6,
+                jitter_ms: 300,
+                seed: 3,
+                ..Default::default()
+            };
             run_fake(mts.clone(), script, i64::MAX)
         })
     });
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/plans/hcsm.scxml");
-    c.bench_function("exec_load_hcsm", |b| b.iter(|| load_plan(&path).expect("plan loads")));
+    c.bench_function("exec_load_hcsm", |b| {
+        b.iter(|| load_plan(&path).expect("plan loads"))
+    });
 }
 
 criterion_group!(benches, bench_trials);

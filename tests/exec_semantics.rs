@@ -474,7 +474,11 @@ fn an_initial_element_runs_its_actions_on_default_entry_only() {
     assert_eq!(started(&rec), ["look PSM1"]);
     complete(&mut it, &mut rec, 1, "look PSM1", Outcome::Done);
     assert_eq!(it.active_states(), ["c", "x"]);
-    assert_eq!(started(&rec), ["look PSM1"], "x was entered by a transition, not by default");
+    assert_eq!(
+        started(&rec),
+        ["look PSM1"],
+        "x was entered by a transition, not by default"
+    );
 }
 
 #[test]
@@ -486,7 +490,10 @@ fn an_internal_transition_does_not_exit_its_compound_source() {
                  <state id="a"><onentry><ps:move arm="PSM1" to="home"/></onentry></state><state id="b"/></state>"#
         )
     };
-    for (kind, expected) in [("internal", vec!["move PSM1 home"]), ("external", vec!["move PSM1 home", "look PSM2"])] {
+    for (kind, expected) in [
+        ("internal", vec!["move PSM1 home"]),
+        ("external", vec!["move PSM1 home", "look PSM2"]),
+    ] {
         let mut rec = Recorder::default();
         let mut it = Interpreter::new(plan(&body(kind)));
         it.start(&mut rec, 0).unwrap();

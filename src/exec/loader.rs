@@ -563,9 +563,7 @@ impl Loader<'_, '_> {
                 }
             };
         let arm_ok = |s: &str| s.parse::<Arm>().map(|_| ());
-        for key in ["arm"] {
-            value(self, key, &arm_ok);
-        }
+        value(self, "arm", &arm_ok);
         value(self, "arms", &|s: &str| {
             if s.split_whitespace().next().is_none() {
                 return Err("name at least one arm".into());
