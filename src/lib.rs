@@ -5,6 +5,7 @@
 //! Bullet), [`camera`] (renderer and OpenCV perception), [`exec`] (statecharts), [`experiment`].
 
 pub mod bus;
+pub mod camera;
 pub mod exec;
 pub mod kinematics;
 pub mod models;

@@ -1,0 +1,264 @@
+//! Triangle rasterization into a [`Frame`]: near-plane clipping, pinhole projection, z-buffer on 1/z and
+//! perspective-correct shading, sampling at pixel centres (integer coordinates, OpenCV's convention).
+
+use super::frame::Frame;
+use super::model::Intrinsics;
+
+/// Nothing closer than this to the eye is drawn (metres). An instrument passing the lens is clipped here.
+pub(crate) const NEAR_M: f32 = 0.001;
+
+/// A triangle corner in an eye's frame (x right, y down, z forward; metres) with its shading intensity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct EyeVertex {
+    pub p: [f32; 3],
+    pub intensity: f32,
+}
+
+impl EyeVertex {
+    fn lerp(a: &EyeVertex, b: &EyeVertex, t: f32) -> EyeVertex {
+        EyeVertex {
+            p: [0, 1, 2].map(|k| a.p[k] + t * (b.p[k] - a.p[k])),
+            intensity: a.intensity + t * (b.intensity - a.intensity),
+        }
+    }
+}
+
+/// A projected corner: pixel position, 1/z and intensity/z (both linear in screen space).
+#[derive(Debug, Clone, Copy)]
+struct ScreenVertex {
+    x: f64,
+    y: f64,
+    w: f64,
+    iw: f64,
+}
+
+/// Draws one triangle of colour `albedo_bgr` (0–255, before shading), tagging its pixels with `shape`.
+pub(crate) fn draw_triangle(
+    frame: &mut Frame,
+    k: &Intrinsics,
+    tri: &[EyeVertex; 3],
+    albedo_bgr: [f32; 3],
+    shape: u32,
+) {
+    if tri.iter().all(|v| v.p[2] >= NEAR_M) {
+        fill(frame, tri.map(|v| project(k, &v)), albedo_bgr, shape);
+        return;
+    }
+    if tri.iter().all(|v| v.p[2] < NEAR_M) {
+        return;
+    }
+    // Sutherland–Hodgman against z = NEAR_M: a triangle becomes a triangle or a quad.
+    let mut polygon: [Option<EyeVertex>; 4] = [None; 4];
+    let mut n = 0;
+    for i in 0..3 {
+        let (a, b) = (&tri[i], &tri[(i + 1) % 3]);
+        let (a_in, b_in) = (a.p[2] >= NEAR_M, b.p[2] >= NEAR_M);
+        if a_in {
+            polygon[n] = Some(*a);
+            n += 1;
+        }
+        if a_in != b_in {
+            let t = (NEAR_M - a.p[2]) / (b.p[2] - a.p[2]);
+            let mut v = EyeVertex::lerp(a, b, t);
+            v.p[2] = NEAR_M;
+            polygon[n] = Some(v);
+            n += 1;
+        }
+    }
+    let vertices: Vec<ScreenVertex> = polygon[..n]
+        .iter()
+        .flatten()
+        .map(|v| project(k, v))
+        .collect();
+    for i in 1..vertices.len() - 1 {
+        fill(
+            frame,
+            [vertices[0], vertices[i], vertices[i + 1]],
+            albedo_bgr,
+            shape,
+        );
+    }
+}
+
+fn project(k: &Intrinsics, v: &EyeVertex) -> ScreenVertex {
+    let z = f64::from(v.p[2]);
+    let w = 1.0 / z;
+    ScreenVertex {
+        x: k.fx * f64::from(v.p[0]) * w + k.cx,
+        y: k.fy * f64::from(v.p[1]) * w + k.cy,
+        w,
+        iw: f64::from(v.intensity) * w,
+    }
+}
+
+/// Scan-converts a projected triangle: per row, the span where all three edge functions are ≥ 0.
+fn fill(frame: &mut Frame, v: [ScreenVertex; 3], albedo_bgr: [f32; 3], shape: u32) {
+    let area2 = (v[1].x - v[0].x) * (v[2].y - v[0].y) - (v[2].x - v[0].x) * (v[1].y - v[0].y);
+    if !area2.is_finite() || area2.abs() < 1e-12 {
+        return;
+    }
+    let sign = area2.signum();
+    let (width, height) = (frame.width as i64, frame.height as i64);
+    let y_min = v
+        .iter()
+        .map(|p| p.y)
+        .fold(f64::INFINITY, f64::min)
+        .ceil()
+        .max(0.0) as i64;
+    let y_max = (v
+        .iter()
+        .map(|p| p.y)
+        .fold(f64::NEG_INFINITY, f64::max)
+        .floor() as i64)
+        .min(height - 1);
+    if y_min > y_max {
+        return;
+    }
+    // Edge i → j as E(x, y) = a x + b y + c, oriented so the inside is E ≥ 0.
+    let edges = [(0, 1), (1, 2), (2, 0)].map(|(i, j)| {
+        let (p, q) = (v[i], v[j]);
+        let a = -(q.y - p.y) * sign;
+        let b = (q.x - p.x) * sign;
+        (a, b, -(a * p.x + b * p.y))
+    });
+    // Plane gradients of w = 1/z and iw = I/z over the screen.
+    let gradient = |f: [f64; 3]| {
+        let dx = ((f[1] - f[0]) * (v[2].y - v[0].y) - (f[2] - f[0]) * (v[1].y - v[0].y)) / area2;
+        let dy = ((f[2] - f[0]) * (v[1].x - v[0].x) - (f[1] - f[0]) * (v[2].x - v[0].x)) / area2;
+        (dx, dy, f[0] - dx * v[0].x - dy * v[0].y)
+    };
+    let (w_dx, w_dy, w_c) = gradient([v[0].w, v[1].w, v[2].w]);
+    let (i_dx, i_dy, i_c) = gradient([v[0].iw, v[1].iw, v[2].iw]);
+    let row_len = frame.width as usize;
+    for y in y_min..=y_max {
+        let yf = y as f64;
+        let (mut lo, mut hi) = (0.0_f64, (width - 1) as f64);
+        for &(a, b, c) in &edges {
+            let r = b * yf + c;
+            if a > 0.0 {
+                lo = lo.max(-r / a);
+            } else if a < 0.0 {
+                hi = hi.min(-r / a);
+            } else if r < 0.0 {
+                hi = -1.0;
+            }
+        }
+        let (x_lo, x_hi) = (lo.ceil() as i64, hi.floor() as i64);
+        if x_lo > x_hi {
+            continue;
+        }
+        let row = y as usize * row_len;
+        let mut w = w_dx * x_lo as f64 + w_dy * yf + w_c;
+        let mut iw = i_dx * x_lo as f64 + i_dy * yf + i_c;
+        for x in x_lo as usize..=x_hi as usize {
+            let i = row + x;
+            let wf = w as f32;
+            if wf > frame.inv_depth[i] {
+                frame.inv_depth[i] = wf;
+                frame.shape_index[i] = shape;
+                let intensity = (iw / w) as f32;
+                let px = &mut frame.bgr[3 * i..3 * i + 3];
+                for c in 0..3 {
+                    px[c] = (albedo_bgr[c] * intensity).round().clamp(0.0, 255.0) as u8;
+                }
+            }
+            w += w_dx;
+            iw += i_dx;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const K: Intrinsics = Intrinsics {
+        width: 64,
+        height: 48,
+        fx: 100.0,
+        fy: 100.0,
+        cx: 31.5,
+        cy: 23.5,
+    };
+
+    fn vertex(x: f32, y: f32, z: f32) -> EyeVertex {
+        EyeVertex {
+            p: [x, y, z],
+            intensity: 1.0,
+        }
+    }
+
+    #[test]
+    fn nearer_triangle_wins_whatever_the_order() {
+        let far = [
+            vertex(-1.0, -1.0, 1.0),
+            vertex(1.0, -1.0, 1.0),
+            vertex(0.0, 1.0, 1.0),
+        ];
+        let near = [
+            vertex(-0.1, -0.1, 0.5),
+            vertex(0.1, -0.1, 0.5),
+            vertex(0.0, 0.1, 0.5),
+        ];
+        for order in [[&far, &near], [&near, &far]] {
+            let mut frame = Frame::new(64, 48, [0, 0, 0]);
+            draw_triangle(
+                &mut frame,
+                &K,
+                order[0],
+                [10.0, 20.0, 30.0],
+                if order[0] == &far { 0 } else { 1 },
+            );
+            draw_triangle(
+                &mut frame,
+                &K,
+                order[1],
+                [10.0, 20.0, 30.0],
+                if order[1] == &far { 0 } else { 1 },
+            );
+            // The principal point sees the near triangle at z = 0.5.
+            assert_eq!(frame.shape_index[23 * 64 + 32], 1);
+            assert!((frame.depth_m(32, 23) - 0.5).abs() < 1e-6);
+            assert_eq!(frame.pixel_bgr(32, 23), [10, 20, 30]);
+        }
+    }
+
+    #[test]
+    fn depth_is_perspective_correct_on_a_slanted_plane() {
+        // The plane z = 1 + y (y down): a pixel row v sees y/z = (v − cy)/fy, so z = 1 / (1 − (v − cy)/fy).
+        let tri = [
+            vertex(-2.0, -0.5, 0.5),
+            vertex(2.0, -0.5, 0.5),
+            vertex(0.0, 0.5, 1.5),
+        ];
+        let mut frame = Frame::new(64, 48, [0, 0, 0]);
+        draw_triangle(&mut frame, &K, &tri, [255.0; 3], 0);
+        for v in [20u32, 23, 30] {
+            let expected = 1.0 / (1.0 - (f64::from(v) - K.cy) / K.fy);
+            assert!(
+                (f64::from(frame.depth_m(32, v)) - expected).abs() < 1e-5,
+                "row {v}"
+            );
+        }
+    }
+
+    #[test]
+    fn triangle_through_the_near_plane_is_clipped_not_dropped() {
+        let tri = [
+            vertex(-0.1, 0.0, -0.5),
+            vertex(0.1, 0.0, -0.5),
+            vertex(0.0, 0.05, 0.5),
+        ];
+        let mut frame = Frame::new(64, 48, [0, 0, 0]);
+        draw_triangle(&mut frame, &K, &tri, [255.0; 3], 7);
+        assert!(frame.visible_pixels(7) > 0);
+        let behind = [
+            vertex(-1.0, 0.0, -0.5),
+            vertex(1.0, 0.0, -0.5),
+            vertex(0.0, 1.0, -0.2),
+        ];
+        let mut empty = Frame::new(64, 48, [0, 0, 0]);
+        draw_triangle(&mut empty, &K, &behind, [255.0; 3], 7);
+        assert_eq!(empty.visible_pixels(7), 0);
+    }
+}
