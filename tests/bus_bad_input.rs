@@ -193,7 +193,11 @@ fn check_no_panic(t: &TypeInfo, bytes: &[u8]) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn random_bodies_never_panic(body in proptest::collection::vec(any::<u8>(), 0..256)) {
@@ -211,9 +215,9 @@ proptest! {
     ) {
         for t in every_type() {
             let mut bytes = (t.sample)();
-            for (at, value) in &flips {
-                let i = 8 + at.index(bytes.len() - 8);
-                bytes[i] = *value;
+            let body_len = bytes.len() - 8;
+            for (at, value) in flips.iter().filter(|_| body_len > 0) {
+                bytes[8 + at.index(body_len)] = *value;
             }
             if cut_it {
                 bytes.truncate(cut.index(bytes.len() + 1));
@@ -221,4 +225,30 @@ proptest! {
             check_no_panic(t, &bytes)?;
         }
     }
+}
+
+#[test]
+fn rows_that_encode_to_nothing_cannot_force_huge_allocations() {
+    use golden::golden::{Empties, Grid};
+    let grid = |rows: i32, cols: i32| {
+        let mut bytes = Grid::FINGERPRINT.to_be_bytes().to_vec();
+        bytes.extend_from_slice(&rows.to_be_bytes());
+        bytes.extend_from_slice(&cols.to_be_bytes());
+        bytes
+    };
+    assert!(matches!(
+        Grid::decode(&grid(i32::MAX, 0)),
+        Err(DecodeError::BadLength { field, .. }) if field == "cells"
+    ));
+    assert_eq!(Grid::decode(&grid(1000, 0)).unwrap().cells.len(), 1000);
+    let empties = |n: i32| {
+        let mut bytes = Empties::FINGERPRINT.to_be_bytes().to_vec();
+        bytes.extend_from_slice(&n.to_be_bytes());
+        bytes
+    };
+    assert!(matches!(
+        Empties::decode(&empties(1_000_000_000)),
+        Err(DecodeError::BadLength { field, .. }) if field == "items"
+    ));
+    assert_eq!(Empties::decode(&empties(3)).unwrap().items.len(), 3);
 }

@@ -156,12 +156,23 @@ impl<'a> Reader<'a> {
         dims: [i64; N],
         min_elem_size: usize,
     ) -> Result<[usize; N], DecodeError> {
+        // Elements, and rows of a multi-dimensional array, that encode to no bytes (an empty struct,
+        // or rows whose inner length is 0) cannot be checked against the message size; allow a bounded
+        // number of them so that a forged length cannot make the decoder allocate without limit.
+        let rows_limit = self.remaining() as u128 + MAX_EMPTY_ELEMENTS;
         let mut count: u128 = 1;
         for &d in &dims {
             if d < 0 {
                 return Err(self.bad_length(field, d, "negative array length"));
             }
             count = count.saturating_mul(d as u128);
+            if count > rows_limit {
+                return Err(self.bad_length(
+                    field,
+                    d,
+                    "more elements than the rest of the message holds",
+                ));
+            }
         }
         if min_elem_size == 0 && count > MAX_EMPTY_ELEMENTS {
             let longest = dims.iter().copied().max().unwrap_or(0);

@@ -322,7 +322,8 @@ pub fn emit_struct(model: &Model, st: &Struct) -> String {
 
     let _ = writeln!(o, "impl {REG}::LcmValue for {name} {{");
     let _ = writeln!(o, "    fn to_json(&self) -> ::serde_json::Value {{");
-    let _ = writeln!(o, "        let mut map = ::serde_json::Map::new();");
+    let mutable = if st.members.is_empty() { "" } else { "mut " };
+    let _ = writeln!(o, "        let {mutable}map = ::serde_json::Map::new();");
     for m in &st.members {
         let _ = writeln!(
             o,
