@@ -1,17 +1,14 @@
 //! Reads an SCXML plan with roxmltree into a [`Document`], rejecting anything outside the documented
 //! subset (unknown element, attribute, state id, guard or event) with `file:line:column` errors.
 
-use std::collections::BTreeSet;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use roxmltree::{Attribute, Node};
 
-use super::action::{
-    parse_keyword, Action, Arm, SkillAction, EXTRACT_UNTIL, JAW_TARGETS, MOVE_TARGETS,
-};
+use super::action::Action;
 use super::document::{Document, SourcePos, StateIdx, StateKind, StateNode, Transition};
-use super::event::{descriptor_matches, is_valid_descriptor, is_valid_event_name};
+use super::event::is_valid_descriptor;
 use super::guard::parse_guard;
 
 /// The W3C SCXML namespace (every SCXML element lives in it).
@@ -101,7 +98,7 @@ struct Raw {
     events: Option<(String, SourcePos)>,
 }
 
-struct Loader<'x, 'i> {
+pub(super) struct Loader<'x, 'i> {
     xml: &'x roxmltree::Document<'i>,
     file: PathBuf,
     errors: Vec<PlanError>,
@@ -129,7 +126,7 @@ impl Loader<'_, '_> {
         }
     }
 
-    fn error(&mut self, offset: usize, message: String) {
+    pub(super) fn error(&mut self, offset: usize, message: String) {
         let pos = self.pos(offset);
         self.errors.push(PlanError {
             file: self.file.clone(),
@@ -138,7 +135,7 @@ impl Loader<'_, '_> {
         });
     }
 
-    fn attr_error(&mut self, attr: &Attribute, message: String) {
+    pub(super) fn attr_error(&mut self, attr: &Attribute, message: String) {
         self.error(attr.range_value().start, message);
     }
 
@@ -239,7 +236,7 @@ impl Loader<'_, '_> {
     }
 
     /// Reports attributes outside `plain` (no namespace) and `ps` (parsurg namespace).
-    fn check_attrs(&mut self, node: Node, plain: &[&str], ps: &[&str]) {
+    pub(super) fn check_attrs(&mut self, node: Node, plain: &[&str], ps: &[&str]) {
         for attr in node.attributes() {
             let ok = match attr.namespace() {
                 None => plain.contains(&attr.name()),
@@ -487,158 +484,6 @@ impl Loader<'_, '_> {
         t
     }
 
-    /// The actions inside `<onentry>`, `<onexit>` or a transition.
-    fn executable(&mut self, node: Node) -> Vec<Action> {
-        let mut actions = Vec::new();
-        for child in node.children() {
-            if child.is_text() {
-                if !child.text().unwrap_or("").trim().is_empty() {
-                    self.error(
-                        child.range().start,
-                        format!("unexpected text in <{}>", qname(node)),
-                    );
-                }
-                continue;
-            }
-            if !child.is_element() {
-                continue;
-            }
-            if let Some(action) = self.action(child, node) {
-                actions.push(action);
-            }
-        }
-        actions
-    }
-
-    fn action(&mut self, node: Node, parent: Node) -> Option<Action> {
-        let (ns, name) = (node.tag_name().namespace(), node.tag_name().name());
-        let spec: Option<(&[&str], &[&str])> = match (ns, name) {
-            (Some(SCXML_NS), "raise") => Some((&["event"], &[])),
-            (Some(PS_NS), "move") => Some((&["arm", "to"], &[])),
-            (Some(PS_NS), "jaw") => Some((&["arm", "to"], &[])),
-            (Some(PS_NS), "look") => Some((&[], &["arm"])),
-            (Some(PS_NS), "assign") => Some((&["arms"], &[])),
-            (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
-            (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
-            (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
-            _ => None,
-        };
-        let Some((required, optional)) = spec else {
-            self.error(
-                node.range().start,
-                format!(
-                    "unknown action <{}> in <{}> (allowed: raise, ps:move, ps:jaw, ps:look, ps:assign, ps:pick, ps:next_throw, ps:insert, ps:extract, ps:acquire, ps:release)",
-                    qname(node),
-                    qname(parent)
-                ),
-            );
-            return None;
-        };
-        let all: Vec<&str> = required.iter().chain(optional).copied().collect();
-        self.check_attrs(node, &all, &[]);
-        for r in required {
-            if node.attribute(*r).is_none() {
-                self.error(node.range().start, format!("<{}> needs `{r}`", qname(node)));
-                return None;
-            }
-        }
-        for child in node.children() {
-            if child.is_element()
-                || (child.is_text() && !child.text().unwrap_or("").trim().is_empty())
-            {
-                self.error(
-                    child.range().start,
-                    format!("<{}> holds nothing", qname(node)),
-                );
-            }
-        }
-        let mut bad = false;
-        let mut value =
-            |loader: &mut Self, key: &str, parse: &dyn Fn(&str) -> Result<(), String>| {
-                if let Some(attr) = find_attr(node, None, key) {
-                    if let Err(msg) = parse(attr.value()) {
-                        loader.attr_error(&attr, format!("<{}> {key}: {msg}", qname(node)));
-                        bad = true;
-                    }
-                }
-            };
-        let arm_ok = |s: &str| s.parse::<Arm>().map(|_| ());
-        value(self, "arm", &arm_ok);
-        value(self, "arms", &|s: &str| {
-            if s.split_whitespace().next().is_none() {
-                return Err("name at least one arm".into());
-            }
-            s.split_whitespace().try_for_each(arm_ok)
-        });
-        let resource_ok = |s: &str| {
-            if is_valid_id(s) {
-                Ok(())
-            } else {
-                Err(format!("`{s}` is not a resource name"))
-            }
-        };
-        value(self, "resource", &resource_ok);
-        value(self, "event", &|s: &str| {
-            if is_valid_event_name(s) {
-                Ok(())
-            } else {
-                Err(format!("`{s}` is not an event name"))
-            }
-        });
-        let to = node.attribute("to").unwrap_or("");
-        match name {
-            "move" => value(self, "to", &|s| parse_keyword(s, &MOVE_TARGETS).map(|_| ())),
-            "jaw" => value(self, "to", &|s| parse_keyword(s, &JAW_TARGETS).map(|_| ())),
-            "extract" => value(self, "until", &|s| {
-                parse_keyword(s, &EXTRACT_UNTIL).map(|_| ())
-            }),
-            _ => {}
-        }
-        if bad {
-            return None;
-        }
-        let arm = || node.attribute("arm").and_then(|a| a.parse::<Arm>().ok());
-        let resource = || node.attribute("resource").unwrap_or_default().to_owned();
-        Some(match name {
-            "raise" => Action::Raise {
-                event: node.attribute("event")?.to_owned(),
-            },
-            "acquire" => Action::Acquire {
-                resource: resource(),
-                arm: arm()?,
-            },
-            "release" => Action::Release {
-                resource: resource(),
-                arm: arm()?,
-            },
-            other => Action::Skill(match other {
-                "move" => SkillAction::Move {
-                    arm: arm()?,
-                    to: parse_keyword(to, &MOVE_TARGETS).ok()?,
-                },
-                "jaw" => SkillAction::Jaw {
-                    arm: arm()?,
-                    to: parse_keyword(to, &JAW_TARGETS).ok()?,
-                },
-                "look" => SkillAction::Look { arm: arm() },
-                "assign" => SkillAction::Assign {
-                    arms: node
-                        .attribute("arms")?
-                        .split_whitespace()
-                        .filter_map(|a| a.parse().ok())
-                        .collect(),
-                },
-                "pick" => SkillAction::Pick { arm: arm()? },
-                "next_throw" => SkillAction::NextThrow { arm: arm()? },
-                "insert" => SkillAction::Insert { arm: arm()? },
-                _ => SkillAction::Extract {
-                    arm: arm()?,
-                    until: parse_keyword(node.attribute("until")?, &EXTRACT_UNTIL).ok()?,
-                },
-            }),
-        })
-    }
-
     /// Resolves targets and guards now that every state id is known.
     fn resolve(&mut self) {
         let raws = std::mem::take(&mut self.raw);
@@ -710,44 +555,12 @@ impl Loader<'_, '_> {
         }
     }
 
-    fn push_at(&mut self, pos: SourcePos, message: String) {
+    pub(super) fn push_at(&mut self, pos: SourcePos, message: String) {
         self.errors.push(PlanError {
             file: self.file.clone(),
             pos,
             message,
         });
-    }
-
-    /// Every transition's descriptors must match an event this plan can raise.
-    fn check_events(&mut self, doc: &Document) {
-        let mut known = BTreeSet::new();
-        for action in doc.all_actions() {
-            match action {
-                Action::Raise { event } => {
-                    known.insert(event.clone());
-                }
-                Action::Acquire { resource, arm } => {
-                    known.insert(format!("{resource}.granted.{arm}"));
-                }
-                Action::Release { .. } => {}
-                Action::Skill(skill) => known.extend(skill.possible_events()),
-            }
-        }
-        for s in doc.states.iter().skip(1) {
-            if matches!(s.kind, StateKind::Compound | StateKind::Parallel) {
-                known.insert(format!("done.state.{}", s.id));
-            }
-        }
-        for t in &doc.transitions {
-            for d in &t.events {
-                if is_valid_descriptor(d) && !known.iter().any(|e| descriptor_matches(d, e)) {
-                    let msg = format!(
-                        "no action, raise, lock or state of this plan raises an event matching `{d}`"
-                    );
-                    self.push_at(t.pos, msg);
-                }
-            }
-        }
     }
 }
 
@@ -770,13 +583,13 @@ fn display(ids: &[String], idx: StateIdx) -> &str {
     }
 }
 
-fn is_valid_id(id: &str) -> bool {
+pub(super) fn is_valid_id(id: &str) -> bool {
     let mut chars = id.chars();
     matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
-fn find_attr<'a, 'i>(
+pub(super) fn find_attr<'a, 'i>(
     node: Node<'a, 'i>,
     ns: Option<&str>,
     name: &str,
@@ -785,7 +598,7 @@ fn find_attr<'a, 'i>(
         .find(|a| a.namespace() == ns && a.name() == name)
 }
 
-fn qname(node: Node) -> String {
+pub(super) fn qname(node: Node) -> String {
     match node.tag_name().namespace() {
         Some(PS_NS) => format!("ps:{}", node.tag_name().name()),
         _ => node.tag_name().name().to_owned(),

@@ -2,6 +2,7 @@
 //! action vocabulary, resource locks, the run trace, and plan export (DOT, Mermaid).
 
 pub mod action;
+mod content;
 pub mod document;
 pub mod event;
 pub mod export;

@@ -1,0 +1,199 @@
+//! The loader's half for executable content: `<raise>` and the `ps:` action elements with their
+//! attributes checked, and the check that every transition's event can be raised by the plan.
+
+use std::collections::BTreeSet;
+
+use roxmltree::Node;
+
+use super::action::{
+    parse_keyword, Action, Arm, SkillAction, EXTRACT_UNTIL, JAW_TARGETS, MOVE_TARGETS,
+};
+use super::document::{Document, StateKind};
+use super::event::{descriptor_matches, is_valid_descriptor, is_valid_event_name};
+use super::loader::{find_attr, is_valid_id, qname, Loader, PS_NS, SCXML_NS};
+
+impl Loader<'_, '_> {
+    /// The actions inside `<onentry>`, `<onexit>` or a transition.
+    pub(super) fn executable(&mut self, node: Node) -> Vec<Action> {
+        let mut actions = Vec::new();
+        for child in node.children() {
+            if child.is_text() {
+                if !child.text().unwrap_or("").trim().is_empty() {
+                    self.error(
+                        child.range().start,
+                        format!("unexpected text in <{}>", qname(node)),
+                    );
+                }
+                continue;
+            }
+            if !child.is_element() {
+                continue;
+            }
+            if let Some(action) = self.action(child, node) {
+                actions.push(action);
+            }
+        }
+        actions
+    }
+
+    fn action(&mut self, node: Node, parent: Node) -> Option<Action> {
+        let (ns, name) = (node.tag_name().namespace(), node.tag_name().name());
+        let spec: Option<(&[&str], &[&str])> = match (ns, name) {
+            (Some(SCXML_NS), "raise") => Some((&["event"], &[])),
+            (Some(PS_NS), "move") => Some((&["arm", "to"], &[])),
+            (Some(PS_NS), "jaw") => Some((&["arm", "to"], &[])),
+            (Some(PS_NS), "look") => Some((&[], &["arm"])),
+            (Some(PS_NS), "assign") => Some((&["arms"], &[])),
+            (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
+            (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
+            (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
+            _ => None,
+        };
+        let Some((required, optional)) = spec else {
+            self.error(
+                node.range().start,
+                format!(
+                    "unknown action <{}> in <{}> (allowed: raise, ps:move, ps:jaw, ps:look, ps:assign, ps:pick, ps:next_throw, ps:insert, ps:extract, ps:acquire, ps:release)",
+                    qname(node),
+                    qname(parent)
+                ),
+            );
+            return None;
+        };
+        let all: Vec<&str> = required.iter().chain(optional).copied().collect();
+        self.check_attrs(node, &all, &[]);
+        for r in required {
+            if node.attribute(*r).is_none() {
+                self.error(node.range().start, format!("<{}> needs `{r}`", qname(node)));
+                return None;
+            }
+        }
+        for child in node.children() {
+            if child.is_element()
+                || (child.is_text() && !child.text().unwrap_or("").trim().is_empty())
+            {
+                self.error(
+                    child.range().start,
+                    format!("<{}> holds nothing", qname(node)),
+                );
+            }
+        }
+        let mut bad = false;
+        let mut value =
+            |loader: &mut Self, key: &str, parse: &dyn Fn(&str) -> Result<(), String>| {
+                if let Some(attr) = find_attr(node, None, key) {
+                    if let Err(msg) = parse(attr.value()) {
+                        loader.attr_error(&attr, format!("<{}> {key}: {msg}", qname(node)));
+                        bad = true;
+                    }
+                }
+            };
+        let arm_ok = |s: &str| s.parse::<Arm>().map(|_| ());
+        value(self, "arm", &arm_ok);
+        value(self, "arms", &|s: &str| {
+            if s.split_whitespace().next().is_none() {
+                return Err("name at least one arm".into());
+            }
+            s.split_whitespace().try_for_each(arm_ok)
+        });
+        let resource_ok = |s: &str| {
+            if is_valid_id(s) {
+                Ok(())
+            } else {
+                Err(format!("`{s}` is not a resource name"))
+            }
+        };
+        value(self, "resource", &resource_ok);
+        value(self, "event", &|s: &str| {
+            if is_valid_event_name(s) {
+                Ok(())
+            } else {
+                Err(format!("`{s}` is not an event name"))
+            }
+        });
+        let to = node.attribute("to").unwrap_or("");
+        match name {
+            "move" => value(self, "to", &|s| parse_keyword(s, &MOVE_TARGETS).map(|_| ())),
+            "jaw" => value(self, "to", &|s| parse_keyword(s, &JAW_TARGETS).map(|_| ())),
+            "extract" => value(self, "until", &|s| {
+                parse_keyword(s, &EXTRACT_UNTIL).map(|_| ())
+            }),
+            _ => {}
+        }
+        if bad {
+            return None;
+        }
+        let arm = || node.attribute("arm").and_then(|a| a.parse::<Arm>().ok());
+        let resource = || node.attribute("resource").unwrap_or_default().to_owned();
+        Some(match name {
+            "raise" => Action::Raise {
+                event: node.attribute("event")?.to_owned(),
+            },
+            "acquire" => Action::Acquire {
+                resource: resource(),
+                arm: arm()?,
+            },
+            "release" => Action::Release {
+                resource: resource(),
+                arm: arm()?,
+            },
+            other => Action::Skill(match other {
+                "move" => SkillAction::Move {
+                    arm: arm()?,
+                    to: parse_keyword(to, &MOVE_TARGETS).ok()?,
+                },
+                "jaw" => SkillAction::Jaw {
+                    arm: arm()?,
+                    to: parse_keyword(to, &JAW_TARGETS).ok()?,
+                },
+                "look" => SkillAction::Look { arm: arm() },
+                "assign" => SkillAction::Assign {
+                    arms: node
+                        .attribute("arms")?
+                        .split_whitespace()
+                        .filter_map(|a| a.parse().ok())
+                        .collect(),
+                },
+                "pick" => SkillAction::Pick { arm: arm()? },
+                "next_throw" => SkillAction::NextThrow { arm: arm()? },
+                "insert" => SkillAction::Insert { arm: arm()? },
+                _ => SkillAction::Extract {
+                    arm: arm()?,
+                    until: parse_keyword(node.attribute("until")?, &EXTRACT_UNTIL).ok()?,
+                },
+            }),
+        })
+    }
+
+    /// Every transition's descriptors must match an event this plan can raise.
+    pub(super) fn check_events(&mut self, doc: &Document) {
+        let mut known = BTreeSet::new();
+        for action in doc.all_actions() {
+            match action {
+                Action::Raise { event } => {
+                    known.insert(event.clone());
+                }
+                Action::Acquire { resource, arm } => {
+                    known.insert(format!("{resource}.granted.{arm}"));
+                }
+                Action::Release { .. } => {}
+                Action::Skill(skill) => known.extend(skill.possible_events()),
+            }
+        }
+        for s in doc.states.iter().skip(1) {
+            if matches!(s.kind, StateKind::Compound | StateKind::Parallel) {
+                known.insert(format!("done.state.{}", s.id));
+            }
+        }
+        for t in &doc.transitions {
+            for d in &t.events {
+                if is_valid_descriptor(d) && !known.iter().any(|e| descriptor_matches(d, e)) {
+                    let msg = format!(
+                        "no action, raise, lock or state of this plan raises an event matching `{d}`"
+                    );
+                    self.push_at(t.pos, msg);
+                }
+            }
+        }
+    }
+}
