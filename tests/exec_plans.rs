@@ -131,20 +131,24 @@ fn mts_plans_complete_every_throw() {
 
 #[test]
 fn fsm_plans_never_move_two_arms_at_once_and_parallel_plans_do() {
-    for name in DEBRIDEMENT.iter().chain(&MTS) {
+    for (name, seed) in DEBRIDEMENT
+        .iter()
+        .chain(&MTS)
+        .flat_map(|n| (0..5).map(move |s| (n, s)))
+    {
         let script = if DEBRIDEMENT.contains(name) {
-            debridement(6, 7)
+            debridement(6, seed)
         } else {
-            mts(6, 7)
+            mts(6, seed)
         };
         let r = run(name, script);
         let max = max_concurrent_moving_arms(r.interpreter.trace());
         if FSM_PLANS.contains(name) {
-            assert_eq!(max, 1, "{name}: an FSM moves one arm at a time");
+            assert_eq!(max, 1, "{name} seed {seed}: an FSM moves one arm at a time");
         } else {
             assert_eq!(
                 max, 2,
-                "{name}: a parallel plan should move both arms at once"
+                "{name} seed {seed}: a parallel plan should move both arms at once"
             );
         }
     }
