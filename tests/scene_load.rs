@@ -128,3 +128,11 @@ fn an_unreadable_file_is_named() {
     let file = shipped("no-such-scene");
     assert_error(&file.clone(), SceneConfig::load(&file), &["cannot read"]);
 }
+
+#[test]
+fn a_bowl_over_the_piece_area_is_refused() {
+    let (file, r) = load_edited("debridement", |s| {
+        s.replace("position_m = [0.0, 0.024]", "position_m = [0.0, -0.01]")
+    });
+    assert_error(&file, r, &["bowl.position_m", "-0.01", "under its rim"]);
+}

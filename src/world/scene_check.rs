@@ -104,6 +104,7 @@ pub(crate) fn check(c: &SceneConfig) -> Check {
     }
     check_pieces(c)?;
     check_bowl(c)?;
+    check_pieces_clear_of_bowl(c)?;
     check_suturing(c)?;
     let r = &c.reach;
     positive(c, "reach.grasp_height_m", r.grasp_height_m)?;
@@ -201,6 +202,42 @@ fn check_bowl(c: &SceneConfig) -> Check {
             b.top_radius_m,
             "must be at least bowl.bottom_radius_m (the bowl opens upwards)",
         ));
+    }
+    Ok(())
+}
+
+/// No piece may be placed under the bowl: the randomisation area, at any tissue rotation, keeps every
+/// piece's footprint outside the bowl's rim.
+fn check_pieces_clear_of_bowl(c: &SceneConfig) -> Check {
+    let (Some(p), Some(b)) = (&c.pieces, &c.bowl) else {
+        return Ok(());
+    };
+    let clearance = b.top_radius_m + 0.5 * p.size_m[0].hypot(p.size_m[1]);
+    let range = c.tissue.random_rotation_deg.to_radians();
+    const SAMPLES: usize = 31;
+    for k in 0..SAMPLES {
+        let angle = range * (2.0 * k as f64 / (SAMPLES - 1) as f64 - 1.0);
+        // The bowl's centre in the tissue frame turned by `angle` about the tissue centre.
+        let (dx, dy) = (
+            b.position_m[0] - c.tissue.centre_m[0],
+            b.position_m[1] - c.tissue.centre_m[1],
+        );
+        let (sin, cos) = (-angle).sin_cos();
+        let local = [cos * dx - sin * dy, sin * dx + cos * dy];
+        let outside: Vec<f64> = (0..2)
+            .map(|i| ((local[i] - p.area_centre_m[i]).abs() - p.area_half_extent_m[i]).max(0.0))
+            .collect();
+        let distance = outside[0].hypot(outside[1]);
+        if distance < clearance {
+            return Err(c.invalid(
+                "bowl.position_m",
+                b.position_m,
+                format!(
+                    "pieces could be placed {distance:.4} m from the bowl's centre, under its rim \
+                     (need {clearance:.4} m): move the bowl or pieces.area_centre_m"
+                ),
+            ));
+        }
     }
     Ok(())
 }
