@@ -29,7 +29,9 @@ impl SkillError {
 /// Protocol: [`Skills::start`] begins an action and returns at once; when the action ends, the
 /// integration calls `Interpreter::complete(.., id, outcome)` (or `complete_all` for everything that
 /// ended in one tick) with the same `id`. Every started action must be completed exactly once, or the
-/// run waits for it. Guards must answer from the world as of the last completion delivered.
+/// run waits for it. Guards must answer from the world at the sim time of the completions being
+/// delivered, with every action that ended at that tick already applied (`grasped_together()` relies on
+/// it when both jaws close in the same tick).
 pub trait Skills {
     /// Starts `action`. An `Err` is turned into the action's fault event (e.g. `PSM1.fault`), queued
     /// as if the action had failed at once.
