@@ -126,6 +126,28 @@ impl StereoCamera {
         })
     }
 
+    /// The camera as a camera file (the format `load` reads), e.g. to record the placement of a render.
+    pub fn to_toml(&self) -> String {
+        let k = &self.eye;
+        let m = self.world_from_camera.to_homogeneous();
+        let rows: Vec<String> = (0..4)
+            .map(|r| {
+                format!(
+                    "  {:?}, {:?}, {:?}, {:?},",
+                    m[(r, 0)],
+                    m[(r, 1)],
+                    m[(r, 2)],
+                    m[(r, 3)]
+                )
+            })
+            .collect();
+        format!(
+            "# Camera model of a render (format: models/ecm.toml).\nwidth = {}\nheight = {}\nfx = {:?}\nfy = {:?}\n\
+             cx = {:?}\ncy = {:?}\nbaseline_m = {:?}\nworld_from_camera = [\n{}\n]\n",
+            k.width, k.height, k.fx, k.fy, k.cx, k.cy, self.baseline_m, rows.join("\n")
+        )
+    }
+
     /// The same camera placed elsewhere (a scene's camera placement overrides the file's).
     pub fn with_world_from_camera(mut self, world_from_camera: Isometry3<f64>) -> Self {
         self.world_from_camera = world_from_camera;
@@ -225,6 +247,14 @@ mod tests {
         let z_axis = cam.world_from_camera.rotation * Vector3::z();
         assert!((z_axis + Vector3::z()).norm() < 1e-12);
         assert!((cam.world_from_camera.translation.z - 0.12).abs() < 1e-12);
+    }
+
+    #[test]
+    fn written_camera_file_reads_back_the_same() {
+        let cam =
+            default_camera().with_world_from_camera(Isometry3::translation(0.01, -0.02, 0.14));
+        let back = StereoCamera::from_toml(&cam.to_toml(), Path::new("camera.toml")).unwrap();
+        assert_eq!(back, cam);
     }
 
     #[test]

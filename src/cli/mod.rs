@@ -6,8 +6,10 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod kin;
-mod scene;
+mod perceive;
 mod plan;
+mod render;
+mod scene;
 mod sim;
 
 #[derive(Parser)]
@@ -36,6 +38,10 @@ enum Command {
     Plan(plan::PlanCommand),
     /// Run the sim under a scripted executive (JSON lines of timed commands); print a JSON summary
     Sim(sim::SimArgs),
+    /// Render the endoscope's stereo view of a scene: left.png, right.png, depth.png, camera.toml
+    Render(render::RenderArgs),
+    /// HSV perception on a stereo image pair: detections as JSON (metres)
+    Perceive(perceive::PerceiveArgs),
 }
 
 /// Shared context for subcommands.
@@ -58,6 +64,8 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Kin(cmd) => kin::run(&ctx, cmd),
         Command::Scene(args) => scene::run(&ctx, args),
+        Command::Render(args) => render::run(&ctx, args),
+        Command::Perceive(args) => perceive::run(&ctx, args),
         Command::Plan(cmd) => plan::run(&ctx, cmd),
         Command::Sim(args) => sim::run(&ctx, args),
     };
