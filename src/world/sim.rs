@@ -8,6 +8,7 @@ use super::bullet::{BodyId, BulletError, CollisionWorld, ConvexShape, DynamicsWo
 use super::collision::{ArmBody, CollisionEpisode, CollisionResponse, CollisionTracker};
 use super::geometry::{body_poses, InstrumentBody};
 use super::layout::Layout;
+use super::needle::ThrowEvent;
 use super::needles::{NeedleTruth, Needles};
 use super::pieces::{PieceTruth, Pieces, TISSUE_MATERIAL};
 use super::visual::VisualShape;
@@ -250,6 +251,11 @@ impl Sim {
 
     pub fn throws_completed(&self) -> usize {
         self.needles.throws_completed()
+    }
+
+    /// Every throw event so far (entered, tip out, completed, backed out, torn), in order.
+    pub fn throw_events(&self) -> &[ThrowEvent] {
+        self.needles.events()
     }
 
     pub fn collisions(&self) -> &[CollisionEpisode] {
