@@ -288,3 +288,59 @@ pub fn inside_bowl(bowl: &Bowl, point: &Point3<f64>) -> bool {
     let r = bowl.bottom_radius_m + (bowl.top_radius_m - bowl.bottom_radius_m) * z / bowl.height_m;
     local.xy().norm() < r
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bowl() -> Bowl {
+        Bowl {
+            position: Point3::new(0.01, 0.02, 0.0),
+            bottom_radius_m: 0.009,
+            top_radius_m: 0.011,
+            height_m: 0.012,
+            color_rgb: [200, 30, 30],
+        }
+    }
+
+    #[test]
+    fn inside_means_within_the_cup_below_the_rim() {
+        let b = bowl();
+        assert!(inside_bowl(&b, &Point3::new(0.01, 0.02, 0.002)));
+        // Near the rim the cup is wider than at the bottom.
+        assert!(inside_bowl(&b, &Point3::new(0.0205, 0.02, 0.011)));
+        assert!(!inside_bowl(&b, &Point3::new(0.0205, 0.02, 0.001)));
+        assert!(!inside_bowl(&b, &Point3::new(0.01, 0.02, 0.013)));
+        assert!(!inside_bowl(&b, &Point3::new(0.01, 0.02, -0.001)));
+    }
+
+    #[test]
+    fn the_wall_segments_follow_the_cone_and_close_the_ring() {
+        let b = bowl();
+        let parts = bowl_parts(&b);
+        assert_eq!(parts.len(), BOWL_SEGMENTS + 1);
+        for (shape, pose) in &parts[1..] {
+            let ConvexShape::Box { half_extents_m: h } = shape else {
+                panic!("walls are boxes");
+            };
+            // The inner face runs from the bottom radius at z = 0 to the top radius at the rim.
+            let low = pose * Point3::new(-h.x, 0.0, -h.z);
+            let high = pose * Point3::new(-h.x, 0.0, h.z);
+            assert!((low.coords.xy().norm() - b.bottom_radius_m).abs() < 1e-4, "{low}");
+            assert!((high.coords.xy().norm() - b.top_radius_m).abs() < 1e-4, "{high}");
+            assert!(low.z.abs() < 1e-4 && (high.z - b.height_m).abs() < 1e-4);
+            // Neighbours overlap: a segment is wider than the arc it covers.
+            let arc = std::f64::consts::TAU * b.top_radius_m / BOWL_SEGMENTS as f64;
+            assert!(2.0 * h.y > arc);
+        }
+    }
+
+    #[test]
+    fn support_of_a_turned_box() {
+        let h = Vector3::new(0.0025, 0.0025, 0.0015);
+        let turned = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_4);
+        let s = support(&h, &turned, &Vector3::x());
+        assert!((s - 0.0025 * 2f64.sqrt()).abs() < 1e-12);
+        assert!((support(&h, &UnitQuaternion::identity(), &Vector3::z()) - 0.0015).abs() < 1e-12);
+    }
+}
