@@ -7,6 +7,7 @@
 pub mod bus;
 pub mod camera;
 pub mod exec;
+pub mod experiment;
 pub mod kinematics;
 pub mod models;
 pub mod world;

@@ -5,10 +5,12 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod experiment;
 mod kin;
 mod perceive;
 mod plan;
 mod render;
+mod report;
 mod scene;
 mod sim;
 
@@ -42,6 +44,11 @@ enum Command {
     Render(render::RenderArgs),
     /// HSV perception on a stereo image pair: detections as JSON (metres)
     Perceive(perceive::PerceiveArgs),
+    /// Paired randomized trials of every execution model: statistics, report.md, Figs. 7–9
+    Experiment(experiment::ExperimentArgs),
+    /// Results folders: merge shards into one report
+    #[command(subcommand)]
+    Report(report::ReportCommand),
 }
 
 /// Shared context for subcommands.
@@ -68,6 +75,8 @@ pub fn main() -> ExitCode {
         Command::Perceive(args) => perceive::run(&ctx, args),
         Command::Plan(cmd) => plan::run(&ctx, cmd),
         Command::Sim(args) => sim::run(&ctx, args),
+        Command::Experiment(args) => experiment::run(&ctx, args),
+        Command::Report(cmd) => report::run(&ctx, cmd),
     };
     match result {
         Ok(code) => code,

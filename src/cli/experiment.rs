@@ -1,0 +1,126 @@
+//! `parsurg experiment debridement|mts|paper`: paired randomized trials of every plan, in parallel or as
+//! one shard, into a results folder with `trials.csv`, `summary.json`, `report.md` and Figs. 7–9.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, ValueEnum};
+use parsurg::experiment::{
+    comparison_table, plan_table, run_experiment, CollisionResponse, ExperimentConfig,
+    ExperimentOutcome, Shard, Suite, TrialRunner,
+};
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SuiteArg {
+    /// Debridement: Cases I, II, III and the HCSM (Figs. 7, 8)
+    Debridement,
+    /// Multi-throw suturing: Cases A, B and the parallel plan (Fig. 9)
+    Mts,
+    /// Both subtasks, all seven plans (the paper's comparison)
+    Paper,
+}
+
+#[derive(Args)]
+pub struct ExperimentArgs {
+    /// Which subtasks to run
+    #[arg(value_enum)]
+    suite: SuiteArg,
+    /// Randomized layouts per subtask; every plan runs on each (paired trials)
+    #[arg(long, default_value_t = 20)]
+    trials: u32,
+    /// Experiment seed; trial seeds follow from it and the trial index
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Results folder
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    out: PathBuf,
+    /// Only these plans (comma-separated), e.g. hcsm,case3_parallel
+    #[arg(long, value_delimiter = ',', value_name = "PLAN,..")]
+    plans: Option<Vec<String>>,
+    /// Trials run at once (default: one per core); results do not depend on it
+    #[arg(long, value_name = "N")]
+    jobs: Option<usize>,
+    /// Run only slice i of n (1 ≤ i ≤ n) of the trials; combine the folders with `parsurg report merge`
+    #[arg(long, value_name = "i/n")]
+    shard: Option<Shard>,
+    /// What a collision does to the arms: `none` (counted only, as in the paper) or `stop:SECONDS`
+    #[arg(long, value_name = "none|stop:SECONDS", default_value = "none")]
+    collision_response: CollisionResponse,
+}
+
+impl ExperimentArgs {
+    fn config(&self) -> anyhow::Result<ExperimentConfig> {
+        let suite = match self.suite {
+            SuiteArg::Debridement => Suite::Debridement,
+            SuiteArg::Mts => Suite::Mts,
+            SuiteArg::Paper => Suite::Paper,
+        };
+        let mut config = ExperimentConfig::new(suite, self.trials, self.seed)?;
+        if let Some(plans) = &self.plans {
+            config = config.with_plans(plans)?;
+        }
+        if let Some(jobs) = self.jobs {
+            anyhow::ensure!(jobs > 0, "--jobs must be at least 1");
+            config.jobs = jobs;
+        }
+        config.shard = self.shard;
+        config.collision_response = self.collision_response;
+        Ok(config)
+    }
+}
+
+/// The trial runner of this build. None yet: the sim, perception and executive are not integrated
+/// (`parsurg run` does not exist). The integration returns its [`TrialRunner`] here.
+fn trial_runner(_ctx: &super::Context) -> Option<Box<dyn TrialRunner>> {
+    None
+}
+
+pub fn run(ctx: &super::Context, args: ExperimentArgs) -> anyhow::Result<ExitCode> {
+    let config = args.config()?;
+    let Some(runner) = trial_runner(ctx) else {
+        anyhow::bail!(
+            "trials cannot run yet: this build has no trial runner (the sim, perception and executive are \
+             not integrated, so there is no `parsurg run`). Nothing was run and nothing was written to `{}`. \
+             `parsurg report merge` works on results folders that exist.",
+            args.out.display()
+        );
+    };
+    let outcome = run_experiment(runner.as_ref(), &config, &args.out)?;
+    print_outcome(&outcome, &args.out);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Prints the per plan and comparison tables, where the files are, and the timing.
+pub fn print_outcome(outcome: &ExperimentOutcome, out: &std::path::Path) {
+    match &outcome.summary {
+        Some(summary) => {
+            for t in &summary.tasks {
+                println!("## {}\n", t.task);
+                println!("{}", plan_table(t));
+                if !t.comparisons.is_empty() {
+                    println!("{}", comparison_table(t));
+                }
+            }
+            println!("Report: {}", out.join(parsurg::experiment::REPORT_MD).display());
+        }
+        None => println!(
+            "{} trials of one shard written to {}; combine the shard folders with `parsurg report merge`.",
+            outcome.records.len(),
+            out.display()
+        ),
+    }
+    let t = &outcome.timing;
+    println!(
+        "Wall time {:.1} s for {} trials ({} jobs{}); sim time {:.1} s; real-time factor {:.1}×",
+        t.wall_time_s,
+        t.trials,
+        t.jobs,
+        if t.parts > 1 {
+            format!(", sum over {} shards", t.parts)
+        } else {
+            String::new()
+        },
+        t.sim_time_s,
+        t.real_time_factor
+    );
+}

@@ -1,0 +1,323 @@
+//! An experiment's settings ([`ExperimentConfig`]), the trials they stand for in their one canonical
+//! order, the `--shard i/n` slice of them, and `experiment.json`, the record of the settings in a folder.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use super::{
+    plan_info, trial_seed, CollisionResponse, ExperimentError, PlanInfo, Suite, Task, TrialSpec,
+};
+
+/// `--shard i/n`: the `i`-th of `n` slices of the trials, `1 ≤ i ≤ n`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u32,
+    pub count: u32,
+}
+
+impl Shard {
+    /// Whether the trial at `position` of the canonical order belongs to this shard (round robin, so
+    /// every shard gets a like share of every plan).
+    pub fn holds(self, position: usize) -> bool {
+        position % self.count as usize == (self.index - 1) as usize
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl FromStr for Shard {
+    type Err = ExperimentError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = |reason: &str| ExperimentError::config("shard", s, reason);
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| bad("expected i/n, e.g. 2/4"))?;
+        let index: u32 = i
+            .trim()
+            .parse()
+            .map_err(|_| bad("i must be a whole number"))?;
+        let count: u32 = n
+            .trim()
+            .parse()
+            .map_err(|_| bad("n must be a whole number"))?;
+        if count == 0 || index == 0 || index > count {
+            return Err(bad("need 1 ≤ i ≤ n"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// How the runner shows progress.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ProgressMode {
+    /// A bar with ETA when stderr is a terminal, else plain lines.
+    #[default]
+    Auto,
+    Bar,
+    Lines,
+    Quiet,
+}
+
+/// What `parsurg experiment` was asked to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExperimentConfig {
+    pub suite: Suite,
+    /// Plan names, each of one of the suite's subtasks, in the paper's order.
+    pub plans: Vec<String>,
+    /// Randomized layouts per subtask (the paper: 20).
+    pub trials: u32,
+    /// The experiment seed (`--seed`), from which every trial seed follows ([`trial_seed`]).
+    pub seed: u64,
+    /// Trials run at once (`--jobs`); does not change any result.
+    pub jobs: usize,
+    pub shard: Option<Shard>,
+    pub collision_response: CollisionResponse,
+    pub progress: ProgressMode,
+}
+
+impl ExperimentConfig {
+    /// All the suite's plans, no shard, no collision response, one job per core.
+    pub fn new(suite: Suite, trials: u32, seed: u64) -> Result<Self, ExperimentError> {
+        if trials == 0 {
+            return Err(ExperimentError::config(
+                "trials",
+                trials,
+                "need at least one trial",
+            ));
+        }
+        let plans = suite
+            .tasks()
+            .iter()
+            .flat_map(|t| t.plans())
+            .map(|p| p.name.to_owned())
+            .collect();
+        Ok(Self {
+            suite,
+            plans,
+            trials,
+            seed,
+            jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            shard: None,
+            collision_response: CollisionResponse::None,
+            progress: ProgressMode::Auto,
+        })
+    }
+
+    /// Keeps only the named plans (`--plans a,b`), which must belong to the suite's subtasks.
+    pub fn with_plans<S: AsRef<str>>(mut self, names: &[S]) -> Result<Self, ExperimentError> {
+        let allowed: Vec<&str> = self
+            .suite
+            .tasks()
+            .iter()
+            .flat_map(|t| t.plans())
+            .map(|p| p.name)
+            .collect();
+        for name in names {
+            let name = name.as_ref();
+            if !allowed.contains(&name) {
+                let reason = match plan_info(name) {
+                    Some(p) => format!(
+                        "a {} plan; `experiment {}` runs {}",
+                        p.task,
+                        self.suite,
+                        allowed.join(", ")
+                    ),
+                    None => format!(
+                        "no such plan; `experiment {}` runs {}",
+                        self.suite,
+                        allowed.join(", ")
+                    ),
+                };
+                return Err(ExperimentError::config("plan", name, reason));
+            }
+        }
+        if names.is_empty() {
+            return Err(ExperimentError::config(
+                "plans",
+                "",
+                "name at least one plan",
+            ));
+        }
+        self.plans = allowed
+            .into_iter()
+            .filter(|p| names.iter().any(|n| n.as_ref() == *p))
+            .map(str::to_owned)
+            .collect();
+        Ok(self)
+    }
+
+    /// The subtasks with at least one plan selected.
+    pub fn tasks(&self) -> Vec<Task> {
+        self.suite
+            .tasks()
+            .iter()
+            .copied()
+            .filter(|t| !self.plans_of(*t).is_empty())
+            .collect()
+    }
+
+    /// The selected plans of `task`, in the paper's order.
+    pub fn plans_of(&self, task: Task) -> Vec<&'static PlanInfo> {
+        task.plans()
+            .filter(|p| self.plans.iter().any(|n| n == p.name))
+            .collect()
+    }
+
+    /// Every trial of the experiment in canonical order: subtask, then plan (paper order), then trial.
+    pub fn all_specs(&self) -> Vec<TrialSpec> {
+        let mut specs = Vec::new();
+        for task in self.tasks() {
+            for plan in self.plans_of(task) {
+                for trial in 0..self.trials {
+                    specs.push(TrialSpec {
+                        task,
+                        plan: plan.name.to_owned(),
+                        trial,
+                        seed: trial_seed(self.seed, task, trial),
+                        collision_response: self.collision_response,
+                    });
+                }
+            }
+        }
+        specs
+    }
+
+    /// The trials this run executes: all of them, or the shard's slice, in canonical order.
+    pub fn specs_to_run(&self) -> Vec<TrialSpec> {
+        let all = self.all_specs();
+        match self.shard {
+            None => all,
+            Some(shard) => all
+                .into_iter()
+                .enumerate()
+                .filter(|(k, _)| shard.holds(*k))
+                .map(|(_, s)| s)
+                .collect(),
+        }
+    }
+
+    /// What `experiment.json` records (everything that decides the results; not `--jobs`).
+    pub fn manifest(&self) -> Manifest {
+        Manifest {
+            parsurg_version: env!("CARGO_PKG_VERSION").to_owned(),
+            suite: self.suite,
+            plans: self.plans.clone(),
+            trials: self.trials,
+            seed: self.seed,
+            collision_response: self.collision_response,
+            trial_seeds: SEED_DERIVATION.to_owned(),
+            shard: self.shard.map(|s| s.to_string()),
+        }
+    }
+}
+
+const SEED_DERIVATION: &str =
+    "ChaCha20 seed_from_u64(seed), stream 1 (debridement) or 2 (mts), u64 word number `trial`";
+
+/// `experiment.json`: the settings of the run whose results are in the folder.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    pub parsurg_version: String,
+    pub suite: Suite,
+    pub plans: Vec<String>,
+    pub trials: u32,
+    pub seed: u64,
+    pub collision_response: CollisionResponse,
+    /// How trial seeds follow from `seed` (so a reader can re-derive them).
+    pub trial_seeds: String,
+    /// `i/n` for one shard's folder; absent for a whole experiment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<String>,
+}
+
+impl Manifest {
+    /// The configuration that produced this folder (with `jobs` 1 and no progress output).
+    pub fn to_config(&self) -> Result<ExperimentConfig, ExperimentError> {
+        let mut config =
+            ExperimentConfig::new(self.suite, self.trials, self.seed)?.with_plans(&self.plans)?;
+        config.collision_response = self.collision_response;
+        config.shard = self.shard.as_deref().map(str::parse).transpose()?;
+        config.jobs = 1;
+        config.progress = ProgressMode::Quiet;
+        Ok(config)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shard_parses_and_rejects() {
+        assert_eq!(
+            "2/4".parse::<Shard>().unwrap(),
+            Shard { index: 2, count: 4 }
+        );
+        for bad in ["0/4", "5/4", "1/0", "1", "a/b", "1/2/3"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn shards_partition_the_trials() {
+        let mut config = ExperimentConfig::new(Suite::Paper, 3, 9).unwrap();
+        let all = config.all_specs();
+        assert_eq!(all.len(), 7 * 3);
+        let mut seen = Vec::new();
+        for i in 1..=4 {
+            config.shard = Some(Shard { index: i, count: 4 });
+            seen.extend(config.specs_to_run());
+        }
+        assert_eq!(seen.len(), all.len());
+        for spec in &all {
+            assert_eq!(seen.iter().filter(|s| *s == spec).count(), 1);
+        }
+    }
+
+    #[test]
+    fn plans_are_checked_against_the_suite() {
+        let config = ExperimentConfig::new(Suite::Mts, 2, 1).unwrap();
+        let err = config
+            .clone()
+            .with_plans(&["hcsm"])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("a debridement plan"), "{err}");
+        assert!(config.clone().with_plans(&["nope"]).is_err());
+        let only = config.with_plans(&["parallel", "caseA_single"]).unwrap();
+        assert_eq!(only.plans, ["caseA_single", "parallel"]);
+    }
+
+    #[test]
+    fn paired_trials_share_seeds_across_plans() {
+        let config = ExperimentConfig::new(Suite::Debridement, 4, 3).unwrap();
+        let specs = config.all_specs();
+        for s in &specs {
+            assert_eq!(s.seed, trial_seed(3, Task::Debridement, s.trial));
+        }
+        assert!(ExperimentConfig::new(Suite::Paper, 0, 1).is_err());
+    }
+
+    #[test]
+    fn manifest_round_trips() {
+        let mut config = ExperimentConfig::new(Suite::Paper, 2, 5)
+            .unwrap()
+            .with_plans(&["hcsm", "parallel"])
+            .unwrap();
+        config.shard = Some(Shard { index: 1, count: 2 });
+        config.collision_response = CollisionResponse::Stop { pause_secs: 1.5 };
+        let json = serde_json::to_string(&config.manifest()).unwrap();
+        let back: Manifest = serde_json::from_str(&json).unwrap();
+        let again = back.to_config().unwrap();
+        assert_eq!(again.all_specs(), config.all_specs());
+        assert_eq!(again.shard, config.shard);
+    }
+}

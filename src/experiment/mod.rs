@@ -1,0 +1,32 @@
+//! Experiments: paired randomized trials of every execution model, run in parallel or in shards,
+//! summarised with statistics, a report and the paper's figures (issue 7).
+
+mod config;
+mod error;
+mod merge;
+mod output;
+pub mod paper;
+mod plans;
+pub mod plots;
+mod report;
+mod result;
+mod runner;
+mod spec;
+pub mod stats;
+pub mod summary;
+pub mod trials;
+pub mod wilcoxon;
+
+pub use config::{ExperimentConfig, Manifest, ProgressMode, Shard};
+pub use error::ExperimentError;
+pub use merge::merge_results;
+pub use output::{
+    ExperimentOutcome, Timing, EXPERIMENT_JSON, REPORT_MD, SUMMARY_JSON, TIMING_JSON, TRIALS_CSV,
+    TRIALS_JSONL,
+};
+pub use plans::{plan_info, PlanInfo, Suite, Task, PLANS};
+pub use report::{comparison_table, fmt_p, plan_table, render as render_report};
+pub use result::{TrialRecord, TrialResult, TrialRunner};
+pub use runner::{run_experiment, run_trials};
+pub use spec::{trial_seed, CollisionResponse, TrialSpec};
+pub use summary::Summary;
