@@ -87,6 +87,10 @@ pub const PLANS: [PlanInfo; 7] = [
     },
 ];
 
+/// Pairs compared besides those against the baselines: the proposed HCSM against the uncoordinated
+/// parallel FSMs, the comparison of the paper's collision result (Sec. V-A).
+pub const EXTRA_COMPARISONS: [(&str, &str); 1] = [("hcsm", "case3_parallel")];
+
 impl Task {
     /// Both subtasks, debridement first (the order of every output).
     pub const ALL: [Task; 2] = [Task::Debridement, Task::Mts];

@@ -239,15 +239,23 @@ fn draw<DB: DrawingBackend>(
         );
         rect.set_margin(0, 0, 45, 45);
         chart.draw_series(std::iter::once(rect)).map_err(e)?;
+        // Whisker: mean ± 1 sd (cut at 0), with 24 px caps.
+        let (lo, hi) = ((mean - bar.sd).max(0.0), mean + bar.sd);
+        let whisker = BLACK.stroke_width(2);
         chart
-            .draw_series(std::iter::once(ErrorBar::new_vertical(
-                SegmentValue::CenterOf(i),
-                (mean - bar.sd).max(0.0),
-                mean,
-                mean + bar.sd,
-                BLACK.stroke_width(2),
-                24,
+            .draw_series(std::iter::once(PathElement::new(
+                vec![
+                    (SegmentValue::CenterOf(i), lo),
+                    (SegmentValue::CenterOf(i), hi),
+                ],
+                whisker,
             )))
+            .map_err(e)?;
+        chart
+            .draw_series([lo, hi].into_iter().map(|y| {
+                EmptyElement::at((SegmentValue::CenterOf(i), y))
+                    + PathElement::new(vec![(-12, 0), (12, 0)], whisker)
+            }))
             .map_err(e)?;
         let n = bar.points.len().max(1) as i32;
         chart
@@ -276,7 +284,12 @@ fn draw<DB: DrawingBackend>(
         .map_err(e)?;
     if bars.iter().any(|b| b.paper.is_some()) {
         paper_series = paper_series
-            .label("the paper's mean (Sec. V)")
+            .label(match fig.task {
+                Task::Debridement => "the paper's mean (Sec. V-A)",
+                Task::Mts => {
+                    "the paper's mean (Sec. V-B; Cases A, B derived from its 41 % and 47 %)"
+                }
+            })
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], paper_style));
         let _ = paper_series;
         chart

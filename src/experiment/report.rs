@@ -89,11 +89,19 @@ fn test_cells(m: &PairedMetric) -> String {
             fmt_p(w.p_value),
             match w.method {
                 WilcoxonMethod::Exact => "exact".to_owned(),
-                WilcoxonMethod::NormalApprox => format!(
-                    "normal approx. ({} zero, ties: {})",
-                    w.zeros,
-                    if w.ties { "yes" } else { "no" }
-                ),
+                WilcoxonMethod::NormalApprox => {
+                    let mut why = Vec::new();
+                    if w.n >= super::wilcoxon::EXACT_BELOW_N {
+                        why.push(format!("n = {}", w.n));
+                    }
+                    if w.ties {
+                        why.push("ties".to_owned());
+                    }
+                    if w.zeros > 0 {
+                        why.push(format!("{} zero", w.zeros));
+                    }
+                    format!("normal approx. ({})", why.join(", "))
+                }
             }
         ),
         None if m.pairs == 0 => "— | — | no pairs".to_owned(),
@@ -104,7 +112,7 @@ fn test_cells(m: &PairedMetric) -> String {
 fn change(m: &PairedMetric) -> String {
     match (m.percent_change, m.baseline_mean) {
         (Some(c), _) => format!("{c:+.1} %"),
-        (None, Some(b)) if b == 0.0 => format!("n/a (baseline 0, plan {})", opt(m.plan_mean, 2)),
+        (None, Some(0.0)) => format!("n/a (baseline 0, plan {})", opt(m.plan_mean, 2)),
         _ => "—".to_owned(),
     }
 }
@@ -191,7 +199,7 @@ pub fn render(summary: &Summary) -> String {
         s.push_str(&plan_table(t));
         s.push_str("\nCompletion time over successful trials; collisions over all trials.\n\n");
         if !t.comparisons.is_empty() {
-            s.push_str("### Against the baselines (paired)\n\n");
+            s.push_str("### Against the baselines (paired; and the HCSM against Case III)\n\n");
             s.push_str(&comparison_table(t));
             s.push('\n');
         }

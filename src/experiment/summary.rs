@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::paper::{fidelity_checks, FidelityCheck};
+use super::plans::EXTRA_COMPARISONS;
 use super::stats::{percent_change, Descriptive};
 use super::wilcoxon::{signed_rank_paired, SignedRankTest, EXACT_BELOW_N};
 use super::{ExperimentConfig, Manifest, Task, TrialRecord};
@@ -212,48 +213,22 @@ fn summarise_task(config: &ExperimentConfig, task: Task, records: &[TrialRecord]
         })
         .collect();
 
-    let mut comparisons = Vec::new();
+    let mut pairs_to_compare: Vec<(&str, &str)> = Vec::new();
     for (b_pos, baseline) in plans.iter().enumerate().filter(|(_, p)| p.baseline) {
         for plan in &plans[b_pos + 1..] {
-            let base_rows = of_plan(baseline.name);
-            let plan_rows = of_plan(plan.name);
-            let pairs: Vec<(&TrialRecord, &TrialRecord)> = plan_rows
-                .iter()
-                .filter_map(|p| {
-                    base_rows
-                        .iter()
-                        .find(|b| b.trial == p.trial)
-                        .map(|b| (*p, *b))
-                })
-                .collect();
-            let both_ok: Vec<_> = pairs
-                .iter()
-                .filter(|(p, b)| p.result.success && b.result.success)
-                .collect();
-            let plan_times: Vec<f64> = both_ok
-                .iter()
-                .map(|(p, _)| p.result.completion_time_s)
-                .collect();
-            let base_times: Vec<f64> = both_ok
-                .iter()
-                .map(|(_, b)| b.result.completion_time_s)
-                .collect();
-            let plan_hits: Vec<f64> = pairs
-                .iter()
-                .map(|(p, _)| f64::from(p.result.collisions))
-                .collect();
-            let base_hits: Vec<f64> = pairs
-                .iter()
-                .map(|(_, b)| f64::from(b.result.collisions))
-                .collect();
-            comparisons.push(Comparison {
-                plan: plan.name.to_owned(),
-                baseline: baseline.name.to_owned(),
-                completion_time_s: PairedMetric::of(&plan_times, &base_times),
-                collisions: PairedMetric::of(&plan_hits, &base_hits),
-            });
+            pairs_to_compare.push((plan.name, baseline.name));
         }
     }
+    let selected = |name: &str| plans.iter().any(|p| p.name == name);
+    pairs_to_compare.extend(
+        EXTRA_COMPARISONS
+            .iter()
+            .filter(|(p, b)| selected(p) && selected(b)),
+    );
+    let comparisons = pairs_to_compare
+        .into_iter()
+        .map(|(plan, baseline)| compare(&of_plan(plan), &of_plan(baseline), plan, baseline))
+        .collect();
     let mut summary = TaskSummary {
         task,
         plans: plan_summaries,
@@ -262,4 +237,48 @@ fn summarise_task(config: &ExperimentConfig, task: Task, records: &[TrialRecord]
     };
     summary.fidelity = fidelity_checks(&summary);
     summary
+}
+
+/// `plan` against `baseline` over the trials both ran (paired by trial index).
+fn compare(
+    plan_rows: &[&TrialRecord],
+    base_rows: &[&TrialRecord],
+    plan: &str,
+    baseline: &str,
+) -> Comparison {
+    let pairs: Vec<(&TrialRecord, &TrialRecord)> = plan_rows
+        .iter()
+        .filter_map(|p| {
+            base_rows
+                .iter()
+                .find(|b| b.trial == p.trial)
+                .map(|b| (*p, *b))
+        })
+        .collect();
+    let both_ok: Vec<_> = pairs
+        .iter()
+        .filter(|(p, b)| p.result.success && b.result.success)
+        .collect();
+    let plan_times: Vec<f64> = both_ok
+        .iter()
+        .map(|(p, _)| p.result.completion_time_s)
+        .collect();
+    let base_times: Vec<f64> = both_ok
+        .iter()
+        .map(|(_, b)| b.result.completion_time_s)
+        .collect();
+    let plan_hits: Vec<f64> = pairs
+        .iter()
+        .map(|(p, _)| f64::from(p.result.collisions))
+        .collect();
+    let base_hits: Vec<f64> = pairs
+        .iter()
+        .map(|(_, b)| f64::from(b.result.collisions))
+        .collect();
+    Comparison {
+        plan: plan.to_owned(),
+        baseline: baseline.to_owned(),
+        completion_time_s: PairedMetric::of(&plan_times, &base_times),
+        collisions: PairedMetric::of(&plan_hits, &base_hits),
+    }
 }

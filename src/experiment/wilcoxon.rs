@@ -63,12 +63,14 @@ pub fn signed_rank(differences: &[f64]) -> Option<SignedRankTest> {
         return None;
     }
     let (ranks, tie_sizes) = mid_ranks(&nonzero);
-    let v: f64 = nonzero
-        .iter()
-        .zip(&ranks)
-        .filter(|(d, _)| **d > 0.0)
-        .map(|(_, r)| r)
-        .sum();
+    // `0.0 +` turns the empty sum's −0 into 0.
+    let v: f64 = 0.0
+        + nonzero
+            .iter()
+            .zip(&ranks)
+            .filter(|(d, _)| **d > 0.0)
+            .map(|(_, r)| r)
+            .sum::<f64>();
     let ties = tie_sizes.iter().any(|t| *t > 1);
     let nf = n as f64;
     let (p_value, method, z) = if n < EXACT_BELOW_N && !ties && zeros == 0 {
@@ -164,6 +166,12 @@ mod tests {
         let (r, g) = mid_ranks(&[3.0, -1.0, 1.0, 2.0]);
         assert_eq!(r, [4.0, 1.5, 1.5, 3.0]);
         assert_eq!(g, [2, 1, 1]);
+    }
+
+    #[test]
+    fn no_positive_difference_gives_v_zero() {
+        let t = signed_rank(&[-1.0, -2.0]).unwrap();
+        assert!(t.v == 0.0 && t.v.is_sign_positive());
     }
 
     #[test]
