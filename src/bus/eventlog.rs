@@ -23,27 +23,27 @@ pub struct LogEvent {
 /// Errors of event-log files; each names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum EventLogError {
-    #[error("cannot open event log `{path}` for {mode}: {source}")]
+    #[error("cannot open event log `{path}` for {mode}: {error}")]
     Open {
         path: PathBuf,
         mode: &'static str,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("event log path `{path}` contains a NUL byte")]
     BadPath { path: PathBuf },
-    #[error("cannot write event {eventnum} (channel `{channel}`) to `{path}`: {source}")]
+    #[error("cannot write event {eventnum} (channel `{channel}`) to `{path}`: {error}")]
     Write {
         path: PathBuf,
         channel: String,
         eventnum: i64,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("event on channel `{channel}` cannot be logged: {reason}")]
     BadEvent { channel: String, reason: String },
-    #[error("cannot flush event log `{path}`: {source}")]
+    #[error("cannot flush event log `{path}`: {error}")]
     Flush {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("event log `{path}` is truncated or corrupt: {trailing_bytes} bytes at offset {offset} (after {events_read} good events) do not form an event")]
     Corrupt {
@@ -70,7 +70,7 @@ fn open(path: &Path, mode: &'static str) -> Result<NonNull<ffi::LcmEventlogT>, E
     NonNull::new(raw).ok_or_else(|| EventLogError::Open {
         path: path.to_owned(),
         mode,
-        source: os_error,
+        error: os_error,
     })
 }
 
@@ -130,7 +130,7 @@ impl EventLogWriter {
                 path: self.path.clone(),
                 channel: channel.to_owned(),
                 eventnum: self.written,
-                source: std::io::Error::last_os_error(),
+                error: std::io::Error::last_os_error(),
             });
         }
         self.written += 1;
@@ -145,7 +145,7 @@ impl EventLogWriter {
         if rc != 0 {
             return Err(EventLogError::Flush {
                 path: self.path.clone(),
-                source: std::io::Error::last_os_error(),
+                error: std::io::Error::last_os_error(),
             });
         }
         Ok(())
@@ -188,10 +188,10 @@ impl EventLogReader {
     pub fn open(path: impl AsRef<Path>) -> Result<Self, EventLogError> {
         let path = path.as_ref();
         let file_len = std::fs::metadata(path)
-            .map_err(|source| EventLogError::Open {
+            .map_err(|error| EventLogError::Open {
                 path: path.to_owned(),
                 mode: "reading",
-                source,
+                error,
             })?
             .len();
         let raw = open(path, "reading")?;

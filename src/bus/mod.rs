@@ -14,10 +14,13 @@ pub use message::{DecodeError, EncodeError, LcmMessage};
 pub use registry::{LcmValue, TypeInfo};
 
 pub mod eventlog;
+pub mod lcm_tools;
 mod lcm_ffi;
 pub mod transport;
 pub mod transport_error;
+pub mod typed;
 
 pub use eventlog::{EventLogError, EventLogReader, EventLogWriter, LogEvent};
-pub use transport::{Lcm, Received, SubscriptionId};
+pub use transport::{default_url, Lcm, Received, SubscriptionId, LCM_DEFAULT_URL};
 pub use transport_error::TransportError;
+pub use typed::{Delivered, DeliveryCounts, Inbox, PublishError, Publisher, TypedSubscription};

@@ -13,6 +13,14 @@ use std::time::Duration;
 use super::lcm_ffi as ffi;
 use super::transport_error::{check_url_options, diagnose_create_failure, TransportError};
 
+/// LCM's own default URL (what liblcm, `lcm-logger` and `lcm-spy` use when given none).
+pub const LCM_DEFAULT_URL: &str = "udpm://239.255.76.67:7667?ttl=0";
+
+/// `$LCM_DEFAULT_URL` if set (liblcm reads the same variable), else [`LCM_DEFAULT_URL`].
+pub fn default_url() -> String {
+    std::env::var("LCM_DEFAULT_URL").unwrap_or_else(|_| LCM_DEFAULT_URL.to_owned())
+}
+
 /// One message as liblcm delivered it; borrowed for the duration of the handler call.
 #[derive(Debug, Clone, Copy)]
 pub struct Received<'a> {
@@ -234,6 +242,9 @@ impl Lcm {
         let millis = i32::try_from(timeout.as_millis()).unwrap_or(i32::MAX);
         // SAFETY: `raw` is live; callbacks only touch slots that stay alive while `handling` is held.
         let rc = unsafe { ffi::lcm_handle_timeout(self.raw.as_ptr(), millis) };
+        // A signal (e.g. Ctrl-C) interrupting liblcm's select() is not a bus failure.
+        let interrupted =
+            rc < 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::EINTR);
         self.subs
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
@@ -249,6 +260,7 @@ impl Lcm {
             return Err(panic);
         }
         match rc {
+            _ if interrupted => Ok(false),
             0 => Ok(false),
             n if n > 0 => Ok(true),
             code => Err(TransportError::Handle {

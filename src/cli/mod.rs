@@ -8,11 +8,14 @@ use clap::{Parser, Subcommand};
 mod experiment;
 mod kin;
 mod perceive;
+mod lcm;
+mod log;
 mod plan;
 mod render;
 mod report;
 mod scene;
 mod sim;
+mod spy;
 
 #[derive(Parser)]
 #[command(
@@ -49,6 +52,14 @@ enum Command {
     /// Results folders: merge shards into one report
     #[command(subcommand)]
     Report(report::ReportCommand),
+    /// LCM event logs: record a live bus (like lcm-logger), dump a log as JSON lines
+    #[command(subcommand)]
+    Log(log::LogCommand),
+    /// LCM helpers: a sample of every message type, C++ headers for lab code, a stand-in echo arm
+    #[command(subcommand)]
+    Lcm(lcm::LcmCommand),
+    /// lcm-spy with every parsurg message type known
+    Spy(spy::SpyArgs),
 }
 
 /// Shared context for subcommands.
@@ -77,6 +88,9 @@ pub fn main() -> ExitCode {
         Command::Sim(args) => sim::run(&ctx, args),
         Command::Experiment(args) => experiment::run(&ctx, args),
         Command::Report(cmd) => report::run(&ctx, cmd),
+        Command::Log(cmd) => log::run(cmd),
+        Command::Lcm(cmd) => lcm::run(cmd),
+        Command::Spy(args) => spy::run(args),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,191 @@
+//! `parsurg log record|dump`: record a live LCM bus into an event log (like `lcm-logger`), and print a
+//! log as one JSON line per event, decoded with parsurg's types (an unknown fingerprint said as such).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use clap::Subcommand;
+use parsurg::bus::{
+    registry, EventLogError, EventLogReader, EventLogWriter, Lcm, LogEvent, TransportError,
+};
+use serde_json::Value;
+
+/// How often the recorder pushes events to disk (as `lcm-logger --flush-interval`'s default).
+const FLUSH_INTERVAL: Duration = Duration::from_millis(100);
+
+#[derive(Subcommand)]
+pub enum LogCommand {
+    /// Records every message on the bus into an LCM event log until Ctrl-C (flushed every 100 ms)
+    Record {
+        /// The bus (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)
+        #[arg(long)]
+        url: Option<String>,
+        /// The log file to write (overwritten)
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Only channels matching this POSIX extended regex (whole name)
+        #[arg(long, value_name = "REGEX", default_value = ".*")]
+        channels: String,
+    },
+    /// Prints each event as {"utime":..,"channel":"..","type":"parsurg.x_t","fields":{..}}; exit 1 if
+    /// any event could not be decoded (unknown type, bad message)
+    Dump {
+        /// An LCM event log (parsurg's, lcm-logger's, or any other)
+        file: PathBuf,
+    },
+}
+
+pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
+    match cmd {
+        LogCommand::Record { url, out, channels } => {
+            let url = url.unwrap_or_else(parsurg::bus::default_url);
+            record(&url, &out, &channels)
+        }
+        LogCommand::Dump { file } => dump(&file),
+    }
+}
+
+fn record(url: &str, out: &Path, channels: &str) -> anyhow::Result<ExitCode> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let on_signal = Arc::clone(&stop);
+    ctrlc::set_handler(move || on_signal.store(true, Ordering::SeqCst))
+        .context("installing the Ctrl-C handler")?;
+
+    let bus = Lcm::new(url)?;
+    let writer = Arc::new(Mutex::new(EventLogWriter::create(out)?));
+    let failure: Arc<Mutex<Option<EventLogError>>> = Arc::default();
+    let (sink, failed) = (Arc::clone(&writer), Arc::clone(&failure));
+    bus.subscribe(channels, move |m| {
+        let mut w = sink.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Err(e) = w.write(m.recv_utime, m.channel, m.data) {
+            failed
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .get_or_insert(e);
+        }
+    })?;
+    eprintln!(
+        "parsurg log record: recording `{channels}` on {url} into {}; Ctrl-C stops",
+        out.display()
+    );
+
+    let mut last_flush = Instant::now();
+    let outcome = loop {
+        if stop.load(Ordering::SeqCst) {
+            break Ok(());
+        }
+        match bus.handle_timeout(FLUSH_INTERVAL) {
+            Ok(_) => {}
+            // Ctrl-C interrupts liblcm's select(): that -1 is the stop, not a failure.
+            Err(TransportError::Handle { .. }) if stop.load(Ordering::SeqCst) => break Ok(()),
+            // A file:// bus in read mode ends with its log: the recording is complete.
+            Err(TransportError::Handle { .. }) if url.starts_with("file://") => break Ok(()),
+            Err(e) => break Err(anyhow::Error::from(e)),
+        }
+        if let Some(e) = failure
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take()
+        {
+            break Err(e.into());
+        }
+        if last_flush.elapsed() >= FLUSH_INTERVAL {
+            writer
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .flush()?;
+            last_flush = Instant::now();
+        }
+    };
+    drop(bus); // frees the handler and its share of the writer
+    let writer = Arc::into_inner(writer)
+        .expect("the handler is gone")
+        .into_inner()
+        .unwrap_or_else(PoisonError::into_inner);
+    let count = writer.events_written();
+    writer.close()?;
+    outcome?;
+    eprintln!("parsurg log record: {count} events in {}", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn dump(file: &Path) -> anyhow::Result<ExitCode> {
+    let reader = EventLogReader::open(file)?;
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let (mut total, mut undecoded) = (0_u64, 0_u64);
+    for event in reader {
+        let (line, decoded) = event_line(&event?);
+        total += 1;
+        undecoded += u64::from(!decoded);
+        match writeln!(out, "{line}") {
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(ExitCode::SUCCESS),
+            other => other.with_context(|| "writing to stdout")?,
+        }
+    }
+    match out.flush() {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(ExitCode::SUCCESS),
+        other => other.context("writing to stdout")?,
+    }
+    if undecoded > 0 {
+        eprintln!(
+            "parsurg log dump: {undecoded} of {total} events in {} not decoded",
+            file.display()
+        );
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One event as a JSON line, and whether it decoded.
+pub fn event_line(event: &LogEvent) -> (String, bool) {
+    let mut pairs = vec![
+        ("utime", Value::from(event.utime)),
+        ("channel", Value::from(event.channel.as_str())),
+    ];
+    let Some(fingerprint) = registry::fingerprint_of(&event.data) else {
+        pairs.push(("type", Value::Null));
+        pairs.push((
+            "error",
+            format!(
+                "{} bytes: too short to hold an LCM fingerprint",
+                event.data.len()
+            )
+            .into(),
+        ));
+        return (object(&pairs), false);
+    };
+    let Some(info) = registry::by_fingerprint(fingerprint) else {
+        pairs.push(("type", Value::Null));
+        pairs.push(("fingerprint", format!("{fingerprint:#018x}").into()));
+        pairs.push((
+            "error",
+            format!("unknown fingerprint {fingerprint:#018x}: no parsurg type has it").into(),
+        ));
+        return (object(&pairs), false);
+    };
+    pairs.push(("type", info.type_name.into()));
+    match (info.decode_json)(&event.data) {
+        Ok(fields) => {
+            pairs.push(("fields", fields));
+            (object(&pairs), true)
+        }
+        Err(e) => {
+            pairs.push(("error", e.to_string().into()));
+            (object(&pairs), false)
+        }
+    }
+}
+
+/// A JSON object with its keys in the given order (the documented line shape starts with utime).
+fn object(pairs: &[(&str, Value)]) -> String {
+    let body: Vec<String> = pairs
+        .iter()
+        .map(|(k, v)| format!("{}:{v}", Value::from(*k)))
+        .collect();
+    format!("{{{}}}", body.join(","))
+}

@@ -1,0 +1,47 @@
+//! `parsurg spy`: lcm-spy with every parsurg type known — builds (or reuses) the Java types jar from
+//! `lcm_types/` under target/, then replaces this process with `java … lcm.spy.Spy -l URL`.
+
+use std::os::unix::process::CommandExt as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use clap::Args;
+use parsurg::bus::lcm_tools;
+
+#[derive(Args)]
+pub struct SpyArgs {
+    /// The bus (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)
+    #[arg(long)]
+    url: Option<String>,
+    /// The .lcm files (default: $PARSURG_LCM_TYPES, else the source tree's lcm_types/)
+    #[arg(long, value_name = "DIR")]
+    types: Option<PathBuf>,
+    /// Only build the types jar and print its path (for a CLASSPATH of your own)
+    #[arg(long)]
+    print_jar: bool,
+}
+
+pub fn run(args: SpyArgs) -> anyhow::Result<ExitCode> {
+    let types = args.types.unwrap_or_else(lcm_tools::lcm_types_dir);
+    let jar = lcm_tools::java_types_jar(&types, &lcm_tools::cache_root())
+        .context("building the Java types jar for lcm-spy")?;
+    if args.print_jar {
+        println!("{}", jar.display());
+        return Ok(ExitCode::SUCCESS);
+    }
+    let url = args.url.unwrap_or_else(parsurg::bus::default_url);
+    for needed in [lcm_tools::LCM_JAR, lcm_tools::JCHART2D_JAR] {
+        anyhow::ensure!(
+            std::path::Path::new(needed).is_file(),
+            "`{needed}` is missing (packages liblcm-java, libjchart2d-java); run `bash scripts/install-deps.sh`"
+        );
+    }
+    let mut command = lcm_tools::spy_command(&url, &jar);
+    eprintln!("parsurg spy: {}", format!("{command:?}").replace('"', ""));
+    // exec only returns on failure; on success lcm-spy *is* this process (signals reach it directly).
+    let error = command.exec();
+    Err(anyhow::anyhow!(
+        "cannot start java for lcm-spy: {error} (package default-jdk-headless)"
+    ))
+}
