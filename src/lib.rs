@@ -10,4 +10,5 @@ pub mod exec;
 pub mod experiment;
 pub mod kinematics;
 pub mod models;
+pub mod trial;
 pub mod world;

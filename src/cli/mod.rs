@@ -14,6 +14,7 @@ mod plan;
 mod render;
 mod report;
 mod scene;
+mod run;
 mod sim;
 mod spy;
 
@@ -41,6 +42,8 @@ enum Command {
     /// Execution-model plans (SCXML): check them, or draw them as DOT or Mermaid
     #[command(subcommand)]
     Plan(plan::PlanCommand),
+    /// One trial: sim, perception, executive and logger in one process; prints the summary
+    Run(run::RunArgs),
     /// Run the sim under a scripted executive (JSON lines of timed commands); print a JSON summary
     Sim(sim::SimArgs),
     /// Render the endoscope's stereo view of a scene: left.png, right.png, depth.png, camera.toml
@@ -85,6 +88,7 @@ pub fn main() -> ExitCode {
         Command::Render(args) => render::run(&ctx, args),
         Command::Perceive(args) => perceive::run(&ctx, args),
         Command::Plan(cmd) => plan::run(&ctx, cmd),
+        Command::Run(args) => run::run(&ctx, args),
         Command::Sim(args) => sim::run(&ctx, args),
         Command::Experiment(args) => experiment::run(&ctx, args),
         Command::Report(cmd) => report::run(&ctx, cmd),

@@ -198,10 +198,12 @@ impl Pieces {
             if !between {
                 continue;
             }
-            // The jaws were open enough to take it, and have now closed onto it.
-            let touch = contact_jaw_rad(half_across + c.y.abs(), c.z);
+            // The jaws were open wider than the piece before this tick and have now closed onto it.
+            // (A tick moves the jaw by up to ~0.02 rad, so the test must be a crossing of the grip
+            // angle: testing the first jaw's touch angle before and the grip after missed grasps
+            // whenever a tick's jaw step fell between the two.)
             let grip = contact_jaw_rad(half_across, c.z);
-            if jaw_before_rad > touch && jaw_now_rad <= grip {
+            if jaw_before_rad > grip && jaw_now_rad <= grip {
                 // The closing jaws centre the piece between them.
                 let mut tip_from_piece = world_from_tip.inverse() * p.world_from_piece;
                 tip_from_piece.translation.vector.y = 0.0;

@@ -1,0 +1,106 @@
+//! `parsurg run debridement|mts --plan NAME|FILE --seed N [--log FILE.lcmlog] [--realtime] [--url URL]
+//! --json`: one trial with sim, perception, executive and logger in one process over LCM.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use clap::Args;
+use parsurg::trial::{self, TrialConfig};
+use parsurg::world::collision::CollisionResponse;
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// The task: debridement or mts (its scene is models/scenes/TASK.toml unless --scene says otherwise)
+    task: String,
+    /// A plan name under models/plans/ (e.g. hcsm, case1_one_arm, parallel) or a path to an .scxml file
+    #[arg(long)]
+    plan: String,
+    /// The trial's seed: it gives the layout and every random draw
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Another scene file for the task
+    #[arg(long, value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Also write every message of the trial to this LCM event log
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
+    /// Pace the sim to the wall clock (for watching in lcm-spy)
+    #[arg(long)]
+    realtime: bool,
+    /// The LCM URL the components talk over
+    #[arg(long, default_value = "memq://")]
+    url: String,
+    /// What an arm-arm collision does: none, or stop:SECONDS (both arms halt that long)
+    #[arg(long, default_value = "none", value_parser = parse_collision_response)]
+    collision_response: CollisionResponse,
+    /// Print the summary as one JSON object
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn parse_collision_response(text: &str) -> Result<CollisionResponse, String> {
+    if text == "none" {
+        return Ok(CollisionResponse::None);
+    }
+    let seconds = text
+        .strip_prefix("stop:")
+        .and_then(|s| s.parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s >= 0.0)
+        .ok_or_else(|| format!("`{text}`: expected `none` or `stop:SECONDS` (SECONDS ≥ 0)"))?;
+    Ok(CollisionResponse::Stop { seconds })
+}
+
+/// A plan argument as a file: a path if it names one, else models/plans/NAME.scxml.
+pub fn plan_file(models: &std::path::Path, plan: &str) -> PathBuf {
+    let as_path = PathBuf::from(plan);
+    if as_path.extension().is_some() || as_path.is_file() {
+        as_path
+    } else {
+        models.join("plans").join(format!("{plan}.scxml"))
+    }
+}
+
+pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
+    if args.task != "debridement" && args.task != "mts" {
+        anyhow::bail!("unknown task `{}`: expected debridement or mts", args.task);
+    }
+    let scene = args
+        .scene
+        .clone()
+        .unwrap_or_else(|| super::scene::scene_file(&ctx.models, &args.task));
+    let config = TrialConfig {
+        scene,
+        plan: plan_file(&ctx.models, &args.plan),
+        seed: args.seed,
+        collision_response: args.collision_response,
+        url: args.url.clone(),
+        log: args.log.clone(),
+        realtime: args.realtime,
+        models: ctx.models.clone(),
+    };
+    let summary = trial::run_in_process(&config).context("running the trial")?;
+    if args.json {
+        println!("{}", serde_json::to_string(&summary)?);
+    } else {
+        println!(
+            "{} {} seed {}: {} in {:.2} s sim time, {} collisions, pieces {}/{}, throws {}/{}{}",
+            summary.task,
+            summary.plan,
+            summary.seed,
+            if summary.success { "success" } else { "FAILED" },
+            summary.completion_time_s,
+            summary.collisions,
+            summary.pieces_in_bowl,
+            summary.pieces_total,
+            summary.throws_completed,
+            summary.throws_total,
+            summary
+                .failure
+                .as_ref()
+                .map(|f| format!(" ({f})"))
+                .unwrap_or_default()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

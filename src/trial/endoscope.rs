@@ -1,0 +1,37 @@
+//! The sim's endoscope: the camera model of `models/ecm.toml`, placed where the scene puts it, rendering
+//! the sim's visual shapes (instruments included) into a stereo pair.
+
+use std::path::Path;
+
+use super::sim_node::Endoscope;
+use crate::camera::{Renderer, StereoCamera};
+use crate::world::sim::Sim;
+use crate::world::Layout;
+
+/// Renders the sim with parsurg's software rasterizer.
+pub struct RenderedEndoscope {
+    renderer: Renderer,
+}
+
+impl RenderedEndoscope {
+    /// The camera of `ecm_file`, at the layout's `world_from_camera`.
+    pub fn new(ecm_file: &Path, layout: &Layout) -> Result<Self, String> {
+        let camera = StereoCamera::load(ecm_file)
+            .map_err(|e| e.to_string())?
+            .with_world_from_camera(layout.world_from_camera);
+        Ok(Self {
+            renderer: Renderer::new(camera),
+        })
+    }
+
+    pub fn camera(&self) -> &StereoCamera {
+        self.renderer.camera()
+    }
+}
+
+impl Endoscope for RenderedEndoscope {
+    fn render(&mut self, sim: &Sim) -> (u32, u32, Vec<u8>, Vec<u8>) {
+        let frame = self.renderer.render(&sim.visual_shapes());
+        (frame.left.width, frame.left.height, frame.left.bgr, frame.right.bgr)
+    }
+}

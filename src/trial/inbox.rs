@@ -1,0 +1,39 @@
+//! A component's mailbox on the bus: every message on the channels it listens to, queued in arrival
+//! order until the component's step takes them. Moves bytes only; decoding is the adapter's.
+
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex, PoisonError};
+
+use crate::bus::{Lcm, TransportError};
+
+/// Messages (channel, bytes) waiting for one component.
+#[derive(Debug, Clone, Default)]
+pub struct Inbox {
+    queue: Arc<Mutex<VecDeque<(String, Vec<u8>)>>>,
+}
+
+impl Inbox {
+    /// Subscribes to every pattern (POSIX extended regexes over whole channel names).
+    pub fn subscribe(lcm: &Lcm, patterns: &[&str]) -> Result<Self, TransportError> {
+        let inbox = Self::default();
+        for pattern in patterns {
+            let queue = Arc::clone(&inbox.queue);
+            lcm.subscribe(pattern, move |m| {
+                queue
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .push_back((m.channel.to_owned(), m.data.to_vec()));
+            })?;
+        }
+        Ok(inbox)
+    }
+
+    /// Everything that arrived since the last call, in arrival order.
+    pub fn drain(&self) -> Vec<(String, Vec<u8>)> {
+        self.queue
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .drain(..)
+            .collect()
+    }
+}

@@ -1,0 +1,15 @@
+//! One trial: the sim, perception, executive and logger as components on the bus, their adapters
+//! (message ↔ value), the executive's skills on the simulated dVRK, and the lockstep wiring.
+
+pub mod convert;
+pub mod endoscope;
+pub mod exec_node;
+pub mod inbox;
+pub mod perception_cv;
+pub mod perception_node;
+pub mod run;
+pub mod sim_node;
+pub mod skills;
+pub mod view;
+
+pub use run::{run_in_process, run_trial, TrialConfig, TrialError, TrialSummary};

@@ -1,0 +1,247 @@
+//! The sim on the bus: applies arm commands and capture requests that arrived, and each control
+//! period publishes the arm channels (CRTK names), new collisions, rendered frames and `sim/clock`.
+
+use std::collections::BTreeMap;
+
+use nalgebra::UnitQuaternion;
+
+use super::convert;
+use crate::bus::{msg, LcmMessage};
+use crate::world::arm::ArmCommand;
+use crate::world::sim::{Sim, CONTROL_PERIOD_UTIME};
+
+/// Channel names (DESIGN.md).
+pub const CLOCK: &str = "sim/clock";
+pub const ACK: &str = "sim/ack";
+pub const COLLISION: &str = "sim/collision";
+pub const TRIAL: &str = "sim/trial";
+pub const CAPTURE: &str = "ECM/capture";
+pub const STEREO: &str = "ECM/stereo";
+pub const DETECTIONS: &str = "perception/detections";
+pub const EXEC_EVENT: &str = "exec/event";
+/// Patterns the sim listens to.
+pub const SIM_INPUTS: &[&str] = &[
+    "PSM[0-9]+/(move_cp|servo_cp|move_jp|servo_jp|jaw/move_jp)",
+    "ECM/capture",
+    "sim/ack",
+    "exec/event",
+];
+
+/// A renderer of the sim's visual shapes into a stereo pair of BGR images (the endoscope).
+pub trait Endoscope {
+    /// (width, height, left BGR, right BGR)
+    fn render(&mut self, sim: &Sim) -> (u32, u32, Vec<u8>, Vec<u8>);
+}
+
+/// What one message did to the sim.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Input {
+    Ack { tick: i64, peer: String },
+    RunEnded { event: String, reason: String },
+    None,
+}
+
+/// The sim component's bus side.
+pub struct SimNode<E: Endoscope> {
+    pub sim: Sim,
+    endoscope: E,
+    arm_names: Vec<String>,
+    command_ids: BTreeMap<String, i64>,
+    capture_pending: Option<i64>,
+    published_collisions: usize,
+    pub tick: i64,
+    /// Messages that could not be decoded or named an unknown arm (counted, dropped).
+    pub bad_messages: u64,
+    /// Most arms moving (busy) at one tick so far.
+    pub max_concurrent_moving_arms: usize,
+}
+
+impl<E: Endoscope> SimNode<E> {
+    pub fn new(sim: Sim, endoscope: E) -> Self {
+        let arm_names = sim.arm_names().iter().map(|s| s.to_string()).collect();
+        Self {
+            sim,
+            endoscope,
+            arm_names,
+            command_ids: BTreeMap::new(),
+            capture_pending: None,
+            published_collisions: 0,
+            tick: 0,
+            bad_messages: 0,
+            max_concurrent_moving_arms: 0,
+        }
+    }
+
+    pub fn arm_names(&self) -> &[String] {
+        &self.arm_names
+    }
+
+    /// Takes one message from the bus.
+    pub fn handle(&mut self, channel: &str, data: &[u8]) -> Input {
+        match self.try_handle(channel, data) {
+            Ok(input) => input,
+            Err(reason) => {
+                self.bad_messages += 1;
+                tracing::warn!(channel, %reason, "sim dropped a message");
+                Input::None
+            }
+        }
+    }
+
+    fn try_handle(&mut self, channel: &str, data: &[u8]) -> Result<Input, String> {
+        let e = |e: crate::bus::DecodeError| e.to_string();
+        match channel {
+            ACK => {
+                let ack = msg::ClockAck::decode(data).map_err(e)?;
+                return Ok(Input::Ack {
+                    tick: ack.tick,
+                    peer: ack.peer,
+                });
+            }
+            CAPTURE => {
+                let req = msg::CaptureRequest::decode(data).map_err(e)?;
+                self.capture_pending = Some(req.utime);
+                return Ok(Input::None);
+            }
+            EXEC_EVENT => {
+                let ev = msg::ExecEvent::decode(data).map_err(e)?;
+                if ev.event.starts_with("run.") {
+                    return Ok(Input::RunEnded {
+                        event: ev.event,
+                        reason: ev.target_state,
+                    });
+                }
+                return Ok(Input::None);
+            }
+            _ => {}
+        }
+        let (arm, verb) = channel
+            .split_once('/')
+            .ok_or_else(|| format!("unexpected channel `{channel}`"))?;
+        if !self.arm_names.iter().any(|a| a == arm) {
+            return Err(format!("no arm `{arm}` in this scene"));
+        }
+        let (command_id, command) = match verb {
+            "move_cp" | "servo_cp" => {
+                let c = msg::CartesianCommand::decode(data).map_err(e)?;
+                let goal = convert::pose_from_msg(&c.goal)
+                    .ok_or_else(|| "goal pose is not finite or has a zero quaternion".to_string())?;
+                let cmd = if verb == "move_cp" {
+                    ArmCommand::MoveCp(goal)
+                } else {
+                    ArmCommand::ServoCp(goal)
+                };
+                (c.command_id, cmd)
+            }
+            "move_jp" | "servo_jp" => {
+                let c = msg::JointCommand::decode(data).map_err(e)?;
+                let q: [f64; 6] = c
+                    .position
+                    .as_slice()
+                    .try_into()
+                    .map_err(|_| format!("{verb} needs 6 joints, got {}", c.position.len()))?;
+                if !q.iter().all(|v| v.is_finite()) {
+                    return Err(format!("{verb}: non-finite joint value"));
+                }
+                let cmd = if verb == "move_jp" {
+                    ArmCommand::MoveJp(q)
+                } else {
+                    ArmCommand::ServoJp(q)
+                };
+                (c.command_id, cmd)
+            }
+            "jaw/move_jp" => {
+                let c = msg::JointCommand::decode(data).map_err(e)?;
+                let jaw = match c.position.as_slice() {
+                    [v] if v.is_finite() => *v,
+                    _ => return Err("jaw/move_jp needs one finite jaw angle".into()),
+                };
+                (c.command_id, ArmCommand::JawMoveJp(jaw))
+            }
+            _ => return Err(format!("unexpected channel `{channel}`")),
+        };
+        self.sim.command(arm, command).map_err(|e| e.to_string())?;
+        self.command_ids.insert(arm.to_owned(), command_id);
+        Ok(Input::None)
+    }
+
+    /// Publishes this control period's messages; `sim/clock` goes last, so a peer that has it has the
+    /// whole tick.
+    pub fn publish_tick(&mut self, publish: &mut dyn FnMut(&str, Vec<u8>)) {
+        let utime = self.sim.utime();
+        let mut moving = 0;
+        for (i, name) in self.arm_names.iter().enumerate() {
+            let state = self.sim.arm_state(i);
+            if state.operating_state == crate::world::arm::OperatingState::Busy {
+                moving += 1;
+            }
+            let id = self.command_ids.get(name).copied().unwrap_or(0);
+            let names = &convert::JOINT_NAMES;
+            publish(
+                &format!("{name}/measured_js"),
+                convert::joint_state(utime, names, &state.measured_js).encode(),
+            );
+            publish(
+                &format!("{name}/measured_cp"),
+                convert::cartesian_state(utime, "world", name, &state.measured_cp).encode(),
+            );
+            publish(
+                &format!("{name}/setpoint_cp"),
+                convert::cartesian_state(utime, "world", name, &state.setpoint_cp).encode(),
+            );
+            publish(
+                &format!("{name}/jaw/measured_js"),
+                convert::joint_state(utime, &["jaw"], &[state.jaw_measured_rad]).encode(),
+            );
+            publish(
+                &format!("{name}/operating_state"),
+                convert::operating_state(utime, &state, id).encode(),
+            );
+        }
+        self.max_concurrent_moving_arms = self.max_concurrent_moving_arms.max(moving);
+        let episodes = self.sim.collisions();
+        for (k, c) in episodes.iter().enumerate().skip(self.published_collisions) {
+            let m = msg::Collision {
+                utime: c.start_utime,
+                episode: k as i32 + 1,
+                body_a: format!("{}/{}", c.arms[0], c.bodies[0].name()),
+                body_b: format!("{}/{}", c.arms[1], c.bodies[1].name()),
+                point_world_m: [c.point.x, c.point.y, c.point.z],
+                depth_m: c.max_depth_m,
+            };
+            publish(COLLISION, m.encode());
+        }
+        self.published_collisions = episodes.len();
+        if let Some(request_utime) = self.capture_pending.take() {
+            let (width, height, left, right) = self.endoscope.render(&self.sim);
+            let image = |data: Vec<u8>| msg::Image {
+                width: width as i32,
+                height: height as i32,
+                row_stride: width as i32 * 3,
+                pixel_format: "bgr8".into(),
+                size: data.len() as i32,
+                data,
+            };
+            let frame = msg::StereoFrame {
+                utime,
+                camera_id: "ECM".into(),
+                request_utime,
+                left: image(left),
+                right: image(right),
+            };
+            publish(STEREO, frame.encode());
+        }
+        let clock = msg::ClockTick {
+            utime,
+            tick: self.tick,
+            period_us: CONTROL_PERIOD_UTIME as i32,
+            real_time: false,
+        };
+        publish(CLOCK, clock.encode());
+    }
+}
+
+/// The tool pointing down, for callers that need a default orientation.
+pub fn default_orientation() -> UnitQuaternion<f64> {
+    crate::kinematics::tool_down_rotation()
+}

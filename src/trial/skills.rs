@@ -1,0 +1,511 @@
+//! The executive's skills on the simulated dVRK: each plan action becomes arm commands (`move_cp`, jaw
+//! `move_jp`) or a capture request, and ends when the arm's operating state or perception says so.
+//! Targets come from perception (detections) and the scene's reach heights, never from ground truth.
+
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use super::view::{ArmView, DetectionSet, ExecCommand};
+use crate::exec::{
+    ActionId, Arm, JawTarget, MoveTarget, NamedGuard, Outcome, SkillAction, SkillError, Skills,
+};
+use crate::kinematics::tool_down_rotation;
+use crate::world::arm::{ArmCommand, OperatingState};
+
+/// Jaw opening for "open" (rad). Chosen: 1.0 rad (57°), inside the Large Needle Driver's 80° limit and
+/// wide enough to take a 5 mm piece at mid-jaw.
+pub const JAW_OPEN_RAD: f64 = 1.0;
+/// Jaw goal for "closed" (rad): 0, the jaws touching (the dVRK allows down to −40° to squeeze).
+pub const JAW_CLOSED_RAD: f64 = 0.0;
+/// A jaw that stopped this far above its closed goal is holding something. Chosen: 0.02 rad, well
+/// below the ~0.5 rad a 5 mm piece leaves between 10 mm jaws.
+pub const JAW_HOLDING_MARGIN_RAD: f64 = 0.02;
+/// A detection within this distance (xy) of a piece's assigned position is that piece. Chosen: half
+/// the scene's 12 mm minimum spacing.
+pub const SAME_PIECE_M: f64 = 0.006;
+/// Detections higher than this above the surface are in the air (held), not lying on the tissue.
+/// Chosen: twice the 3 mm piece height.
+pub const ON_SURFACE_M: f64 = 0.006;
+/// Misses on one piece before the arm gives it up. Chosen.
+pub const MAX_MISSES: u32 = 3;
+
+/// Scene parameters the skills use (from the scene file, not from ground truth).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkillParams {
+    pub surface_height_m: f64,
+    /// Tool-tip height above the surface at which the jaws close on a piece.
+    pub grasp_height_m: f64,
+    /// Tool-tip height above the surface for moves between places.
+    pub clearance_height_m: f64,
+    /// Radius of the bowl area (m) from the bowl's midpoint, outside of which `clear_of_bowl` leaves.
+    pub bowl_area_radius_m: f64,
+    /// RCM of each arm in the world frame (which side an arm enters from), by arm name.
+    pub rcm_positions: Vec<(String, Point3<f64>)>,
+}
+
+#[derive(Debug, Clone)]
+enum Waiting {
+    /// An arm command; done when the arm reports `command_id` idle again.
+    Arm { command_id: i64, closing_jaw: bool },
+    /// A capture; done when its detections arrive.
+    Look { request_utime: i64 },
+}
+
+#[derive(Debug, Clone)]
+struct InFlight {
+    id: ActionId,
+    waiting: Waiting,
+    arm: Option<usize>,
+}
+
+#[derive(Debug, Clone)]
+struct AssignedPiece {
+    position: Point3<f64>,
+    taken: bool,
+    misses: u32,
+}
+
+#[derive(Debug, Clone)]
+struct ArmSkill {
+    view: Option<ArmView>,
+    home: Option<Isometry3<f64>>,
+    rcm: Point3<f64>,
+    pieces: Vec<AssignedPiece>,
+    current_piece: Option<usize>,
+    /// utime of the latest successful jaw close on a piece, and whether it still holds it.
+    last_grasp_utime: Option<i64>,
+    holding: bool,
+}
+
+/// The skills of one trial.
+#[derive(Debug)]
+pub struct SimSkills {
+    params: SkillParams,
+    arms: Vec<(Arm, ArmSkill)>,
+    detections: Option<DetectionSet>,
+    utime: i64,
+    next_command_id: i64,
+    in_flight: Vec<InFlight>,
+    completions: Vec<(ActionId, Outcome)>,
+    outbox: Vec<ExecCommand>,
+    rng: ChaCha8Rng,
+    /// The bowl's midpoint as last seen (it does not move; an instrument over it may hide it).
+    bowl_seen: Option<Point3<f64>>,
+    /// The tie decided by `bowl_first`: (utime of the tie, the arm that goes first).
+    tie: Option<(i64, Arm)>,
+}
+
+impl SimSkills {
+    /// Skills for the arms named in `params.rcm_positions`; `rng` is the trial's seeded RNG.
+    pub fn new(params: SkillParams, rng: ChaCha8Rng) -> Result<Self, SkillError> {
+        let mut arms = Vec::new();
+        for (name, rcm) in &params.rcm_positions {
+            let arm: Arm = name.parse().map_err(SkillError::new)?;
+            arms.push((
+                arm,
+                ArmSkill {
+                    view: None,
+                    home: None,
+                    rcm: *rcm,
+                    pieces: Vec::new(),
+                    current_piece: None,
+                    last_grasp_utime: None,
+                    holding: false,
+                },
+            ));
+        }
+        Ok(Self {
+            params,
+            arms,
+            detections: None,
+            utime: 0,
+            next_command_id: 1,
+            in_flight: Vec::new(),
+            completions: Vec::new(),
+            outbox: Vec::new(),
+            rng,
+            bowl_seen: None,
+            tie: None,
+        })
+    }
+
+    /// Takes in what arrived during one tick: arm states and, if any, the detections of a capture.
+    /// Returns the actions that ended, in action-id order.
+    pub fn observe(
+        &mut self,
+        utime: i64,
+        views: &[ArmView],
+        detections: Option<DetectionSet>,
+    ) -> Vec<(ActionId, Outcome)> {
+        self.utime = utime;
+        for view in views {
+            if let Some(i) = self.arms.iter().position(|(a, _)| a.to_string() == view.name) {
+                let slot = &mut self.arms[i].1;
+                slot.home.get_or_insert(view.measured_cp);
+                slot.view = Some(view.clone());
+            }
+        }
+        if let Some(d) = detections {
+            if let Some(bowl) = d.detections.iter().find(|d| d.label == "bowl") {
+                self.bowl_seen = Some(bowl.position_world);
+            }
+            self.detections = Some(d);
+        }
+        let mut still = Vec::new();
+        for flight in std::mem::take(&mut self.in_flight) {
+            match self.check(&flight) {
+                Some(outcome) => self.completions.push((flight.id, outcome)),
+                None => still.push(flight),
+            }
+        }
+        self.in_flight = still;
+        self.take_completions()
+    }
+
+    /// Actions that ended without waiting for the world (pick, assign, refused commands).
+    pub fn take_completions(&mut self) -> Vec<(ActionId, Outcome)> {
+        let mut out = std::mem::take(&mut self.completions);
+        out.sort_by_key(|(id, _)| *id);
+        out
+    }
+
+    /// Commands to send this tick.
+    pub fn take_outbox(&mut self) -> Vec<ExecCommand> {
+        std::mem::take(&mut self.outbox)
+    }
+
+    /// Whether any action waits on the world.
+    pub fn busy(&self) -> bool {
+        !self.in_flight.is_empty()
+    }
+
+    fn check(&mut self, flight: &InFlight) -> Option<Outcome> {
+        match &flight.waiting {
+            Waiting::Look { request_utime } => {
+                let d = self.detections.as_ref()?;
+                (d.request_utime == *request_utime).then_some(Outcome::Done)
+            }
+            Waiting::Arm {
+                command_id,
+                closing_jaw,
+            } => {
+                let i = flight.arm?;
+                let slot = &mut self.arms[i].1;
+                let view = slot.view.as_ref()?;
+                if view.command_id != *command_id {
+                    return None;
+                }
+                match view.operating_state {
+                    OperatingState::Busy => None,
+                    OperatingState::Fault => Some(Outcome::Fault(
+                        view.fault.clone().unwrap_or_else(|| "arm fault".into()),
+                    )),
+                    OperatingState::Idle if *closing_jaw => {
+                        if view.jaw_measured_rad > JAW_CLOSED_RAD + JAW_HOLDING_MARGIN_RAD {
+                            slot.holding = true;
+                            slot.last_grasp_utime = Some(self.utime);
+                            if let Some(p) = slot.current_piece {
+                                slot.pieces[p].taken = true;
+                            }
+                            Some(Outcome::Done)
+                        } else {
+                            if let Some(p) = slot.current_piece {
+                                slot.pieces[p].misses += 1;
+                            }
+                            Some(Outcome::Missed)
+                        }
+                    }
+                    OperatingState::Idle => Some(Outcome::Done),
+                }
+            }
+        }
+    }
+
+    fn arm_index(&self, arm: Arm) -> Result<usize, SkillError> {
+        self.arms
+            .iter()
+            .position(|(a, _)| *a == arm)
+            .ok_or_else(|| SkillError::new(format!("the scene has no arm {arm}")))
+    }
+
+    fn tip(&self, i: usize) -> Result<Point3<f64>, SkillError> {
+        self.arms[i]
+            .1
+            .view
+            .as_ref()
+            .map(|v| Point3::from(v.measured_cp.translation.vector))
+            .ok_or_else(|| SkillError::new(format!("no state from {} yet", self.arms[i].0)))
+    }
+
+    fn latest(&self) -> Result<&DetectionSet, SkillError> {
+        self.detections
+            .as_ref()
+            .ok_or_else(|| SkillError::new("no detections yet: the plan must look first"))
+    }
+
+    fn bowl(&self) -> Result<Point3<f64>, SkillError> {
+        self.bowl_seen
+            .ok_or_else(|| SkillError::new("perception has not found the bowl"))
+    }
+
+    /// Pieces lying on the tissue outside the bowl, from the latest detections.
+    fn pieces_on_tissue(&self) -> Result<Vec<Point3<f64>>, SkillError> {
+        let bowl = self.bowl().ok();
+        let surface = self.params.surface_height_m;
+        Ok(self
+            .latest()?
+            .detections
+            .iter()
+            .filter(|d| d.label.starts_with("piece"))
+            .map(|d| d.position_world)
+            .filter(|p| p.z - surface < ON_SURFACE_M)
+            .filter(|p| {
+                bowl.is_none_or(|b| xy_distance(p, &b) > self.params.bowl_area_radius_m * 0.5)
+            })
+            .collect())
+    }
+
+    /// Pieces split evenly between the arms by how close they are to each (paper IV-A): sorted by the
+    /// difference of distances to the two tool tips, the first half to the first arm.
+    fn assign(&mut self, arms: &[Arm]) -> Result<(), SkillError> {
+        let mut pieces = self.pieces_on_tissue()?;
+        let indices: Vec<usize> = arms
+            .iter()
+            .map(|a| self.arm_index(*a))
+            .collect::<Result<_, _>>()?;
+        let tips: Vec<Point3<f64>> = indices
+            .iter()
+            .map(|&i| self.tip(i))
+            .collect::<Result<_, _>>()?;
+        let mut groups: Vec<Vec<Point3<f64>>> = vec![Vec::new(); arms.len()];
+        match arms.len() {
+            0 => return Err(SkillError::new("assign names no arm")),
+            1 => groups[0] = pieces,
+            _ => {
+                // The first two arms share the pieces; any further arm gets none in these tasks.
+                pieces.sort_by(|a, b| {
+                    let ka = xy_distance(a, &tips[0]) - xy_distance(a, &tips[1]);
+                    let kb = xy_distance(b, &tips[0]) - xy_distance(b, &tips[1]);
+                    ka.total_cmp(&kb)
+                        .then(a.x.total_cmp(&b.x))
+                        .then(a.y.total_cmp(&b.y))
+                });
+                let half = pieces.len().div_ceil(2);
+                groups[1] = pieces.split_off(half);
+                groups[0] = pieces;
+            }
+        }
+        for (i, group) in indices.into_iter().zip(groups) {
+            let slot = &mut self.arms[i].1;
+            slot.pieces = group
+                .into_iter()
+                .map(|position| AssignedPiece {
+                    position,
+                    taken: false,
+                    misses: 0,
+                })
+                .collect();
+            slot.current_piece = None;
+        }
+        Ok(())
+    }
+
+    /// Makes the nearest remaining assigned piece current, its position refreshed from the latest
+    /// detections when perception still sees it there.
+    fn pick(&mut self, i: usize) -> Result<(), SkillError> {
+        let tip = self.tip(i)?;
+        let seen = self.pieces_on_tissue().unwrap_or_default();
+        let slot = &mut self.arms[i].1;
+        let best = slot
+            .pieces
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| !p.taken && p.misses < MAX_MISSES)
+            .min_by(|(_, a), (_, b)| {
+                xy_distance(&a.position, &tip).total_cmp(&xy_distance(&b.position, &tip))
+            })
+            .map(|(k, _)| k)
+            .ok_or_else(|| SkillError::new("no assigned piece left to pick"))?;
+        let piece = &mut slot.pieces[best];
+        if let Some(fresh) = seen
+            .iter()
+            .filter(|s| xy_distance(s, &piece.position) < SAME_PIECE_M)
+            .min_by(|a, b| {
+                xy_distance(a, &piece.position).total_cmp(&xy_distance(b, &piece.position))
+            })
+        {
+            piece.position = *fresh;
+        }
+        slot.current_piece = Some(best);
+        Ok(())
+    }
+
+    fn at_height(&self, xy: &Point3<f64>, height_m: f64) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(xy.x, xy.y, self.params.surface_height_m + height_m),
+            tool_down_rotation(),
+        )
+    }
+
+    fn move_goal(&self, i: usize, to: MoveTarget) -> Result<Isometry3<f64>, SkillError> {
+        let slot = &self.arms[i].1;
+        let current_piece = || {
+            slot.current_piece
+                .map(|k| slot.pieces[k].position)
+                .ok_or_else(|| SkillError::new("no current piece: the plan must pick first"))
+        };
+        let clearance = self.params.clearance_height_m;
+        Ok(match to {
+            MoveTarget::AbovePiece => self.at_height(&current_piece()?, clearance),
+            MoveTarget::Piece => self.at_height(&current_piece()?, self.params.grasp_height_m),
+            MoveTarget::AboveBowl => self.at_height(&self.bowl()?, clearance),
+            MoveTarget::ClearOfBowl => {
+                let bowl = self.bowl()?;
+                let away = Vector3::new(slot.rcm.x - bowl.x, slot.rcm.y - bowl.y, 0.0);
+                let away = if away.norm() > 1e-9 {
+                    away.normalize()
+                } else {
+                    Vector3::x()
+                };
+                let p = bowl + away * self.params.bowl_area_radius_m;
+                self.at_height(&p, clearance)
+            }
+            MoveTarget::Clear => self.at_height(&self.tip(i)?, clearance),
+            MoveTarget::Home => slot
+                .home
+                .ok_or_else(|| SkillError::new("no state from the arm yet"))?,
+            MoveTarget::Entry | MoveTarget::Needle => {
+                return Err(SkillError::new(format!(
+                    "move to `{to:?}` is a suturing target, which these skills do not drive yet"
+                )))
+            }
+        })
+    }
+
+    fn send(&mut self, id: ActionId, i: usize, command: ArmCommand, closing_jaw: bool) {
+        let command_id = self.next_command_id;
+        self.next_command_id += 1;
+        self.outbox.push(ExecCommand::Arm {
+            arm: self.arms[i].0.to_string(),
+            command_id,
+            command,
+        });
+        self.in_flight.push(InFlight {
+            id,
+            waiting: Waiting::Arm {
+                command_id,
+                closing_jaw,
+            },
+            arm: Some(i),
+        });
+    }
+}
+
+fn xy_distance(a: &Point3<f64>, b: &Point3<f64>) -> f64 {
+    ((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt()
+}
+
+impl Skills for SimSkills {
+    fn start(&mut self, id: ActionId, action: &SkillAction) -> Result<(), SkillError> {
+        match action {
+            SkillAction::Look { .. } => {
+                let request_utime = self.utime;
+                self.outbox.push(ExecCommand::Capture { request_utime });
+                self.in_flight.push(InFlight {
+                    id,
+                    waiting: Waiting::Look { request_utime },
+                    arm: None,
+                });
+            }
+            SkillAction::Assign { arms } => {
+                self.assign(arms)?;
+                self.completions.push((id, Outcome::Done));
+            }
+            SkillAction::Pick { arm } => {
+                let i = self.arm_index(*arm)?;
+                self.pick(i)?;
+                self.completions.push((id, Outcome::Done));
+            }
+            SkillAction::Move { arm, to } => {
+                let i = self.arm_index(*arm)?;
+                let goal = self.move_goal(i, *to)?;
+                self.send(id, i, ArmCommand::MoveCp(goal), false);
+            }
+            SkillAction::Jaw { arm, to } => {
+                let i = self.arm_index(*arm)?;
+                let (rad, closing) = match to {
+                    JawTarget::Open => (JAW_OPEN_RAD, false),
+                    JawTarget::Closed => (JAW_CLOSED_RAD, true),
+                };
+                if !closing {
+                    self.arms[i].1.holding = false;
+                }
+                self.send(id, i, ArmCommand::JawMoveJp(rad), closing);
+            }
+            SkillAction::NextThrow { .. }
+            | SkillAction::Insert { .. }
+            | SkillAction::Extract { .. } => {
+                return Err(SkillError::new(format!(
+                    "`{action:?}`: the suturing skills are not implemented yet"
+                )))
+            }
+        }
+        Ok(())
+    }
+
+    fn guard(&mut self, guard: &NamedGuard) -> Result<bool, SkillError> {
+        match guard {
+            NamedGuard::PiecesLeft(arm) => {
+                let i = self.arm_index(*arm)?;
+                Ok(self.arms[i]
+                    .1
+                    .pieces
+                    .iter()
+                    .any(|p| !p.taken && p.misses < MAX_MISSES))
+            }
+            NamedGuard::ThrowsLeft(_) => Err(SkillError::new(
+                "throws_left: the suturing skills are not implemented yet",
+            )),
+            NamedGuard::GraspedTogether => {
+                let first = self.arms.first().and_then(|(_, s)| s.last_grasp_utime);
+                Ok(first.is_some()
+                    && self
+                        .arms
+                        .iter()
+                        .all(|(_, s)| s.holding && s.last_grasp_utime == first))
+            }
+            NamedGuard::BowlFirst(arm) => {
+                let tie_utime = self
+                    .arms
+                    .first()
+                    .and_then(|(_, s)| s.last_grasp_utime)
+                    .unwrap_or(self.utime);
+                if let Some((utime, first)) = self.tie {
+                    if utime == tie_utime {
+                        return Ok(first == *arm);
+                    }
+                }
+                let bowl = self.bowl()?;
+                let mut best: Vec<(f64, Arm)> = Vec::new();
+                for k in 0..self.arms.len() {
+                    let d = (self.tip(k)? - bowl).norm();
+                    best.push((d, self.arms[k].0));
+                }
+                best.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let first = if best.len() > 1 && (best[0].0 - best[1].0).abs() < 1e-9 {
+                    let tied: Vec<Arm> = best
+                        .iter()
+                        .filter(|(d, _)| (d - best[0].0).abs() < 1e-9)
+                        .map(|(_, a)| *a)
+                        .collect();
+                    tied[self.rng.gen_range(0..tied.len())]
+                } else {
+                    best[0].1
+                };
+                self.tie = Some((tie_utime, first));
+                Ok(first == *arm)
+            }
+        }
+    }
+}
