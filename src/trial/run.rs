@@ -22,6 +22,10 @@ use crate::world::collision::CollisionResponse;
 use crate::world::scene::{SceneConfig, Task};
 use crate::world::sim::{Sim, SimOptions};
 
+/// Sim time after the plan ends during which dropped pieces may come to rest. Chosen: 2 s, several
+/// times the ~0.1 s a piece takes to fall from the clearance height and settle.
+pub const SETTLE_S: f64 = 2.0;
+
 /// What `parsurg run` prints (a contract: scripts read these fields).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrialSummary {
@@ -243,7 +247,19 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
         writer.close()?;
     }
 
+    // The plan is over; what it dropped is still falling. Pieces count once they rest in the bowl, so
+    // let the world settle (no commands) before counting.
+    if end.is_some() {
+        for _ in 0..(SETTLE_S * 100.0) as usize {
+            sim_node.sim.step()?;
+        }
+    }
     let sim = &sim_node.sim;
+    if std::env::var_os("PARSURG_DBG").is_some() {
+        for p in sim.pieces() {
+            eprintln!("DBG end piece {} {:?} {:?}", p.id, p.state, p.world_from_piece.translation.vector);
+        }
+    }
     let pieces_total = layout.pieces.len();
     let throws_total = layout.throws.len();
     let pieces_in_bowl = sim.pieces_in_bowl();

@@ -90,8 +90,9 @@ pub struct SimSkills {
     completions: Vec<(ActionId, Outcome)>,
     outbox: Vec<ExecCommand>,
     rng: ChaCha8Rng,
-    /// The bowl's midpoint as last seen (it does not move; an instrument over it may hide it).
-    bowl_seen: Option<Point3<f64>>,
+    /// The bowl's midpoint and visible area when it was seen most whole (it does not move; an
+    /// instrument over it hides part of it and shifts the centroid of what is left).
+    bowl_seen: Option<(Point3<f64>, f64)>,
     /// The tie decided by `bowl_first`: (utime of the tie, the arm that goes first).
     tie: Option<(i64, Arm)>,
 }
@@ -148,7 +149,9 @@ impl SimSkills {
         }
         if let Some(d) = detections {
             if let Some(bowl) = d.detections.iter().find(|d| d.label == "bowl") {
-                self.bowl_seen = Some(bowl.position_world);
+                if self.bowl_seen.is_none_or(|(_, area)| bowl.area_px > area) {
+                    self.bowl_seen = Some((bowl.position_world, bowl.area_px));
+                }
             }
             self.detections = Some(d);
         }
@@ -246,6 +249,7 @@ impl SimSkills {
 
     fn bowl(&self) -> Result<Point3<f64>, SkillError> {
         self.bowl_seen
+            .map(|(p, _)| p)
             .ok_or_else(|| SkillError::new("perception has not found the bowl"))
     }
 
