@@ -69,10 +69,11 @@ impl ExperimentArgs {
     }
 }
 
-/// The trial runner of this build. None yet: the sim, perception and executive are not integrated
-/// (`parsurg run` does not exist). The integration returns its [`TrialRunner`] here.
-fn trial_runner(_ctx: &super::Context) -> Option<Box<dyn TrialRunner>> {
-    None
+/// The trial runner of this build: in-process trials (sim, perception, executive over `memq://`).
+fn trial_runner(ctx: &super::Context) -> Option<Box<dyn TrialRunner>> {
+    Some(Box::new(parsurg::trial::runner::SimTrialRunner {
+        models: ctx.models.clone(),
+    }))
 }
 
 pub fn run(ctx: &super::Context, args: ExperimentArgs) -> anyhow::Result<ExitCode> {

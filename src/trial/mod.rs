@@ -8,6 +8,7 @@ pub mod inbox;
 pub mod perception_cv;
 pub mod perception_node;
 pub mod run;
+pub mod runner;
 pub mod sim_node;
 pub mod skills;
 pub mod view;

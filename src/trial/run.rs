@@ -41,6 +41,8 @@ pub struct TrialSummary {
     pub throws_total: usize,
     pub max_concurrent_moving_arms: usize,
     pub failure: Option<String>,
+    /// Sim time simulated, s (the plan's time plus the settling after it).
+    pub sim_time_s: f64,
 }
 
 /// Why a trial could not be set up (a trial that runs and fails is a summary with `success: false`).
@@ -226,16 +228,6 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
         }
         sim_node.sim.step()?;
         sim_node.tick += 1;
-        if std::env::var_os("PARSURG_DBG").is_some() && sim_node.tick % 25 == 0 {
-            let t = sim_node.sim.time_s();
-            if (5.0..7.0).contains(&t) {
-                let tip = sim_node.sim.arm_state(0).measured_cp;
-                for p in sim_node.sim.pieces() {
-                    let c = tip.inverse_transform_point(&p.world_from_piece.translation.vector.into());
-                    if c.coords.norm() < 0.012 { eprintln!("DBG {t:.2} piece {} {:?} tipframe {:?} jaw {}", p.id, p.state, c, sim_node.sim.arm_state(0).jaw_measured_rad); }
-                }
-            }
-        }
     }
     if let (Some(inbox), Some(writer)) = (&log_inbox, log.as_mut()) {
         lcm.handle_pending()?;
@@ -255,11 +247,6 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
         }
     }
     let sim = &sim_node.sim;
-    if std::env::var_os("PARSURG_DBG").is_some() {
-        for p in sim.pieces() {
-            eprintln!("DBG end piece {} {:?} {:?}", p.id, p.state, p.world_from_piece.translation.vector);
-        }
-    }
     let pieces_total = layout.pieces.len();
     let throws_total = layout.throws.len();
     let pieces_in_bowl = sim.pieces_in_bowl();
@@ -304,6 +291,7 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
         throws_total,
         max_concurrent_moving_arms: sim_node.max_concurrent_moving_arms,
         failure,
+        sim_time_s: sim.time_s(),
     })
 }
 

@@ -1,0 +1,63 @@
+//! `parsurg run`: one in-process trial (sim, OpenCV perception, executive, logger over memq://) as a
+//! script sees it — the JSON contract, determinism, the motion pattern of sequential vs parallel plans.
+
+use std::process::Command;
+
+fn run(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_parsurg"))
+        .arg("run")
+        .args(args)
+        .output()
+        .expect("parsurg runs");
+    (
+        out.status.success(),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn summary(args: &[&str]) -> (String, serde_json::Value) {
+    let (ok, stdout, stderr) = run(args);
+    assert!(ok, "parsurg run {args:?} failed: {stderr}");
+    let value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    (stdout, value)
+}
+
+#[test]
+fn a_sequential_trial_prints_the_contract_fields_and_moves_one_arm_at_a_time() {
+    let (_, s) = summary(&["debridement", "--plan", "case1_one_arm", "--seed", "1", "--json"]);
+    for field in [
+        "task", "plan", "seed", "success", "completion_time_s", "collisions", "pieces_in_bowl",
+        "pieces_total", "throws_completed", "throws_total", "max_concurrent_moving_arms", "failure",
+    ] {
+        assert!(s.get(field).is_some(), "missing `{field}` in {s}");
+    }
+    assert_eq!(s["task"], "debridement");
+    assert_eq!(s["plan"], "case1_one_arm");
+    assert_eq!(s["pieces_total"], 8);
+    assert_eq!(s["max_concurrent_moving_arms"], 1, "{s}");
+    let in_bowl = s["pieces_in_bowl"].as_u64().unwrap();
+    assert!(in_bowl >= 6, "Case I put only {in_bowl} of 8 pieces in the bowl: {s}");
+    let t = s["completion_time_s"].as_f64().unwrap();
+    assert!(t > 5.0 && t < 120.0, "{s}");
+    assert_eq!(s["success"], s["failure"].is_null());
+}
+
+#[test]
+fn the_same_seed_gives_byte_identical_summaries_and_the_hcsm_moves_both_arms() {
+    let args = ["debridement", "--plan", "hcsm", "--seed", "2", "--json"];
+    let (a, s) = summary(&args);
+    let (b, _) = summary(&args);
+    assert_eq!(a, b);
+    assert_eq!(s["max_concurrent_moving_arms"], 2, "{s}");
+}
+
+#[test]
+fn bad_arguments_are_clear_errors() {
+    let (ok, _, err) = run(&["debridement", "--plan", "no_such_plan", "--json"]);
+    assert!(!ok && err.contains("no_such_plan"), "{err}");
+    let (ok, _, err) = run(&["suturing", "--plan", "hcsm"]);
+    assert!(!ok && err.contains("suturing"), "{err}");
+    let (ok, _, err) = run(&["mts", "--plan", "hcsm", "--json"]);
+    assert!(!ok && err.contains("debridement"), "a debridement plan on the MTS scene: {err}");
+}
