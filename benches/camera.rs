@@ -12,7 +12,9 @@ fn benches(c: &mut Criterion) {
             .expect("scene loads")
             .layout(0)
             .expect("seed 0 lays out");
-        let shapes = Sim::new(&layout, SimOptions::default()).expect("sim builds").visual_shapes();
+        let shapes = Sim::new(&layout, SimOptions::default())
+            .expect("sim builds")
+            .visual_shapes();
         let camera = StereoCamera::load(&models.join("ecm.toml"))
             .expect("models/ecm.toml loads")
             .with_world_from_camera(layout.world_from_camera);
@@ -26,7 +28,11 @@ fn benches(c: &mut Criterion) {
             .for_task(layout.task);
         let mut perception = Perception::new(camera, config).expect("perception builds");
         c.bench_function(&format!("perceive_stereo_pair_{scene}"), |b| {
-            b.iter(|| perception.detect_frames(black_box(&frames)).expect("perceives"))
+            b.iter(|| {
+                perception
+                    .detect_frames(black_box(&frames))
+                    .expect("perceives")
+            })
         });
     }
 }

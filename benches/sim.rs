@@ -48,12 +48,15 @@ fn moving_sim() -> (Sim, [usize; 2]) {
 
 fn control_period(c: &mut Criterion) {
     let (mut sim, mut next) = moving_sim();
-    c.bench_function("sim/control_period (10 physics ticks, 2 PSMs, 8 pieces)", |b| {
-        b.iter(|| {
-            keep_moving(&mut sim, &mut next);
-            sim.step().unwrap();
-        })
-    });
+    c.bench_function(
+        "sim/control_period (10 physics ticks, 2 PSMs, 8 pieces)",
+        |b| {
+            b.iter(|| {
+                keep_moving(&mut sim, &mut next);
+                sim.step().unwrap();
+            })
+        },
+    );
 }
 
 /// Per-stage time of one physics tick: each benchmark sums only its stage's share of ten ticks.
@@ -123,7 +126,11 @@ fn real_time_factor(c: &mut Criterion) {
     group.bench_function("20 s of sim time (real-time factor = 20 s / this)", |b| {
         b.iter(|| {
             let mut sim = Sim::new(&layout, SimOptions::default()).unwrap();
-            let names = sim.arm_names().iter().map(|s| s.to_string()).collect::<Vec<_>>();
+            let names = sim
+                .arm_names()
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>();
             let names: Vec<&str> = names.iter().map(String::as_str).collect();
             let script = parse_script(&text, std::path::Path::new("bench"), &names).unwrap();
             let summary = run_script(&mut sim, &script, 20.0).unwrap();

@@ -10,7 +10,7 @@ PKGS=(
   libopencv-dev                                      # perception (HSV, contours, triangulation)
   liblcm-dev liblcm-bin liblcm-java libglib2.0-dev   # the bus: liblcm, lcm-gen, lcm.jar, lcm tools
   libjchart2d-java default-jdk-headless              # lcm-spy and the Java interop test
-  python3 graphviz xvfb x11-utils                    # plan export rendering, headless lcm-spy check (Xvfb, xwininfo)
+  python3 graphviz xvfb bc x11-utils                    # plan export rendering, headless lcm-spy check (Xvfb, xwininfo)
   fonts-dejavu-core                                  # text in the experiment plots (DejaVuSans.ttf)
 )
 

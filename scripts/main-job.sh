@@ -1,8 +1,13 @@
 #!/usr/bin/env bash
-# The main job. Until the experiment suite exists (issue: experiments) it runs what exists:
-# the PSM kinematics check from the foundation.
+# The main job: the paper's experiment suite (debridement Cases I, II, III and the HCSM; MTS Cases A, B
+# and the parallel plan), 20 paired randomized trials each, in-process, into results/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=target/release/parsurg
-echo "PSM1 tool tip at q = (0, 0, 0.12 m, 0, 0, 0), RCM frame:"
-printf '0,0,0.12,0,0,0\n' | "$bin" kin fk --arm PSM1
+start=$(date +%s.%N)
+"$bin" experiment paper --trials 20 --seed 1 --out results
+end=$(date +%s.%N)
+echo
+cat results/report.md
+echo
+echo "wall time: $(echo "$end - $start" | bc) s"

@@ -25,10 +25,27 @@ fn summary(args: &[&str]) -> (String, serde_json::Value) {
 
 #[test]
 fn a_sequential_trial_prints_the_contract_fields_and_moves_one_arm_at_a_time() {
-    let (_, s) = summary(&["debridement", "--plan", "case1_one_arm", "--seed", "1", "--json"]);
+    let (_, s) = summary(&[
+        "debridement",
+        "--plan",
+        "case1_one_arm",
+        "--seed",
+        "1",
+        "--json",
+    ]);
     for field in [
-        "task", "plan", "seed", "success", "completion_time_s", "collisions", "pieces_in_bowl",
-        "pieces_total", "throws_completed", "throws_total", "max_concurrent_moving_arms", "failure",
+        "task",
+        "plan",
+        "seed",
+        "success",
+        "completion_time_s",
+        "collisions",
+        "pieces_in_bowl",
+        "pieces_total",
+        "throws_completed",
+        "throws_total",
+        "max_concurrent_moving_arms",
+        "failure",
     ] {
         assert!(s.get(field).is_some(), "missing `{field}` in {s}");
     }
@@ -37,7 +54,10 @@ fn a_sequential_trial_prints_the_contract_fields_and_moves_one_arm_at_a_time() {
     assert_eq!(s["pieces_total"], 8);
     assert_eq!(s["max_concurrent_moving_arms"], 1, "{s}");
     let in_bowl = s["pieces_in_bowl"].as_u64().unwrap();
-    assert!(in_bowl >= 6, "Case I put only {in_bowl} of 8 pieces in the bowl: {s}");
+    assert!(
+        in_bowl >= 6,
+        "Case I put only {in_bowl} of 8 pieces in the bowl: {s}"
+    );
     let t = s["completion_time_s"].as_f64().unwrap();
     assert!(t > 5.0 && t < 120.0, "{s}");
     assert_eq!(s["success"], s["failure"].is_null());
@@ -59,5 +79,8 @@ fn bad_arguments_are_clear_errors() {
     let (ok, _, err) = run(&["suturing", "--plan", "hcsm"]);
     assert!(!ok && err.contains("suturing"), "{err}");
     let (ok, _, err) = run(&["mts", "--plan", "hcsm", "--json"]);
-    assert!(!ok && err.contains("debridement"), "a debridement plan on the MTS scene: {err}");
+    assert!(
+        !ok && err.contains("debridement"),
+        "a debridement plan on the MTS scene: {err}"
+    );
 }

@@ -14,8 +14,8 @@ pub use message::{DecodeError, EncodeError, LcmMessage};
 pub use registry::{LcmValue, TypeInfo};
 
 pub mod eventlog;
-pub mod lcm_tools;
 mod lcm_ffi;
+pub mod lcm_tools;
 pub mod transport;
 pub mod transport_error;
 pub mod typed;

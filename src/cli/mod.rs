@@ -7,14 +7,14 @@ use clap::{Parser, Subcommand};
 
 mod experiment;
 mod kin;
-mod perceive;
 mod lcm;
 mod log;
+mod perceive;
 mod plan;
 mod render;
 mod report;
-mod scene;
 mod run;
+mod scene;
 mod sim;
 mod spy;
 

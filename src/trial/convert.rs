@@ -70,7 +70,12 @@ pub fn joint_state(utime: i64, names: &[&str], position: &[f64]) -> msg::JointSt
     }
 }
 
-pub fn cartesian_state(utime: i64, reference: &str, moving: &str, pose: &Isometry3<f64>) -> msg::CartesianState {
+pub fn cartesian_state(
+    utime: i64,
+    reference: &str,
+    moving: &str,
+    pose: &Isometry3<f64>,
+) -> msg::CartesianState {
     msg::CartesianState {
         utime,
         reference_frame: reference.into(),

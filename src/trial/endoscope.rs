@@ -32,6 +32,11 @@ impl RenderedEndoscope {
 impl Endoscope for RenderedEndoscope {
     fn render(&mut self, sim: &Sim) -> (u32, u32, Vec<u8>, Vec<u8>) {
         let frame = self.renderer.render(&sim.visual_shapes());
-        (frame.left.width, frame.left.height, frame.left.bgr, frame.right.bgr)
+        (
+            frame.left.width,
+            frame.left.height,
+            frame.left.bgr,
+            frame.right.bgr,
+        )
     }
 }

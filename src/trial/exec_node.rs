@@ -89,7 +89,11 @@ impl ExecNode {
             let list = msg::DetectionList::decode(data).map_err(e)?;
             self.detections.push(DetectionSet {
                 request_utime: list.frame_utime,
-                detections: list.detections.iter().map(convert::detection_from_msg).collect(),
+                detections: list
+                    .detections
+                    .iter()
+                    .map(convert::detection_from_msg)
+                    .collect(),
             });
             return Ok(());
         }
@@ -145,7 +149,11 @@ impl ExecNode {
         // Detections answering the outstanding look: the first frame after the request.
         let mut fresh = None;
         if let Some(requested) = self.look_requested {
-            if let Some(k) = self.detections.iter().position(|d| d.request_utime > requested) {
+            if let Some(k) = self
+                .detections
+                .iter()
+                .position(|d| d.request_utime > requested)
+            {
                 let mut set = self.detections.remove(k);
                 set.request_utime = requested;
                 fresh = Some(set);
@@ -220,7 +228,12 @@ impl ExecNode {
             .map(|_| ())
     }
 
-    fn publish_command(&mut self, utime: i64, command: ExecCommand, publish: &mut dyn FnMut(&str, Vec<u8>)) {
+    fn publish_command(
+        &mut self,
+        utime: i64,
+        command: ExecCommand,
+        publish: &mut dyn FnMut(&str, Vec<u8>),
+    ) {
         match command {
             ExecCommand::Capture { request_utime } => {
                 self.look_requested = Some(request_utime);

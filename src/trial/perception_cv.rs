@@ -22,7 +22,13 @@ impl OpenCvPerception {
 }
 
 impl Perceive for OpenCvPerception {
-    fn perceive(&mut self, width: u32, height: u32, left: &[u8], right: &[u8]) -> Result<Vec<Found>, String> {
+    fn perceive(
+        &mut self,
+        width: u32,
+        height: u32,
+        left: &[u8],
+        right: &[u8],
+    ) -> Result<Vec<Found>, String> {
         let mat = |bytes: &[u8]| -> Result<Mat, String> {
             Mat::new_rows_cols_with_bytes::<Vec3b>(height as i32, width as i32, bytes)
                 .and_then(|m| m.try_clone())
@@ -34,8 +40,16 @@ impl Perceive for OpenCvPerception {
             .into_iter()
             .map(|d| Found {
                 label: d.label,
-                position_camera_m: [d.position_camera_m.x, d.position_camera_m.y, d.position_camera_m.z],
-                position_world_m: [d.position_world_m.x, d.position_world_m.y, d.position_world_m.z],
+                position_camera_m: [
+                    d.position_camera_m.x,
+                    d.position_camera_m.y,
+                    d.position_camera_m.z,
+                ],
+                position_world_m: [
+                    d.position_world_m.x,
+                    d.position_world_m.y,
+                    d.position_world_m.z,
+                ],
                 left_px: [d.left_px.x, d.left_px.y],
                 right_px: [d.right_px.x, d.right_px.y],
                 area_px: d.area_px,

@@ -22,7 +22,13 @@ pub struct Found {
 
 /// What turns a BGR stereo pair into detections (the OpenCV pipeline in `camera`).
 pub trait Perceive {
-    fn perceive(&mut self, width: u32, height: u32, left_bgr: &[u8], right_bgr: &[u8]) -> Result<Vec<Found>, String>;
+    fn perceive(
+        &mut self,
+        width: u32,
+        height: u32,
+        left_bgr: &[u8],
+        right_bgr: &[u8],
+    ) -> Result<Vec<Found>, String>;
 }
 
 /// The perception component's bus side.
@@ -79,10 +85,17 @@ impl<P: Perceive> PerceptionNode<P> {
             ));
         }
         for eye in [l, r] {
-            if eye.pixel_format != "bgr8" || eye.row_stride != eye.width * 3 || eye.data.len() as i64 != i64::from(eye.row_stride) * i64::from(eye.height) {
+            if eye.pixel_format != "bgr8"
+                || eye.row_stride != eye.width * 3
+                || eye.data.len() as i64 != i64::from(eye.row_stride) * i64::from(eye.height)
+            {
                 return Err(format!(
                     "image is not packed bgr8 of {}x{} (format `{}`, stride {}, {} bytes)",
-                    eye.width, eye.height, eye.pixel_format, eye.row_stride, eye.data.len()
+                    eye.width,
+                    eye.height,
+                    eye.pixel_format,
+                    eye.row_stride,
+                    eye.data.len()
                 ));
             }
         }

@@ -12,8 +12,8 @@ use serde::Serialize;
 
 use super::endoscope::RenderedEndoscope;
 use super::exec_node::{self, ExecNode, EXEC_INPUTS};
-use super::perception_cv::OpenCvPerception;
 use super::inbox::Inbox;
+use super::perception_cv::OpenCvPerception;
 use super::perception_node::{self, Perceive, PerceptionNode, PERCEPTION_INPUTS};
 use super::sim_node::{Endoscope, Input, SimNode, SIM_INPUTS};
 use super::skills::{SimSkills, SkillParams};
@@ -112,7 +112,8 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
 ) -> Result<TrialSummary, TrialError> {
     let scene = SceneConfig::load(&config.scene)?;
     let layout = scene.layout(config.seed)?;
-    let document = crate::exec::load_plan(&config.plan).map_err(|e| TrialError::Plan(e.to_string()))?;
+    let document =
+        crate::exec::load_plan(&config.plan).map_err(|e| TrialError::Plan(e.to_string()))?;
     let plan_name = plan_name(&config.plan);
     let scene_task = task_name(layout.task);
     if let Some(plan_task) = document.task.as_deref() {
@@ -307,7 +308,8 @@ pub fn run_in_process(config: &TrialConfig) -> Result<TrialSummary, TrialError> 
             let camera = crate::camera::StereoCamera::load(&ecm)
                 .map_err(|e| e.to_string())?
                 .with_world_from_camera(layout.world_from_camera);
-            let cfg = crate::camera::PerceptionConfig::load(&perception_file).map_err(|e| e.to_string())?;
+            let cfg = crate::camera::PerceptionConfig::load(&perception_file)
+                .map_err(|e| e.to_string())?;
             OpenCvPerception::new(camera, cfg, layout.task)
         },
     )

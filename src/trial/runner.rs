@@ -18,7 +18,10 @@ impl TrialRunner for SimTrialRunner {
         let task = spec.task.as_str();
         let config = TrialConfig {
             scene: self.models.join("scenes").join(format!("{task}.toml")),
-            plan: self.models.join("plans").join(format!("{}.scxml", spec.plan)),
+            plan: self
+                .models
+                .join("plans")
+                .join(format!("{}.scxml", spec.plan)),
             seed: spec.seed,
             collision_response: match spec.collision_response {
                 experiment::CollisionResponse::None => CollisionResponse::None,

@@ -124,8 +124,9 @@ impl<E: Endoscope> SimNode<E> {
         let (command_id, command) = match verb {
             "move_cp" | "servo_cp" => {
                 let c = msg::CartesianCommand::decode(data).map_err(e)?;
-                let goal = convert::pose_from_msg(&c.goal)
-                    .ok_or_else(|| "goal pose is not finite or has a zero quaternion".to_string())?;
+                let goal = convert::pose_from_msg(&c.goal).ok_or_else(|| {
+                    "goal pose is not finite or has a zero quaternion".to_string()
+                })?;
                 let cmd = if verb == "move_cp" {
                     ArmCommand::MoveCp(goal)
                 } else {

@@ -141,7 +141,11 @@ impl SimSkills {
     ) -> Vec<(ActionId, Outcome)> {
         self.utime = utime;
         for view in views {
-            if let Some(i) = self.arms.iter().position(|(a, _)| a.to_string() == view.name) {
+            if let Some(i) = self
+                .arms
+                .iter()
+                .position(|(a, _)| a.to_string() == view.name)
+            {
                 let slot = &mut self.arms[i].1;
                 slot.home.get_or_insert(view.measured_cp);
                 slot.view = Some(view.clone());

@@ -328,8 +328,14 @@ mod tests {
             // The inner face runs from the bottom radius at z = 0 to the top radius at the rim.
             let low = pose * Point3::new(-h.x, 0.0, -h.z);
             let high = pose * Point3::new(-h.x, 0.0, h.z);
-            assert!((low.coords.xy().norm() - b.bottom_radius_m).abs() < 1e-4, "{low}");
-            assert!((high.coords.xy().norm() - b.top_radius_m).abs() < 1e-4, "{high}");
+            assert!(
+                (low.coords.xy().norm() - b.bottom_radius_m).abs() < 1e-4,
+                "{low}"
+            );
+            assert!(
+                (high.coords.xy().norm() - b.top_radius_m).abs() < 1e-4,
+                "{high}"
+            );
             assert!(low.z.abs() < 1e-4 && (high.z - b.height_m).abs() < 1e-4);
             // Neighbours overlap: a segment is wider than the arc it covers.
             let arc = std::f64::consts::TAU * b.top_radius_m / BOWL_SEGMENTS as f64;
@@ -340,7 +346,8 @@ mod tests {
     #[test]
     fn support_of_a_turned_box() {
         let h = Vector3::new(0.0025, 0.0025, 0.0015);
-        let turned = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_4);
+        let turned =
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_4);
         let s = support(&h, &turned, &Vector3::x());
         assert!((s - 0.0025 * 2f64.sqrt()).abs() < 1e-12);
         assert!((support(&h, &UnitQuaternion::identity(), &Vector3::z()) - 0.0015).abs() < 1e-12);

@@ -137,8 +137,14 @@ mod tests {
         assert!(out.contains("pub mod a {"), "{out}");
         assert!(out.contains("    pub mod b {"), "{out}");
         assert!(out.contains("pub y: super::a::b::Y,"), "{out}");
-        assert!(out.contains("pub back: ::std::vec::Vec<super::super::a::X>,"), "{out}");
-        assert!(out.contains("TypeInfo::of::<a::b::Y>(a::b::Y::FINGERPRINT)"), "{out}");
+        assert!(
+            out.contains("pub back: ::std::vec::Vec<super::super::a::X>,"),
+            "{out}"
+        );
+        assert!(
+            out.contains("TypeInfo::of::<a::b::Y>(a::b::Y::FINGERPRINT)"),
+            "{out}"
+        );
     }
 
     #[test]
@@ -146,7 +152,10 @@ mod tests {
         let out = source("struct t { int16_t n; double v[n][3]; float w[2][n]; byte b[n]; }");
         assert!(out.contains("pub v: ::std::vec::Vec<[f64; 3]>,"), "{out}");
         assert!(out.contains("pub w: [::std::vec::Vec<f32>; 2],"), "{out}");
-        assert!(out.contains("r.bytes(\"b\", d0)?"), "byte arrays are read in one go: {out}");
+        assert!(
+            out.contains("r.bytes(\"b\", d0)?"),
+            "byte arrays are read in one go: {out}"
+        );
     }
 
     #[test]
@@ -165,7 +174,9 @@ mod tests {
             let out = generate(&files, unique).unwrap();
             assert!(out.contains("pub static REGISTRY"), "{dir}");
         }
-        let err = lcm_files(&root.join("no_such_dir")).unwrap_err().to_string();
+        let err = lcm_files(&root.join("no_such_dir"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("no_such_dir"), "{err}");
     }
 }
