@@ -55,7 +55,7 @@ fn render_then_perceive_finds_the_scene_in_world_metres() {
             assert!(keys.contains(&k), "{d}");
         }
     }
-    // The bowl stands at (0, 24 mm) in the scene file; its rim centre is 12 mm up.
+    // The bowl stands at (0, 22 mm) in the scene file; its rim centre is 12 mm up.
     let bowl = list
         .iter()
         .find(|d| d["label"] == "bowl")
@@ -67,7 +67,7 @@ fn render_then_perceive_finds_the_scene_in_world_metres() {
         .map(|v| v.as_f64().unwrap())
         .collect();
     assert!(
-        p[0].abs() < 5e-4 && (p[1] - 0.024).abs() < 5e-4 && (p[2] - 0.012).abs() < 5e-4,
+        p[0].abs() < 5e-4 && (p[1] - 0.022).abs() < 5e-4 && (p[2] - 0.012).abs() < 5e-4,
         "{p:?}"
     );
     // In the camera frame the same bowl is ≈ 12.8 cm in front of the left eye.

@@ -80,9 +80,9 @@ fn an_odd_piece_count_is_refused() {
 #[test]
 fn a_negative_radius_is_refused() {
     let (file, r) = load_edited("debridement", |s| {
-        s.replace("top_radius_m = 0.011", "top_radius_m = -0.011")
+        s.replace("top_radius_m = 0.0125", "top_radius_m = -0.0125")
     });
-    assert_error(&file, r, &["bowl.top_radius_m", "-0.011"]);
+    assert_error(&file, r, &["bowl.top_radius_m", "-0.0125"]);
     let (file, r) = load_edited("mts", |s| {
         s.replacen("radius_m = 0.01018", "radius_m = -0.01", 1)
     });
@@ -132,7 +132,7 @@ fn an_unreadable_file_is_named() {
 #[test]
 fn a_bowl_over_the_piece_area_is_refused() {
     let (file, r) = load_edited("debridement", |s| {
-        s.replace("position_m = [0.0, 0.024]", "position_m = [0.0, -0.01]")
+        s.replace("position_m = [0.0, 0.022]", "position_m = [0.0, -0.01]")
     });
     assert_error(&file, r, &["bowl.position_m", "-0.01", "under its rim"]);
 }
