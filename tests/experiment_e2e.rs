@@ -313,21 +313,33 @@ fn parsurg(args: &[&str]) -> std::process::Output {
 }
 
 #[test]
-fn cli_refuses_to_fake_trials_and_merges_real_folders() {
+fn cli_runs_real_trials_and_merges_real_folders() {
     let root = tempfile::tempdir().unwrap();
     let out = root.path().join("results");
+    // Two real in-process trials (sim, OpenCV perception, executive) of one plan.
     let o = parsurg(&[
         "experiment",
-        "paper",
+        "debridement",
+        "--plans",
+        "case1_one_arm",
         "--trials",
         "2",
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(!o.status.success());
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("trials cannot run yet"), "{stderr}");
-    assert!(!out.exists(), "nothing is written when no trial can run");
+    assert!(o.status.success(), "{stderr}");
+    let csv = std::fs::read_to_string(out.join("trials.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3, "a header and two trials: {csv}");
+    assert!(
+        csv.lines()
+            .skip(1)
+            .all(|l| l.starts_with("debridement,case1_one_arm,")),
+        "{csv}"
+    );
+    for file in ["summary.json", "report.md"] {
+        assert!(out.join(file).is_file(), "{file} missing");
+    }
 
     for (args, needle) in [
         (
