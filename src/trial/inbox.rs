@@ -6,10 +6,13 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use crate::bus::{Lcm, TransportError};
 
+/// One message as queued: channel and encoded bytes.
+type Queued = (String, Vec<u8>);
+
 /// Messages (channel, bytes) waiting for one component.
 #[derive(Debug, Clone, Default)]
 pub struct Inbox {
-    queue: Arc<Mutex<VecDeque<(String, Vec<u8>)>>>,
+    queue: Arc<Mutex<VecDeque<Queued>>>,
 }
 
 impl Inbox {

@@ -22,6 +22,9 @@ use crate::world::collision::CollisionResponse;
 use crate::world::scene::{SceneConfig, Task};
 use crate::world::sim::{Sim, SimOptions};
 
+/// ChaCha stream of the executive skills' RNG within a trial's seed.
+const SKILLS_RNG_STREAM: u64 = 7;
+
 /// Sim time after the plan ends during which dropped pieces may come to rest. Chosen: 2 s, several
 /// times the ~0.1 s a piece takes to fall from the clearance height and settle.
 pub const SETTLE_S: f64 = 2.0;
@@ -134,7 +137,9 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
     )?;
     let endoscope = make_endoscope(&layout).map_err(TrialError::Setup)?;
     let perceive = perception(&layout).map_err(TrialError::Setup)?;
-    let rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x5eed_0f_7e_1a15);
+    // The skills' RNG (tie breaks) is the trial's, on its own stream so it never repeats the layout's draws.
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    rng.set_stream(SKILLS_RNG_STREAM);
     let skills = SimSkills::new(skill_params(&scene, &layout), rng)
         .map_err(|e| TrialError::Setup(e.to_string()))?;
 
