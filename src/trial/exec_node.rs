@@ -42,8 +42,6 @@ pub struct ExecNode {
     started: bool,
     ended: bool,
     pub bad_messages: u64,
-    /// The whole trace, for the trial summary.
-    pub trace: Vec<TraceEntry>,
 }
 
 impl ExecNode {
@@ -59,7 +57,6 @@ impl ExecNode {
             started: false,
             ended: false,
             bad_messages: 0,
-            trace: Vec::new(),
         }
     }
 
@@ -184,7 +181,6 @@ impl ExecNode {
         }
         for entry in self.interpreter.drain_trace() {
             publish(EXEC_EVENT, self.event(&entry).encode());
-            self.trace.push(entry);
         }
         let end = match (result, self.interpreter.status()) {
             (Err(e), _) => Some(("run.stopped", e.to_string())),

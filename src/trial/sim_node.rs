@@ -3,8 +3,6 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::UnitQuaternion;
-
 use super::convert;
 use crate::bus::{msg, LcmMessage};
 use crate::world::arm::ArmCommand;
@@ -240,9 +238,4 @@ impl<E: Endoscope> SimNode<E> {
         };
         publish(CLOCK, clock.encode());
     }
-}
-
-/// The tool pointing down, for callers that need a default orientation.
-pub fn default_orientation() -> UnitQuaternion<f64> {
-    crate::kinematics::tool_down_rotation()
 }

@@ -182,11 +182,6 @@ impl SimSkills {
         std::mem::take(&mut self.outbox)
     }
 
-    /// Whether any action waits on the world.
-    pub fn busy(&self) -> bool {
-        !self.in_flight.is_empty()
-    }
-
     fn check(&mut self, flight: &InFlight) -> Option<Outcome> {
         match &flight.waiting {
             Waiting::Look { request_utime } => {
