@@ -1,6 +1,7 @@
 //! One trial: the sim, perception, executive and logger as components on the bus, their adapters
 //! (message ↔ value), the executive's skills on the simulated dVRK, and the lockstep wiring.
 
+pub mod arc_stream;
 pub mod convert;
 pub mod endoscope;
 pub mod exec_node;
@@ -11,6 +12,9 @@ pub mod run;
 pub mod runner;
 pub mod sim_node;
 pub mod skills;
+pub mod suture_params;
+pub mod suturing;
+pub mod throw_marks;
 pub mod view;
 
 pub use run::{run_in_process, run_trial, TrialConfig, TrialError, TrialSummary};

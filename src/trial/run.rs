@@ -104,6 +104,10 @@ pub fn skill_params(scene: &SceneConfig, layout: &crate::world::Layout) -> Skill
             .iter()
             .map(|a| (a.name.clone(), a.world_from_rcm.translation.vector.into()))
             .collect(),
+        // Arm names that are not PSMs already stop `SimSkills::new`.
+        suturing: super::suture_params::SutureParams::from_scene(scene, layout)
+            .ok()
+            .flatten(),
     }
 }
 

@@ -6,6 +6,8 @@ use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use super::suture_params::SutureParams;
+use super::suturing::Suturing;
 use super::view::{ArmView, DetectionSet, ExecCommand};
 use crate::exec::{
     ActionId, Arm, JawTarget, MoveTarget, NamedGuard, Outcome, SkillAction, SkillError, Skills,
@@ -42,6 +44,8 @@ pub struct SkillParams {
     pub bowl_area_radius_m: f64,
     /// RCM of each arm in the world frame (which side an arm enters from), by arm name.
     pub rcm_positions: Vec<(String, Point3<f64>)>,
+    /// The suturing skills' parameters (MTS scenes only).
+    pub suturing: Option<SutureParams>,
 }
 
 #[derive(Debug, Clone)]
@@ -95,6 +99,8 @@ pub struct SimSkills {
     bowl_seen: Option<(Point3<f64>, f64)>,
     /// The tie decided by `bowl_first`: (utime of the tie, the arm that goes first).
     tie: Option<(i64, Arm)>,
+    /// The suturing skills, for an MTS scene (src/trial/suturing.rs).
+    suturing: Option<Suturing>,
 }
 
 impl SimSkills {
@@ -116,6 +122,10 @@ impl SimSkills {
                 },
             ));
         }
+        let suturing = match &params.suturing {
+            Some(p) => Some(Suturing::new(p.clone()).map_err(SkillError::new)?),
+            None => None,
+        };
         Ok(Self {
             params,
             arms,
@@ -128,6 +138,7 @@ impl SimSkills {
             rng,
             bowl_seen: None,
             tie: None,
+            suturing,
         })
     }
 
@@ -150,6 +161,16 @@ impl SimSkills {
                 slot.home.get_or_insert(view.measured_cp);
                 slot.view = Some(view.clone());
             }
+        }
+        if let Some(s) = self.suturing.as_mut() {
+            let views: Vec<(Arm, ArmView)> = self
+                .arms
+                .iter()
+                .filter_map(|(a, slot)| Some((*a, slot.view.clone()?)))
+                .collect();
+            s.observe(&views, detections.as_ref().map(|d| &d.detections[..]));
+            let ended = s.tick(&mut self.next_command_id, &mut self.outbox);
+            self.completions.extend(ended);
         }
         if let Some(d) = detections {
             if let Some(bowl) = d.detections.iter().find(|d| d.label == "bowl") {
@@ -405,12 +426,67 @@ impl SimSkills {
     }
 }
 
+impl SimSkills {
+    /// The actions the suturing skills own (assign, next_throw, the moves, insert, extract); a jaw
+    /// action also tells them, then runs as the shared jaw skill. `None`: not theirs.
+    fn start_suturing(
+        &mut self,
+        s: &mut Suturing,
+        id: ActionId,
+        action: &SkillAction,
+    ) -> Option<Result<(), SkillError>> {
+        let outcome = |r: Result<(), String>| r.map_or_else(Outcome::Fault, |()| Outcome::Done);
+        match action {
+            SkillAction::Assign { arms } => self.completions.push((id, outcome(s.assign(arms)))),
+            SkillAction::NextThrow { arm } => {
+                self.completions.push((id, outcome(s.next_throw(*arm))))
+            }
+            SkillAction::Move { arm, to } => {
+                let i = match self.arm_index(*arm) {
+                    Ok(i) => i,
+                    Err(e) => return Some(Err(e)),
+                };
+                match s.move_goal(*arm, *to) {
+                    Ok(goal) => self.send(id, i, ArmCommand::MoveCp(goal), false),
+                    Err(e) => self.completions.push((id, Outcome::Fault(e))),
+                }
+            }
+            SkillAction::Jaw { arm, to } => {
+                return s
+                    .jaw(*arm, *to == JawTarget::Closed)
+                    .err()
+                    .map(|e| Err(SkillError::new(e)))
+            }
+            SkillAction::Insert { arm } | SkillAction::Extract { arm, .. } => {
+                let until = match action {
+                    SkillAction::Extract { until, .. } => Some(*until),
+                    _ => None,
+                };
+                let r =
+                    s.start_stream(id, *arm, until, &mut self.next_command_id, &mut self.outbox);
+                if let Err(e) = r {
+                    self.completions.push((id, Outcome::Fault(e)));
+                }
+            }
+            _ => return None,
+        }
+        Some(Ok(()))
+    }
+}
+
 fn xy_distance(a: &Point3<f64>, b: &Point3<f64>) -> f64 {
     ((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt()
 }
 
 impl Skills for SimSkills {
     fn start(&mut self, id: ActionId, action: &SkillAction) -> Result<(), SkillError> {
+        if let Some(mut suturing) = self.suturing.take() {
+            let handled = self.start_suturing(&mut suturing, id, action);
+            self.suturing = Some(suturing);
+            if let Some(result) = handled {
+                return result;
+            }
+        }
         match action {
             SkillAction::Look { .. } => {
                 let request_utime = self.utime;
@@ -467,9 +543,10 @@ impl Skills for SimSkills {
                     .iter()
                     .any(|p| !p.taken && p.misses < MAX_MISSES))
             }
-            NamedGuard::ThrowsLeft(_) => Err(SkillError::new(
-                "throws_left: the suturing skills are not implemented yet",
-            )),
+            NamedGuard::ThrowsLeft(arm) => match &self.suturing {
+                Some(s) => s.throws_left(*arm).map_err(SkillError::new),
+                None => Err(SkillError::new("throws_left: this scene has no throws")),
+            },
             NamedGuard::GraspedTogether => {
                 let first = self.arms.first().and_then(|(_, s)| s.last_grasp_utime);
                 Ok(first.is_some()

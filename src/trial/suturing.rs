@@ -1,0 +1,524 @@
+//! The multi-throw suturing skills (paper III-B, IV-B): throws split in contiguous blocks, the needle
+//! brought onto each throw's circle, streamed through, regrasped on the exit side and drawn out.
+
+use std::f64::consts::PI;
+
+use nalgebra::{Isometry3, Translation3};
+
+use super::arc_stream::{ArcPath, StreamArm};
+use super::suture_params::{NeedleGrasp, SutureParams};
+use super::throw_marks::{ThrowMarks, ThrowSlot, SAME_THROW_ALONG_M};
+use super::view::{ArmView, Detection, ExecCommand};
+use crate::exec::{ActionId, Arm, ExtractUntil, MoveTarget, Outcome};
+use crate::kinematics::{tool_down_rotation, JointPositions, Psm};
+use crate::world::arm::{ArmCommand, OperatingState};
+use crate::world::sim::{SimOptions, CONTROL_PERIOD_UTIME};
+use crate::world::{Throw, ThrowArc};
+
+/// The needle waits on its throw's circle with the tip this far (rad) before the entry point, above
+/// the tissue, before the insertion streams it in. Chosen: 0.3 rad (3 mm of needle), as tests/sim_mts.rs.
+pub const APPROACH_RAD: f64 = 0.3;
+/// `extract until=out` draws on this far (rad) past the tail leaving the exit. Chosen: 0.1 rad (1 mm).
+pub const OUT_MARGIN_RAD: f64 = 0.1;
+/// The arm's pose before it moves to insert must match the approach pose this well (m). Chosen: 1 mm,
+/// below the scene's 1.5 mm entry tolerance.
+pub const AT_APPROACH_M: f64 = 0.001;
+
+/// The executive's own account of one needle: who holds it and how, and where it is on which throw —
+/// what the skills commanded, never the sim's ground truth.
+#[derive(Debug, Clone)]
+struct NeedleBelief {
+    radius_m: f64,
+    /// The grasp the needle came with (the scene's): the one insertion uses.
+    insert_grasp: NeedleGrasp,
+    held: Option<(usize, NeedleGrasp)>,
+    /// The throw (index into `Suturing::slots`), its circle and the tip's progress, while in tissue.
+    in_throw: Option<(usize, ThrowArc, f64)>,
+}
+
+#[derive(Debug)]
+struct ArmState {
+    arm: Arm,
+    psm: Psm,
+    world_from_rcm: Isometry3<f64>,
+    view: Option<ArmView>,
+    /// Joints the controller ends at after the commands sent so far (the same IK from the same seed).
+    q: Option<JointPositions>,
+    /// Assigned throws (indices into `Suturing::slots`), in order.
+    assigned: Vec<usize>,
+    current: Option<(usize, ThrowArc)>,
+    /// A grasp the arm moved to (needle, grasp), taken when its jaws close.
+    pending_grasp: Option<(usize, NeedleGrasp)>,
+}
+
+#[derive(Debug, Clone)]
+struct Stream {
+    id: ActionId,
+    arm: usize,
+    needle: usize,
+    setpoints: std::collections::VecDeque<(Isometry3<f64>, f64)>,
+    first_command_id: i64,
+    last_command_id: i64,
+    end: StreamEnd,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum StreamEnd {
+    Inserted,
+    Partial,
+    Out,
+}
+
+/// The suturing skills of one trial.
+#[derive(Debug)]
+pub struct Suturing {
+    params: SutureParams,
+    arms: Vec<ArmState>,
+    needles: Vec<NeedleBelief>,
+    marks: ThrowMarks,
+    /// Throws as assigned: their marks, and whether each was completed.
+    slots: Vec<(ThrowSlot, bool)>,
+    streams: Vec<Stream>,
+}
+
+/// What a skill call asks of the caller.
+pub type Started = Result<Option<ArmCommand>, String>;
+
+impl Suturing {
+    pub fn new(params: SutureParams) -> Result<Self, String> {
+        let arms = params
+            .arms
+            .iter()
+            .map(|a| {
+                Ok(ArmState {
+                    arm: a.arm,
+                    psm: Psm::load(&a.arm_file).map_err(|e| format!("{}: {e:#}", a.arm))?,
+                    world_from_rcm: a.world_from_rcm,
+                    view: None,
+                    q: None,
+                    assigned: Vec::new(),
+                    current: None,
+                    pending_grasp: None,
+                })
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        let mut needles = Vec::new();
+        for n in &params.needles {
+            let holder = arms.iter().position(|a| a.arm == n.held_by);
+            needles.push(NeedleBelief {
+                radius_m: n.radius_m,
+                insert_grasp: n.grasp,
+                held: holder.map(|h| (h, n.grasp)),
+                in_throw: None,
+            });
+        }
+        Ok(Self {
+            params,
+            arms,
+            needles,
+            marks: ThrowMarks::default(),
+            slots: Vec::new(),
+            streams: Vec::new(),
+        })
+    }
+
+    fn arm_index(&self, arm: Arm) -> Result<usize, String> {
+        self.arms
+            .iter()
+            .position(|a| a.arm == arm)
+            .ok_or_else(|| format!("the scene has no arm {arm}"))
+    }
+
+    /// Takes in one tick: arm states and any fresh detections.
+    pub fn observe(&mut self, views: &[(Arm, ArmView)], detections: Option<&[Detection]>) {
+        for (arm, view) in views {
+            if let Some(a) = self.arms.iter_mut().find(|a| a.arm == *arm) {
+                if a.q.is_none() {
+                    // The controller's start: IK of where it stands from the sim's home joints.
+                    let base = a.world_from_rcm.inverse() * view.measured_cp;
+                    a.q = a.psm.ik(&base, &SimOptions::default().home_joints).ok();
+                }
+                a.view = Some(view.clone());
+            }
+        }
+        if let Some(d) = detections {
+            self.marks.add(d);
+        }
+    }
+
+    /// Splits the throws in contiguous blocks along the wound: the first arm from the end on its side,
+    /// the next from the middle, both moving the same way (III-B).
+    pub fn assign(&mut self, arms: &[Arm]) -> Result<(), String> {
+        let first = arms.first().ok_or("assign names no arm")?;
+        let first_end = self.arms[self.arm_index(*first)?]
+            .world_from_rcm
+            .translation
+            .vector;
+        let slots = self.marks.slots(&first_end.into())?;
+        let n = self.params.throw_count;
+        if slots.len() != n {
+            return Err(format!(
+                "perception found {} throws (from {} marks); the scene has {n}",
+                slots.len(),
+                self.marks.len()
+            ));
+        }
+        self.slots = slots.into_iter().map(|s| (s, false)).collect();
+        let indices: Vec<usize> = arms
+            .iter()
+            .map(|a| self.arm_index(*a))
+            .collect::<Result<_, _>>()?;
+        let block = n.div_ceil(indices.len().min(2));
+        for (k, &i) in indices.iter().enumerate() {
+            let from = (k * block).min(n);
+            let to = ((k + 1) * block).min(n);
+            self.arms[i].assigned = (from..to).collect();
+            self.arms[i].current = None;
+        }
+        Ok(())
+    }
+
+    pub fn throws_left(&self, arm: Arm) -> Result<bool, String> {
+        let a = &self.arms[self.arm_index(arm)?];
+        Ok(a.assigned.iter().any(|&s| !self.slots[s].1))
+    }
+
+    /// Makes the arm's next assigned throw current, its marks refreshed from the latest detections.
+    pub fn next_throw(&mut self, arm: Arm) -> Result<(), String> {
+        let i = self.arm_index(arm)?;
+        let slot = *self.arms[i]
+            .assigned
+            .iter()
+            .find(|&&s| !self.slots[s].1)
+            .ok_or_else(|| format!("{arm} has no throw left"))?;
+        let first_end = self.arms[0].world_from_rcm.translation.vector;
+        let fresh = self.marks.slots(&first_end.into())?;
+        let along = self.slots[slot].0.along_m;
+        if let Some(seen) = fresh
+            .into_iter()
+            .filter(|s| (s.along_m - along).abs() < SAME_THROW_ALONG_M)
+            .min_by(|a, b| {
+                (a.along_m - along)
+                    .abs()
+                    .total_cmp(&(b.along_m - along).abs())
+            })
+        {
+            self.slots[slot].0 = seen;
+        }
+        let throw = self.slots[slot]
+            .0
+            .throw(slot + 1)
+            .ok_or_else(|| format!("throw {}: perception has not seen both its marks", slot + 1))?;
+        let radius = self.radius_for(i);
+        let arc = throw.arc(radius).map_err(|e| e.to_string())?;
+        self.arms[i].current = Some((slot, arc));
+        Ok(())
+    }
+
+    fn radius_for(&self, arm: usize) -> f64 {
+        self.needles
+            .iter()
+            .find(|n| n.held.is_some_and(|(h, _)| h == arm))
+            .or(self.needles.first())
+            .map(|n| n.radius_m)
+            .unwrap_or(0.01)
+    }
+
+    fn held_needle(&self, arm: usize) -> Result<(usize, NeedleGrasp), String> {
+        self.needles
+            .iter()
+            .enumerate()
+            .find_map(|(k, n)| n.held.filter(|(h, _)| *h == arm).map(|(_, g)| (k, g)))
+            .ok_or_else(|| format!("{} holds no needle", self.arms[arm].arm))
+    }
+
+    fn tip(&self, arm: usize) -> Result<Isometry3<f64>, String> {
+        self.arms[arm]
+            .view
+            .as_ref()
+            .map(|v| v.measured_cp)
+            .ok_or_else(|| format!("no state from {} yet", self.arms[arm].arm))
+    }
+
+    fn stream_arm(&self, arm: usize) -> StreamArm<'_> {
+        StreamArm {
+            psm: &self.arms[arm].psm,
+            world_from_rcm: &self.arms[arm].world_from_rcm,
+            period_s: CONTROL_PERIOD_UTIME as f64 / 1e6,
+        }
+    }
+
+    /// The goal of `move to=T` for the suturing task; updates the joints the arm will end at.
+    pub fn move_goal(&mut self, arm: Arm, to: MoveTarget) -> Result<Isometry3<f64>, String> {
+        let i = self.arm_index(arm)?;
+        let goal = match to {
+            MoveTarget::Entry => {
+                let (_, grasp) = self.held_needle(i)?;
+                let (_, arc) = self.arms[i]
+                    .current
+                    .clone()
+                    .ok_or_else(|| format!("{arm} has no current throw: next_throw first"))?;
+                arc.needle_pose(-APPROACH_RAD) * grasp.jaw_from_needle(arc.radius_m).inverse()
+            }
+            MoveTarget::Needle => self.regrasp_goal(i)?,
+            MoveTarget::Clear => {
+                let tip = self.tip(i)?;
+                let mut t = tip.translation;
+                t.z =
+                    t.z.max(self.params.surface_height_m + self.params.clearance_height_m);
+                Isometry3::from_parts(t, tip.rotation)
+            }
+            MoveTarget::Home => {
+                // Parked straight below the RCM at the clearance height: outside the wound's span, the
+                // other arm's side and the endoscope's view.
+                let rcm = self.arms[i].world_from_rcm.translation.vector;
+                Isometry3::from_parts(
+                    Translation3::new(
+                        rcm.x,
+                        rcm.y,
+                        self.params.surface_height_m + self.params.clearance_height_m,
+                    ),
+                    tool_down_rotation(),
+                )
+            }
+            other => return Err(format!("move to `{other:?}` is not a suturing target")),
+        };
+        self.commanded(i, &goal);
+        Ok(goal)
+    }
+
+    /// Tracks the joints the controller solves for a commanded goal (warm-started IK, as the arm does).
+    fn commanded(&mut self, i: usize, goal: &Isometry3<f64>) {
+        let a = &mut self.arms[i];
+        if let Some(q) = a.q {
+            if let Ok(next) = a.psm.ik(&(a.world_from_rcm.inverse() * goal), &q) {
+                a.q = Some(next);
+            }
+        }
+    }
+
+    /// A grasp on the exposed exit side of the needle in the tissue nearest the arm: near the tail
+    /// (the insertion grasp) once that part is out, else mid-way along what shows past the exit. Of
+    /// the grasp and its half-turn, the first whose draw-out the arm can follow without a branch flip.
+    fn regrasp_goal(&mut self, i: usize) -> Result<Isometry3<f64>, String> {
+        let tip = self.tip(i)?.translation.vector;
+        let (k, arc, progress) = self
+            .needles
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| n.held.is_none())
+            .filter_map(|(k, n)| n.in_throw.as_ref().map(|(_, arc, p)| (k, arc.clone(), *p)))
+            .min_by(|a, b| {
+                let da = (a.1.world_from_circle.translation.vector - tip).norm();
+                let db = (b.1.world_from_circle.translation.vector - tip).norm();
+                da.total_cmp(&db)
+            })
+            .ok_or_else(|| format!("{}: no needle waits in the tissue", self.arms[i].arm))?;
+        let needle = &self.needles[k];
+        let past_exit = (progress - arc.tip_out_rad()).clamp(0.0, PI);
+        let insert_angle = needle.insert_grasp.angle_from_tail_rad;
+        let (angle, prefer_half_turn) = if PI - past_exit < insert_angle {
+            (insert_angle, false)
+        } else {
+            (PI - past_exit / 2.0, true)
+        };
+        // The needle's axis along the jaws, which point away from the RCM (III-B's single-arm throws).
+        let away = arc.world_from_circle.translation.vector
+            - self.arms[i].world_from_rcm.translation.vector;
+        let axis = arc.world_from_circle.rotation * nalgebra::Vector3::z();
+        let axis_sign = if axis.dot(&away) >= 0.0 { 1.0 } else { -1.0 };
+        let q = self.arms[i].q.ok_or("no joint state yet")?;
+        let mut tried = Vec::new();
+        for half_turn in [prefer_half_turn, !prefer_half_turn] {
+            let grasp = NeedleGrasp {
+                angle_from_tail_rad: angle,
+                depth_m: needle.insert_grasp.depth_m,
+                axis_sign,
+                half_turn,
+            };
+            let path = ArcPath {
+                arc: arc.clone(),
+                jaw_from_needle: grasp.jaw_from_needle(needle.radius_m),
+                from_rad: progress,
+                to_rad: arc.drawn_out_rad() + OUT_MARGIN_RAD,
+            };
+            let goal = path.jaw_pose(progress);
+            let stream = self.stream_arm(i);
+            match stream.ik(&goal, &q).and_then(|q0| stream.plan(&path, &q0)) {
+                Ok(_) => {
+                    self.arms[i].pending_grasp = Some((k, grasp));
+                    return Ok(goal);
+                }
+                Err(e) => tried.push(format!("half turn {half_turn}: {e}")),
+            }
+        }
+        Err(format!(
+            "{}: no regrasp of the needle it can draw out ({})",
+            self.arms[i].arm,
+            tried.join("; ")
+        ))
+    }
+
+    /// The jaws open (drops the needle in place) or close (takes the grasp the arm moved to).
+    pub fn jaw(&mut self, arm: Arm, closing: bool) -> Result<(), String> {
+        let i = self.arm_index(arm)?;
+        if closing {
+            if let Some((k, grasp)) = self.arms[i].pending_grasp.take() {
+                self.needles[k].held = Some((i, grasp));
+            }
+        } else {
+            for n in &mut self.needles {
+                if n.held.is_some_and(|(h, _)| h == i) {
+                    n.held = None;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Starts `insert` (tip from the approach pose until it is out of the exit, as far past it as the
+    /// jaws stay clear of the entry) or `extract` (on along the arc). Sends the first setpoint.
+    pub fn start_stream(
+        &mut self,
+        id: ActionId,
+        arm: Arm,
+        extract: Option<ExtractUntil>,
+        next_command_id: &mut i64,
+        outbox: &mut Vec<ExecCommand>,
+    ) -> Result<(), String> {
+        let i = self.arm_index(arm)?;
+        let (k, grasp) = self.held_needle(i)?;
+        let radius = self.needles[k].radius_m;
+        let (arc, from, to, end) = match extract {
+            None => {
+                let (_, arc) = self.arms[i]
+                    .current
+                    .clone()
+                    .ok_or_else(|| format!("{arm} has no current throw: next_throw first"))?;
+                let expected =
+                    arc.needle_pose(-APPROACH_RAD) * grasp.jaw_from_needle(radius).inverse();
+                let off = (self.tip(i)?.translation.vector - expected.translation.vector).norm();
+                if off > AT_APPROACH_M {
+                    return Err(format!(
+                        "{arm} is {off:.4} m from its throw's approach pose: move to=entry first"
+                    ));
+                }
+                // Slack between the tip out of the exit and the jaws at the entry, shared evenly.
+                let slack = PI - grasp.angle_from_tail_rad - arc.tip_out_rad();
+                let to = arc.tip_out_rad() + slack / 2.0;
+                (arc, -APPROACH_RAD, to, StreamEnd::Inserted)
+            }
+            Some(until) => {
+                let (_, arc, p) = self.needles[k]
+                    .in_throw
+                    .clone()
+                    .ok_or_else(|| format!("{arm}'s needle is not in the tissue"))?;
+                let to = match until {
+                    // A short end left in: half the insertion grasp's distance from the tail, so the
+                    // regrasp there is out of the tissue (paper IV-B, Case A).
+                    ExtractUntil::Partial => {
+                        arc.drawn_out_rad() - self.needles[k].insert_grasp.angle_from_tail_rad / 2.0
+                    }
+                    ExtractUntil::Out => arc.drawn_out_rad() + OUT_MARGIN_RAD,
+                };
+                let end = match until {
+                    ExtractUntil::Partial => StreamEnd::Partial,
+                    ExtractUntil::Out => StreamEnd::Out,
+                };
+                (arc, p, to, end)
+            }
+        };
+        let path = ArcPath {
+            arc,
+            jaw_from_needle: grasp.jaw_from_needle(radius),
+            from_rad: from,
+            to_rad: to,
+        };
+        let q0 = self.arms[i].q.ok_or("no joint state yet")?;
+        let plan = self.stream_arm(i).plan(&path, &q0)?;
+        if let Some(q) = plan.joints.last() {
+            self.arms[i].q = Some(*q);
+        }
+        let mut stream = Stream {
+            id,
+            arm: i,
+            needle: k,
+            setpoints: plan.setpoints.into_iter().zip(plan.progress_rad).collect(),
+            first_command_id: *next_command_id,
+            last_command_id: *next_command_id,
+            end,
+        };
+        if end == StreamEnd::Inserted {
+            let slot = self.arms[i].current.as_ref().map(|c| c.0).unwrap_or(0);
+            self.needles[k].in_throw = Some((slot, path.arc.clone(), from));
+        }
+        self.send_next(&mut stream, next_command_id, outbox);
+        self.streams.push(stream);
+        Ok(())
+    }
+
+    fn send_next(
+        &mut self,
+        s: &mut Stream,
+        next_command_id: &mut i64,
+        outbox: &mut Vec<ExecCommand>,
+    ) {
+        if let Some((goal, p)) = s.setpoints.pop_front() {
+            s.last_command_id = *next_command_id;
+            *next_command_id += 1;
+            outbox.push(ExecCommand::Arm {
+                arm: self.arms[s.arm].arm.to_string(),
+                command_id: s.last_command_id,
+                command: ArmCommand::ServoCp(goal),
+            });
+            if let Some(t) = &mut self.needles[s.needle].in_throw {
+                t.2 = p;
+            }
+        }
+    }
+
+    /// One tick of the running streams: the next setpoint of each, or its end. Returns what ended.
+    pub fn tick(
+        &mut self,
+        next_command_id: &mut i64,
+        outbox: &mut Vec<ExecCommand>,
+    ) -> Vec<(ActionId, Outcome)> {
+        let mut done = Vec::new();
+        for mut s in std::mem::take(&mut self.streams) {
+            let view = self.arms[s.arm].view.clone();
+            if let Some(v) = view.filter(|v| {
+                v.operating_state == OperatingState::Fault && v.command_id >= s.first_command_id
+            }) {
+                let reason = v.fault.unwrap_or_else(|| "arm fault".into());
+                done.push((s.id, Outcome::Fault(reason)));
+                continue;
+            }
+            if s.setpoints.is_empty() {
+                self.finish(&s);
+                done.push((s.id, Outcome::Done));
+            } else {
+                self.send_next(&mut s, next_command_id, outbox);
+                self.streams.push(s);
+            }
+        }
+        done
+    }
+
+    fn finish(&mut self, s: &Stream) {
+        if s.end == StreamEnd::Out {
+            if let Some((slot, _, _)) = self.needles[s.needle].in_throw.take() {
+                self.slots[slot].1 = true;
+            }
+        }
+        let _ = s.last_command_id;
+    }
+
+    /// The throws as assigned, with what perception saw of their marks (for tests and logs).
+    pub fn throws(&self) -> Vec<Option<Throw>> {
+        self.slots
+            .iter()
+            .enumerate()
+            .map(|(k, (s, _))| s.throw(k + 1))
+            .collect()
+    }
+}
