@@ -84,3 +84,53 @@ fn bad_arguments_are_clear_errors() {
         "a debridement plan on the MTS scene: {err}"
     );
 }
+
+#[test]
+fn the_log_carries_ground_truth_that_matches_the_scene_layout() {
+    use parsurg::bus::{msg, EventLogReader, LcmMessage};
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("trial.lcmlog");
+    let log_arg = log.to_str().unwrap();
+    summary(&[
+        "debridement",
+        "--plan",
+        "case1_one_arm",
+        "--seed",
+        "3",
+        "--log",
+        log_arg,
+        "--json",
+    ]);
+    let scene = Command::new(env!("CARGO_BIN_EXE_parsurg"))
+        .args(["scene", "--scene", "debridement", "--seed", "3", "--json"])
+        .output()
+        .unwrap();
+    let scene: serde_json::Value = serde_json::from_slice(&scene.stdout).unwrap();
+    let pieces = scene["pieces"].as_array().unwrap();
+
+    let truths: Vec<msg::ObjectPoses> = EventLogReader::open(&log)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.channel == "sim/ground_truth")
+        .map(|e| msg::ObjectPoses::decode(&e.data).expect("ground truth decodes"))
+        .collect();
+    assert!(
+        truths.len() > 100,
+        "only {} ground-truth messages",
+        truths.len()
+    );
+    assert!(truths.windows(2).all(|w| w[0].utime < w[1].utime));
+    // At the first tick nothing has moved: every piece is where the layout put it.
+    let first = &truths[0];
+    assert_eq!(first.num_objects as usize, pieces.len());
+    for (piece, (name, pose)) in pieces.iter().zip(first.name.iter().zip(&first.pose)) {
+        let id = piece["id"].as_u64().unwrap();
+        let color = piece["color"].as_str().unwrap();
+        assert_eq!(name, &format!("piece_{id}_{color}"));
+        for (k, v) in piece["position"].as_array().unwrap().iter().enumerate() {
+            let d = (v.as_f64().unwrap() - pose.position_m[k]).abs();
+            assert!(d < 1e-4, "{name} axis {k} is {d} m from the layout");
+        }
+        assert!(pose.orientation_wxyz[0] >= 0.0, "{name}: w < 0");
+    }
+}

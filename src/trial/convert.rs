@@ -6,10 +6,13 @@ use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 use super::view::{ArmView, Detection};
 use crate::bus::msg;
 use crate::world::arm::{ArmState, OperatingState};
+use crate::world::sim::Sim;
 
+/// A pose as `pose_t`: the quaternion with `w >= 0`, as the type says (q and −q are one rotation).
 pub fn pose_to_msg(pose: &Isometry3<f64>) -> msg::Pose {
     let t = pose.translation.vector;
     let q = pose.rotation.quaternion();
+    let q = if q.w < 0.0 { -q } else { *q };
     msg::Pose {
         position_m: [t.x, t.y, t.z],
         orientation_wxyz: [q.w, q.i, q.j, q.k],
@@ -116,5 +119,26 @@ pub fn detection_from_msg(d: &msg::Detection) -> Detection {
         label: d.label.clone(),
         position_world: Point3::new(p[0], p[1], p[2]),
         area_px: d.area_px2,
+    }
+}
+
+/// Ground truth for `sim/ground_truth`: every piece (`piece_ID_COLOUR`) and needle (`needle_ID`) where the
+/// sim has it. For logs and evaluation only; the executive never subscribes to it.
+pub fn object_poses(utime: i64, sim: &Sim) -> msg::ObjectPoses {
+    let mut name = Vec::new();
+    let mut pose = Vec::new();
+    for p in sim.pieces() {
+        name.push(format!("piece_{}_{}", p.id, p.color));
+        pose.push(pose_to_msg(&p.world_from_piece));
+    }
+    for n in sim.needles() {
+        name.push(format!("needle_{}", n.id));
+        pose.push(pose_to_msg(&n.world_from_needle));
+    }
+    msg::ObjectPoses {
+        utime,
+        num_objects: name.len() as i32,
+        name,
+        pose,
     }
 }

@@ -1,5 +1,6 @@
 //! The sim on the bus: applies arm commands and capture requests that arrived, and each control
-//! period publishes the arm channels (CRTK names), new collisions, rendered frames and `sim/clock`.
+//! period publishes the arm channels (CRTK names), new collisions, ground truth, rendered frames and
+//! `sim/clock`.
 
 use std::collections::BTreeMap;
 
@@ -13,6 +14,7 @@ pub const CLOCK: &str = "sim/clock";
 pub const ACK: &str = "sim/ack";
 pub const COLLISION: &str = "sim/collision";
 pub const TRIAL: &str = "sim/trial";
+pub const GROUND_TRUTH: &str = "sim/ground_truth";
 pub const CAPTURE: &str = "ECM/capture";
 pub const STEREO: &str = "ECM/stereo";
 pub const DETECTIONS: &str = "perception/detections";
@@ -211,6 +213,10 @@ impl<E: Endoscope> SimNode<E> {
             publish(COLLISION, m.encode());
         }
         self.published_collisions = episodes.len();
+        publish(
+            GROUND_TRUTH,
+            convert::object_poses(utime, &self.sim).encode(),
+        );
         if let Some(request_utime) = self.capture_pending.take() {
             let (width, height, left, right) = self.endoscope.render(&self.sim);
             let image = |data: Vec<u8>| msg::Image {
