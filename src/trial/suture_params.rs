@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use crate::exec::Arm;
 use crate::world::layout::jaw_from_needle;
@@ -63,6 +63,8 @@ pub struct SutureParams {
     pub needles: Vec<SutureNeedle>,
     pub surface_height_m: f64,
     pub clearance_height_m: f64,
+    /// The endoscope's left eye (`[camera] position_m`), from which perception places what it sees.
+    pub eye_world: Point3<f64>,
 }
 
 impl SutureParams {
@@ -112,6 +114,7 @@ impl SutureParams {
             needles,
             surface_height_m: scene.tissue.surface_height_m,
             clearance_height_m: scene.reach.clearance_height_m,
+            eye_world: Point3::from(scene.camera.position_m),
         }))
     }
 }

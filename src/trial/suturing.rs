@@ -113,10 +113,10 @@ impl Suturing {
             });
         }
         Ok(Self {
+            marks: ThrowMarks::on_surface(params.eye_world, params.surface_height_m),
             params,
             arms,
             needles,
-            marks: ThrowMarks::default(),
             slots: Vec::new(),
             streams: Vec::new(),
         })
@@ -209,6 +209,7 @@ impl Suturing {
             .0
             .throw(slot + 1)
             .ok_or_else(|| format!("throw {}: perception has not seen both its marks", slot + 1))?;
+        tracing::debug!(%arm, throw = throw.id, entry = ?throw.entry, exit = ?throw.exit, "next throw");
         let radius = self.radius_for(i);
         let arc = throw.arc(radius).map_err(|e| e.to_string())?;
         self.arms[i].current = Some((slot, arc));

@@ -47,14 +47,37 @@ impl ThrowSlot {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ThrowMarks {
     marks: Vec<Mark>,
+    /// The camera's (left eye's) position and the tissue surface's height, if known: marks are
+    /// drawn on the surface, so each is put where the eye's ray through it meets the surface.
+    surface: Option<(Point3<f64>, f64)>,
 }
 
 impl ThrowMarks {
+    /// Marks on a surface at `surface_height_m`, seen from an eye at `eye_world`. Stereo places a
+    /// mark well along the image plane but only to ~1 mm in depth (a tenth of a pixel of disparity at
+    /// 14 cm, DESIGN.md's camera); the error lies along the eye's ray, which the surface cuts exactly.
+    pub fn on_surface(eye_world: Point3<f64>, surface_height_m: f64) -> Self {
+        Self {
+            marks: Vec::new(),
+            surface: Some((eye_world, surface_height_m)),
+        }
+    }
+
+    fn place(&self, seen: &Point3<f64>) -> Point3<f64> {
+        match self.surface {
+            Some((eye, z)) if (seen.z - eye.z).abs() > 1e-9 => {
+                let t = (z - eye.z) / (seen.z - eye.z);
+                eye + (seen - eye) * t
+            }
+            _ => *seen,
+        }
+    }
+
     /// Takes in the marks of one set of detections.
     pub fn add(&mut self, detections: &[Detection]) {
         for d in detections.iter().filter(|d| d.label == MARK_LABEL) {
             let seen = Mark {
-                position: d.position_world,
+                position: self.place(&d.position_world),
                 area_px: d.area_px,
             };
             match self
@@ -227,6 +250,21 @@ mod tests {
         let slots = marks.slots(&first).unwrap();
         assert_eq!(slots[3].throw(4).unwrap().exit, truth[3].1);
         assert_eq!(marks.len(), 12);
+    }
+
+    #[test]
+    fn a_mark_seen_off_the_surface_is_put_on_it_along_the_eye_ray() {
+        let eye = Point3::new(0.0, 0.0, 0.14);
+        let mut marks = ThrowMarks::on_surface(eye, 0.0);
+        let truth = Point3::new(0.035, -0.007, 0.0);
+        // 0.9 mm too high, along the ray from the eye.
+        let seen = eye + (truth - eye) * (1.0 - 0.0009 / 0.14);
+        marks.add(&[Detection {
+            label: MARK_LABEL.into(),
+            position_world: seen,
+            area_px: 58.0,
+        }]);
+        assert!((marks.marks[0].position - truth).norm() < 1e-12);
     }
 
     #[test]
