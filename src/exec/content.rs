@@ -17,16 +17,7 @@ impl Loader<'_, '_> {
     pub(super) fn executable(&mut self, node: Node) -> Vec<Action> {
         let mut actions = Vec::new();
         for child in node.children() {
-            if child.is_text() {
-                if !child.text().unwrap_or("").trim().is_empty() {
-                    self.error(
-                        child.range().start,
-                        format!("unexpected text in <{}>", qname(node)),
-                    );
-                }
-                continue;
-            }
-            if !child.is_element() {
+            if !self.is_element_child(child, node) {
                 continue;
             }
             if let Some(action) = self.action(child, node) {

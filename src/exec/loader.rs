@@ -197,6 +197,18 @@ impl Loader<'_, '_> {
         doc
     }
 
+    /// Whether `child` of `parent` is an element; non-blank text there is reported as an error
+    /// (comments, processing instructions and white space are passed over).
+    pub(super) fn is_element_child(&mut self, child: Node, parent: Node) -> bool {
+        if child.is_text() && !child.text().unwrap_or("").trim().is_empty() {
+            self.error(
+                child.range().start,
+                format!("unexpected text in <{}>", qname(parent)),
+            );
+        }
+        child.is_element()
+    }
+
     /// The element children of `node`, reporting text and elements not in `allowed`.
     fn element_children<'a, 'i2>(
         &mut self,
@@ -205,16 +217,7 @@ impl Loader<'_, '_> {
     ) -> Vec<Node<'a, 'i2>> {
         let mut out = Vec::new();
         for child in node.children() {
-            if child.is_text() {
-                if !child.text().unwrap_or("").trim().is_empty() {
-                    self.error(
-                        child.range().start,
-                        format!("unexpected text in <{}>", qname(node)),
-                    );
-                }
-                continue;
-            }
-            if !child.is_element() {
+            if !self.is_element_child(child, node) {
                 continue;
             }
             let name = child.tag_name();
