@@ -15,6 +15,8 @@ pub const ACK: &str = "sim/ack";
 pub const COLLISION: &str = "sim/collision";
 pub const TRIAL: &str = "sim/trial";
 pub const GROUND_TRUTH: &str = "sim/ground_truth";
+/// `request_utime` of a frame the sim streams at its configured rate rather than for a capture request.
+pub const STREAMED_FRAME: i64 = -1;
 pub const CAPTURE: &str = "ECM/capture";
 pub const STEREO: &str = "ECM/stereo";
 pub const DETECTIONS: &str = "perception/detections";
@@ -48,6 +50,8 @@ pub struct SimNode<E: Endoscope> {
     arm_names: Vec<String>,
     command_ids: BTreeMap<String, i64>,
     capture_pending: Option<i64>,
+    /// Stream a frame pair every this many control periods (besides those asked for), if set.
+    frame_period_ticks: Option<i64>,
     published_collisions: usize,
     pub tick: i64,
     /// Messages that could not be decoded or named an unknown arm (counted, dropped).
@@ -65,11 +69,25 @@ impl<E: Endoscope> SimNode<E> {
             arm_names,
             command_ids: BTreeMap::new(),
             capture_pending: None,
+            frame_period_ticks: None,
             published_collisions: 0,
             tick: 0,
             bad_messages: 0,
             max_concurrent_moving_arms: 0,
         }
+    }
+
+    /// Streams a stereo pair on `ECM/stereo` at `hz` (rounded to whole control periods, at most one a
+    /// period), besides the pairs captures ask for; streamed pairs carry `request_utime` = -1.
+    pub fn set_frame_rate_hz(&mut self, hz: f64) -> Result<(), String> {
+        let control_hz = 1e6 / CONTROL_PERIOD_UTIME as f64;
+        if !(hz.is_finite() && hz > 0.0 && hz <= control_hz) {
+            return Err(format!(
+                "frame rate {hz} Hz: must be more than 0 and at most the {control_hz} Hz control rate"
+            ));
+        }
+        self.frame_period_ticks = Some((control_hz / hz).round().max(1.0) as i64);
+        Ok(())
     }
 
     pub fn arm_names(&self) -> &[String] {
@@ -217,7 +235,11 @@ impl<E: Endoscope> SimNode<E> {
             GROUND_TRUTH,
             convert::object_poses(utime, &self.sim).encode(),
         );
-        if let Some(request_utime) = self.capture_pending.take() {
+        let streamed = self
+            .frame_period_ticks
+            .is_some_and(|period| self.tick % period == 0)
+            .then_some(STREAMED_FRAME);
+        if let Some(request_utime) = self.capture_pending.take().or(streamed) {
             let (width, height, left, right) = self.endoscope.render(&self.sim);
             let image = |data: Vec<u8>| msg::Image {
                 width: width as i32,
@@ -243,5 +265,80 @@ impl<E: Endoscope> SimNode<E> {
             real_time: false,
         };
         publish(CLOCK, clock.encode());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::{SceneConfig, SimOptions};
+
+    /// Counts renders; the frames are blank (the rate, not the picture, is under test).
+    struct CountingEndoscope(usize);
+
+    impl Endoscope for CountingEndoscope {
+        fn render(&mut self, _sim: &Sim) -> (u32, u32, Vec<u8>, Vec<u8>) {
+            self.0 += 1;
+            (2, 1, vec![0; 6], vec![0; 6])
+        }
+    }
+
+    fn node() -> SimNode<CountingEndoscope> {
+        let models = crate::models::models_dir(None);
+        let layout = SceneConfig::load(&models.join("scenes/debridement.toml"))
+            .unwrap()
+            .layout(1)
+            .unwrap();
+        SimNode::new(
+            Sim::new(&layout, SimOptions::default()).unwrap(),
+            CountingEndoscope(0),
+        )
+    }
+
+    /// Publishes `ticks` control periods; returns the `request_utime` of every frame sent.
+    fn frames(node: &mut SimNode<CountingEndoscope>, ticks: i64) -> Vec<i64> {
+        let mut sent = Vec::new();
+        for _ in 0..ticks {
+            node.publish_tick(&mut |channel, bytes| {
+                if channel == STEREO {
+                    sent.push(msg::StereoFrame::decode(&bytes).unwrap().request_utime);
+                }
+            });
+            node.tick += 1;
+        }
+        sent
+    }
+
+    #[test]
+    fn frames_go_out_only_when_asked_unless_a_rate_is_set() {
+        let mut n = node();
+        assert!(frames(&mut n, 50).is_empty());
+        let request = msg::CaptureRequest {
+            utime: 1234,
+            ..Default::default()
+        };
+        n.handle(CAPTURE, &request.encode());
+        assert_eq!(frames(&mut n, 50), vec![1234]);
+    }
+
+    #[test]
+    fn a_configured_rate_streams_frames_and_captures_still_get_theirs() {
+        let mut n = node();
+        n.set_frame_rate_hz(10.0).unwrap();
+        let sent = frames(&mut n, 100);
+        assert_eq!(sent, vec![STREAMED_FRAME; 10]);
+        let request = msg::CaptureRequest {
+            utime: 99,
+            ..Default::default()
+        };
+        n.handle(CAPTURE, &request.encode());
+        // The asked-for frame goes out at once; the stream goes on at its own ticks.
+        let sent = frames(&mut n, 20);
+        assert_eq!(sent[0], 99);
+        assert_eq!(sent.iter().filter(|&&r| r == STREAMED_FRAME).count(), 1);
+        assert_eq!(n.endoscope.0, 12);
+        for bad in [0.0, -1.0, f64::NAN, 1000.0] {
+            assert!(n.set_frame_rate_hz(bad).is_err(), "{bad} Hz accepted");
+        }
     }
 }
