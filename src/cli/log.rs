@@ -13,6 +13,8 @@ use clap::Subcommand;
 use parsurg::bus::{
     registry, EventLogError, EventLogReader, EventLogWriter, Lcm, LogEvent, TransportError,
 };
+use parsurg::bus::{msg, LcmMessage};
+use parsurg::trial::sim_node::{ACK, CLOCK};
 use serde_json::Value;
 
 /// How often the recorder pushes events to disk (as `lcm-logger --flush-interval`'s default).
@@ -31,6 +33,10 @@ pub enum LogCommand {
         /// Only channels matching this POSIX extended regex (whole name)
         #[arg(long, value_name = "REGEX", default_value = ".*")]
         channels: String,
+        /// Join a lockstep trial as this peer (e.g. `logger`, listed in `parsurg sim --peers`): acknowledge
+        /// each `sim/clock` once everything before it is written, so the sim never outruns the log
+        #[arg(long, value_name = "NAME")]
+        ack_as: Option<String>,
     },
     /// Prints each event as {"utime":..,"channel":"..","type":"parsurg.x_t","fields":{..}}; exit 1 if
     /// any event could not be decoded (unknown type, bad message)
@@ -42,15 +48,20 @@ pub enum LogCommand {
 
 pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
     match cmd {
-        LogCommand::Record { url, out, channels } => {
+        LogCommand::Record {
+            url,
+            out,
+            channels,
+            ack_as,
+        } => {
             let url = url.unwrap_or_else(parsurg::bus::default_url);
-            record(&url, &out, &channels)
+            record(&url, &out, &channels, ack_as.as_deref())
         }
         LogCommand::Dump { file } => dump(&file),
     }
 }
 
-fn record(url: &str, out: &Path, channels: &str) -> anyhow::Result<ExitCode> {
+fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow::Result<ExitCode> {
     let stop = Arc::new(AtomicBool::new(false));
     let on_signal = Arc::clone(&stop);
     ctrlc::set_handler(move || on_signal.store(true, Ordering::SeqCst))
@@ -60,7 +71,17 @@ fn record(url: &str, out: &Path, channels: &str) -> anyhow::Result<ExitCode> {
     let writer = Arc::new(Mutex::new(EventLogWriter::create(out)?));
     let failure: Arc<Mutex<Option<EventLogError>>> = Arc::default();
     let (sink, failed) = (Arc::clone(&writer), Arc::clone(&failure));
+    // The last `sim/clock` written and not yet acknowledged (lockstep peer only).
+    let clock: Arc<Mutex<Option<(i64, i64)>>> = Arc::default();
+    let heard_clock = Arc::clone(&clock);
+    let acking = ack_as.is_some();
     bus.subscribe(channels, move |m| {
+        if acking && m.channel == CLOCK {
+            if let Ok(tick) = msg::ClockTick::decode(m.data) {
+                *heard_clock.lock().unwrap_or_else(PoisonError::into_inner) =
+                    Some((tick.utime, tick.tick));
+            }
+        }
         let mut w = sink.lock().unwrap_or_else(PoisonError::into_inner);
         if let Err(e) = w.write(m.recv_utime, m.channel, m.data) {
             failed
@@ -80,7 +101,17 @@ fn record(url: &str, out: &Path, channels: &str) -> anyhow::Result<ExitCode> {
             break Ok(());
         }
         match bus.handle_timeout(FLUSH_INTERVAL) {
-            Ok(_) => {}
+            Ok(_) => {
+                let heard = clock.lock().unwrap_or_else(PoisonError::into_inner).take();
+                if let (Some(peer), Some((utime, tick))) = (ack_as, heard) {
+                    let ack = msg::ClockAck {
+                        utime,
+                        tick,
+                        peer: peer.to_owned(),
+                    };
+                    bus.publish(ACK, &ack.encode())?;
+                }
+            }
             // Ctrl-C interrupts liblcm's select(): that -1 is the stop, not a failure.
             Err(TransportError::Handle { .. }) if stop.load(Ordering::SeqCst) => break Ok(()),
             // A file:// bus in read mode ends with its log: the recording is complete.
@@ -102,6 +133,12 @@ fn record(url: &str, out: &Path, channels: &str) -> anyhow::Result<ExitCode> {
             last_flush = Instant::now();
         }
     };
+    if outcome.is_ok() {
+        // Messages already received (a recorder lags a busy bus) belong to the recording: take them
+        // before closing, for at most a second.
+        let until = Instant::now() + Duration::from_secs(1);
+        while Instant::now() < until && matches!(bus.handle_timeout(Duration::ZERO), Ok(true)) {}
+    }
     drop(bus); // frees the handler and its share of the writer
     let writer = Arc::into_inner(writer)
         .expect("the handler is gone")

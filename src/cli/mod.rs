@@ -5,12 +5,14 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod exec;
 mod experiment;
 mod kin;
 mod lcm;
 mod log;
 mod perceive;
 mod plan;
+mod processes;
 mod render;
 mod report;
 mod run;
@@ -44,8 +46,11 @@ enum Command {
     Plan(plan::PlanCommand),
     /// One trial: sim, perception, executive and logger in one process; prints the summary
     Run(run::RunArgs),
-    /// Run the sim under a scripted executive (JSON lines of timed commands); print a JSON summary
+    /// Run the sim under a scripted executive (JSON lines of timed commands), or as the lockstep
+    /// server of a trial whose peers are other processes (--url, --peers); print a JSON summary
     Sim(sim::SimArgs),
+    /// The executive as its own process: a lockstep peer of `parsurg sim` over LCM
+    Exec(exec::ExecArgs),
     /// Render the endoscope's stereo view of a scene: left.png, right.png, depth.png, camera.toml
     Render(render::RenderArgs),
     /// HSV perception on a stereo image pair: detections as JSON (metres)
@@ -90,6 +95,7 @@ pub fn main() -> ExitCode {
         Command::Plan(cmd) => plan::run(&ctx, cmd),
         Command::Run(args) => run::run(&ctx, args),
         Command::Sim(args) => sim::run(&ctx, args),
+        Command::Exec(args) => exec::run(&ctx, args),
         Command::Experiment(args) => experiment::run(&ctx, args),
         Command::Report(cmd) => report::run(&ctx, cmd),
         Command::Log(cmd) => log::run(cmd),

@@ -1,5 +1,7 @@
 //! `parsurg perceive --left L.png --right R.png [--camera FILE] [--frame world|camera] --json`: HSV
 //! perception on a recorded or rendered stereo pair; prints the detections as one JSON array (metres).
+//! `parsurg perceive --live --url URL --scene S --seed N`: the same on every `ECM/stereo` frame of a
+//! trial, as a lockstep peer of `parsurg sim` (its detections on `perception/detections`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -24,17 +26,33 @@ enum TaskArg {
 #[derive(Args)]
 pub struct PerceiveArgs {
     /// Left image (any format OpenCV reads; 8-bit colour)
-    #[arg(long, value_name = "L.png")]
-    left: PathBuf,
+    #[arg(long, value_name = "L.png", required_unless_present = "live")]
+    left: Option<PathBuf>,
     /// Right image, the same size
-    #[arg(long, value_name = "R.png")]
-    right: PathBuf,
+    #[arg(long, value_name = "R.png", required_unless_present = "live")]
+    right: Option<PathBuf>,
     /// Camera model file (default: models/ecm.toml; `parsurg render` writes DIR/camera.toml)
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "live")]
     camera: Option<PathBuf>,
     /// Perception file (default: models/perception.toml)
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "live")]
     perception: Option<PathBuf>,
+    /// Live: perceive every stereo frame of a trial on the bus (a lockstep peer of `parsurg sim`),
+    /// with models/ecm.toml placed as the scene's layout puts it and models/perception.toml
+    #[arg(long, conflicts_with_all = ["left", "right"], requires = "url")]
+    live: bool,
+    /// Live: the LCM URL of the sim's bus
+    #[arg(long)]
+    url: Option<String>,
+    /// Live: the scene (a name under models/scenes/ or a .toml file)
+    #[arg(long, default_value = "debridement")]
+    scene: String,
+    /// Live: the trial's seed (where the layout puts the camera)
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Live: give up after this many seconds without a message from the sim
+    #[arg(long, default_value_t = 60.0, value_name = "S")]
+    sim_timeout_s: f64,
     /// Look only for the classes of this task's scenes (default: every class in the file)
     #[arg(long, value_enum)]
     task: Option<TaskArg>,
@@ -57,6 +75,12 @@ struct DetectionJson<'a> {
 }
 
 pub fn run(ctx: &super::Context, args: PerceiveArgs) -> anyhow::Result<ExitCode> {
+    if args.live {
+        return live(ctx, &args);
+    }
+    let (Some(left), Some(right)) = (&args.left, &args.right) else {
+        anyhow::bail!("--left and --right are required (or --live)");
+    };
     let camera = StereoCamera::load(&args.camera.unwrap_or_else(|| ctx.models.join("ecm.toml")))?;
     let perception_file = args
         .perception
@@ -68,8 +92,8 @@ pub fn run(ctx: &super::Context, args: PerceiveArgs) -> anyhow::Result<ExitCode>
             TaskArg::Mts => Task::Mts,
         });
     }
-    let left = read_bgr(&args.left)?;
-    let right = read_bgr(&args.right)?;
+    let left = read_bgr(left)?;
+    let right = read_bgr(right)?;
     let detections = Perception::new(camera, config)?.detect(&left, &right)?;
     let json: Vec<DetectionJson> = detections
         .iter()
@@ -91,4 +115,22 @@ pub fn run(ctx: &super::Context, args: PerceiveArgs) -> anyhow::Result<ExitCode>
     let _ = args.json;
     println!("{}", serde_json::to_string(&json)?);
     Ok(ExitCode::SUCCESS)
+}
+
+fn live(ctx: &super::Context, args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
+    use anyhow::Context as _;
+    use parsurg::trial::peer::{run_perception_peer, PeerEnd};
+    parsurg::trial::interrupt::install().map_err(anyhow::Error::msg)?;
+    let scene = super::scene::scene_file(&ctx.models, &args.scene);
+    let layout = parsurg::world::SceneConfig::load(&scene)?
+        .layout(args.seed)
+        .with_context(|| format!("laying out seed {}", args.seed))?;
+    let perception =
+        parsurg::trial::run::opencv_perception(&ctx.models, &layout).map_err(anyhow::Error::msg)?;
+    let url = args.url.as_deref().context("--url is required with --live")?;
+    let sim_timeout = super::sim::seconds("--sim-timeout-s", args.sim_timeout_s)?;
+    match run_perception_peer(perception, url, sim_timeout).context("live perception")? {
+        PeerEnd::TrialOver(_) => Ok(ExitCode::SUCCESS),
+        PeerEnd::Interrupted => Ok(ExitCode::from(130)),
+    }
 }

@@ -37,6 +37,10 @@ pub struct RunArgs {
     /// Print the summary as one JSON object
     #[arg(long)]
     json: bool,
+    /// Run sim, executive, perception and logger as four OS processes on a private udpm:// bus
+    /// (or on --url, if it is not memq://), and print the sim's summary
+    #[arg(long)]
+    processes: bool,
 }
 
 pub fn parse_collision_response(text: &str) -> Result<CollisionResponse, String> {
@@ -79,8 +83,21 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
         realtime: args.realtime,
         models: ctx.models.clone(),
     };
-    let summary = trial::run_in_process(&config).context("running the trial")?;
-    if args.json {
+    trial::interrupt::install().map_err(anyhow::Error::msg)?;
+    let summary = if args.processes {
+        super::processes::run_processes(ctx, &args.task, &args.plan, &config)?
+    } else {
+        trial::run_in_process(&config).context("running the trial")?
+    };
+    print_summary(&summary, args.json)?;
+    if trial::interrupt::requested() {
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_summary(summary: &trial::TrialSummary, json: bool) -> anyhow::Result<()> {
+    if json {
         println!("{}", serde_json::to_string(&summary)?);
     } else {
         println!(
@@ -102,5 +119,5 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
                 .unwrap_or_default()
         );
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }

@@ -41,6 +41,8 @@ pub struct ExecNode {
     look_requested: Option<i64>,
     started: bool,
     ended: bool,
+    /// The last tick run (a tick published again is acknowledged again, not run again).
+    last_tick: Option<i64>,
     pub bad_messages: u64,
 }
 
@@ -56,6 +58,7 @@ impl ExecNode {
             look_requested: None,
             started: false,
             ended: false,
+            last_tick: None,
             bad_messages: 0,
         }
     }
@@ -113,18 +116,27 @@ impl ExecNode {
         let Some(clock) = self.clock.clone() else {
             return false;
         };
-        if let Some(requested) = self.look_requested {
-            // The sim renders a capture at the tick after the request and perception answers before
-            // acknowledging that tick, so from two periods on the answer must be waited for.
-            let answered = self.detections.iter().any(|d| d.request_utime > requested);
+        // The join tick, or a tick published again (its ack was lost): acknowledge, do not run.
+        let repeat = clock.tick < 0 || self.last_tick.is_some_and(|t| clock.tick <= t);
+        if let (Some(requested), false) = (self.look_requested, repeat) {
+            // The sim renders a capture at the tick after the request; its detections are used from
+            // the tick after the frame (whenever they arrive, so separate processes agree), and from
+            // two periods on they must be waited for.
+            let answered = self
+                .detections
+                .iter()
+                .any(|d| d.request_utime > requested && d.request_utime < clock.utime);
             if !answered && clock.utime >= requested + 2 * i64::from(clock.period_us) {
                 return false;
             }
         }
         self.clock = None;
         let utime = clock.utime;
-        if !self.ended {
-            self.run_tick(utime, publish);
+        if !repeat {
+            self.last_tick = Some(clock.tick);
+            if !self.ended {
+                self.run_tick(utime, publish);
+            }
         }
         let ack = msg::ClockAck {
             utime,
@@ -149,7 +161,7 @@ impl ExecNode {
             if let Some(k) = self
                 .detections
                 .iter()
-                .position(|d| d.request_utime > requested)
+                .position(|d| d.request_utime > requested && d.request_utime < utime)
             {
                 let mut set = self.detections.remove(k);
                 set.request_utime = requested;
@@ -157,7 +169,8 @@ impl ExecNode {
                 self.look_requested = None;
             }
         }
-        self.detections.clear();
+        // Frames of this tick or later (possible when perception is another process) wait their turn.
+        self.detections.retain(|d| d.request_utime >= utime);
         let result = if !self.started {
             self.started = true;
             self.skills.observe(utime, &views, fresh);

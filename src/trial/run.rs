@@ -2,25 +2,28 @@
 //! (`memq://` by default) in lockstep — the sim publishes a tick, every peer acknowledges it, then the
 //! sim advances. Same seed, same messages, same summary.
 
-use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
 
 use super::endoscope::RenderedEndoscope;
 use super::exec_node::{self, ExecNode, EXEC_INPUTS};
 use super::inbox::Inbox;
+use super::lockstep::{run_lockstep, Ending, LocalComponents, Lockstep};
 use super::perception_cv::OpenCvPerception;
 use super::perception_node::{self, Perceive, PerceptionNode, PERCEPTION_INPUTS};
-use super::sim_node::{Endoscope, Input, SimNode, SIM_INPUTS};
+use super::sim_node::{Endoscope, SimNode, SIM_INPUTS, TRIAL};
+pub use super::summary::{task_name, TrialSummary};
+use super::summary::{summarize, SummaryInputs};
 use super::skills::{SimSkills, SkillParams};
-use crate::bus::{EventLogWriter, Lcm};
+use crate::bus::{EventLogWriter, Lcm, LcmMessage};
+use crate::exec::Document;
 use crate::world::collision::CollisionResponse;
-use crate::world::scene::{SceneConfig, Task};
+use crate::world::scene::SceneConfig;
 use crate::world::sim::{Sim, SimOptions};
+use crate::world::Layout;
 
 /// ChaCha stream of the executive skills' RNG within a trial's seed.
 const SKILLS_RNG_STREAM: u64 = 7;
@@ -28,25 +31,6 @@ const SKILLS_RNG_STREAM: u64 = 7;
 /// Sim time after the plan ends during which dropped pieces may come to rest. Chosen: 2 s, several
 /// times the ~0.1 s a piece takes to fall from the clearance height and settle.
 pub const SETTLE_S: f64 = 2.0;
-
-/// What `parsurg run` prints (a contract: scripts read these fields).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TrialSummary {
-    pub task: String,
-    pub plan: String,
-    pub seed: u64,
-    pub success: bool,
-    pub completion_time_s: f64,
-    pub collisions: usize,
-    pub pieces_in_bowl: usize,
-    pub pieces_total: usize,
-    pub throws_completed: usize,
-    pub throws_total: usize,
-    pub max_concurrent_moving_arms: usize,
-    pub failure: Option<String>,
-    /// Sim time simulated, s (the plan's time plus the settling after it).
-    pub sim_time_s: f64,
-}
 
 /// Why a trial could not be set up (a trial that runs and fails is a summary with `success: false`).
 #[derive(Debug, thiserror::Error)]
@@ -87,7 +71,7 @@ pub struct TrialConfig {
 }
 
 /// Skill parameters from the scene file: heights and the bowl area, no object positions.
-pub fn skill_params(scene: &SceneConfig, layout: &crate::world::Layout) -> SkillParams {
+pub fn skill_params(scene: &SceneConfig, layout: &Layout) -> SkillParams {
     let bowl_area_radius_m = scene
         .bowl
         .as_ref()
@@ -111,224 +95,251 @@ pub fn skill_params(scene: &SceneConfig, layout: &crate::world::Layout) -> Skill
     }
 }
 
-/// Runs one trial with the given endoscope and perception.
+/// A trial's scene, layout and (when given) plan, loaded and checked against each other.
+pub struct TrialSetup {
+    pub scene: SceneConfig,
+    pub layout: Layout,
+    /// The plan's name (file stem) and document.
+    pub plan: Option<(String, Arc<Document>)>,
+}
+
+impl TrialSetup {
+    pub fn load(scene: &Path, seed: u64, plan: Option<&Path>) -> Result<Self, TrialError> {
+        let config = SceneConfig::load(scene)?;
+        let layout = config.layout(seed)?;
+        let plan = match plan {
+            Some(path) => {
+                let document =
+                    crate::exec::load_plan(path).map_err(|e| TrialError::Plan(e.to_string()))?;
+                let name = plan_name(path);
+                let scene_task = task_name(layout.task);
+                if let Some(plan_task) = document.task.as_deref() {
+                    if plan_task != scene_task {
+                        return Err(TrialError::TaskMismatch {
+                            plan: name,
+                            plan_task: plan_task.to_owned(),
+                            scene_task: scene_task.to_owned(),
+                        });
+                    }
+                }
+                Some((name, Arc::new(document)))
+            }
+            None => None,
+        };
+        Ok(Self {
+            scene: config,
+            layout,
+            plan,
+        })
+    }
+
+    pub fn sim(&self, collision_response: CollisionResponse) -> Result<Sim, TrialError> {
+        Ok(Sim::new(
+            &self.layout,
+            SimOptions {
+                collision_response,
+                ..SimOptions::default()
+            },
+        )?)
+    }
+
+    /// The executive's skills, with the trial's RNG on its own stream so it never repeats the
+    /// layout's draws.
+    pub fn skills(&self, seed: u64) -> Result<SimSkills, TrialError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(SKILLS_RNG_STREAM);
+        SimSkills::new(skill_params(&self.scene, &self.layout), rng)
+            .map_err(|e| TrialError::Setup(e.to_string()))
+    }
+
+    /// The scene's sim-time limit, µs.
+    pub fn timeout_utime(&self) -> i64 {
+        (self.layout.timeout_s * 1e6) as i64
+    }
+}
+
+/// The sim's own log of the bus: every message, stamped with the sim time it was heard at.
+pub struct TrialLog {
+    inbox: Inbox,
+    writer: EventLogWriter,
+}
+
+impl TrialLog {
+    pub fn create(lcm: &Lcm, path: &Path) -> Result<Self, TrialError> {
+        let inbox = Inbox::subscribe(lcm, &[".*"])?;
+        Ok(Self {
+            inbox,
+            writer: EventLogWriter::create(path)?,
+        })
+    }
+
+    pub fn drain(&mut self, utime: i64) -> Result<(), TrialError> {
+        for (channel, data) in self.inbox.drain() {
+            self.writer.write(utime, &channel, &data)?;
+        }
+        Ok(())
+    }
+}
+
+/// This process's own log as the only local component (the sim process).
+pub struct LogOnly<'a>(pub Option<&'a mut TrialLog>);
+
+impl LocalComponents for LogOnly<'_> {
+    fn poll(&mut self, utime: i64, _: &mut dyn FnMut(&str, Vec<u8>)) -> Result<bool, TrialError> {
+        if let Some(log) = self.0.as_mut() {
+            log.drain(utime)?;
+        }
+        Ok(false)
+    }
+}
+
+/// Perception, the executive and the log beside the sim, in one process.
+struct InProcess<'a, P: Perceive> {
+    log: Option<&'a mut TrialLog>,
+    perception_inbox: Inbox,
+    perception: PerceptionNode<P>,
+    exec_inbox: Inbox,
+    exec: ExecNode,
+}
+
+impl<P: Perceive> LocalComponents for InProcess<'_, P> {
+    fn poll(
+        &mut self,
+        utime: i64,
+        publish: &mut dyn FnMut(&str, Vec<u8>),
+    ) -> Result<bool, TrialError> {
+        if let Some(log) = self.log.as_mut() {
+            log.drain(utime)?;
+        }
+        for (channel, data) in self.perception_inbox.drain() {
+            self.perception.handle(&channel, &data, publish);
+        }
+        for (channel, data) in self.exec_inbox.drain() {
+            self.exec.handle(&channel, &data);
+        }
+        Ok(self.exec.step(publish))
+    }
+}
+
+/// Runs one trial with the given endoscope and perception, every component in this process.
 pub fn run_trial<E: Endoscope, P: Perceive>(
     config: &TrialConfig,
-    make_endoscope: impl FnOnce(&crate::world::Layout) -> Result<E, String>,
-    perception: impl FnOnce(&crate::world::Layout) -> Result<P, String>,
+    make_endoscope: impl FnOnce(&Layout) -> Result<E, String>,
+    perception: impl FnOnce(&Layout) -> Result<P, String>,
 ) -> Result<TrialSummary, TrialError> {
-    let scene = SceneConfig::load(&config.scene)?;
-    let layout = scene.layout(config.seed)?;
-    let document =
-        crate::exec::load_plan(&config.plan).map_err(|e| TrialError::Plan(e.to_string()))?;
-    let plan_name = plan_name(&config.plan);
-    let scene_task = task_name(layout.task);
-    if let Some(plan_task) = document.task.as_deref() {
-        if plan_task != scene_task {
-            return Err(TrialError::TaskMismatch {
-                plan: plan_name,
-                plan_task: plan_task.to_owned(),
-                scene_task: scene_task.to_owned(),
-            });
-        }
-    }
-    let sim = Sim::new(
-        &layout,
-        SimOptions {
-            collision_response: config.collision_response,
-            ..SimOptions::default()
-        },
-    )?;
-    let endoscope = make_endoscope(&layout).map_err(TrialError::Setup)?;
-    let perceive = perception(&layout).map_err(TrialError::Setup)?;
-    // The skills' RNG (tie breaks) is the trial's, on its own stream so it never repeats the layout's draws.
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    rng.set_stream(SKILLS_RNG_STREAM);
-    let skills = SimSkills::new(skill_params(&scene, &layout), rng)
-        .map_err(|e| TrialError::Setup(e.to_string()))?;
+    let setup = TrialSetup::load(&config.scene, config.seed, Some(&config.plan))?;
+    let (plan_name, document) = setup.plan.clone().expect("a plan was given");
+    let sim = setup.sim(config.collision_response)?;
+    let endoscope = make_endoscope(&setup.layout).map_err(TrialError::Setup)?;
+    let perceive = perception(&setup.layout).map_err(TrialError::Setup)?;
+    let skills = setup.skills(config.seed)?;
 
     let lcm = Lcm::new(&config.url)?;
     let sim_inbox = Inbox::subscribe(&lcm, SIM_INPUTS)?;
     let exec_inbox = Inbox::subscribe(&lcm, EXEC_INPUTS)?;
     let perception_inbox = Inbox::subscribe(&lcm, PERCEPTION_INPUTS)?;
-    let log_inbox = match &config.log {
-        Some(_) => Some(Inbox::subscribe(&lcm, &[".*"])?),
-        None => None,
-    };
     let mut log = match &config.log {
-        Some(path) => Some(EventLogWriter::create(path)?),
+        Some(path) => Some(TrialLog::create(&lcm, path)?),
         None => None,
     };
 
     let mut sim_node = SimNode::new(sim, endoscope);
-    let mut exec = ExecNode::new(plan_name.clone(), Arc::new(document), skills);
-    let mut perception = PerceptionNode::new(perceive);
-    let peers: BTreeSet<String> = [exec_node::PEER, perception_node::PEER]
-        .into_iter()
-        .map(String::from)
-        .collect();
-    let timeout_utime = (layout.timeout_s * 1e6) as i64;
-    let mut publish_error = None;
-    let mut end: Option<(String, String, i64)> = None;
+    let mut local = InProcess {
+        log: log.as_mut(),
+        perception_inbox,
+        perception: PerceptionNode::new(perceive),
+        exec_inbox,
+        exec: ExecNode::new(plan_name.clone(), document, skills),
+    };
+    let lockstep = Lockstep {
+        peers: [exec_node::PEER, perception_node::PEER]
+            .into_iter()
+            .map(String::from)
+            .collect(),
+        remote: None,
+        realtime: config.realtime,
+        timeout_utime: setup.timeout_utime(),
+    };
+    let ending = run_lockstep(&lcm, &mut sim_node, &sim_inbox, &mut local, &lockstep)?;
+    let active_states = local.exec.active_states();
+    finish_trial(
+        &lcm,
+        &mut sim_node,
+        log,
+        &ending,
+        SummaryInputs {
+            layout: &setup.layout,
+            plan: plan_name,
+            seed: config.seed,
+            ending: &ending,
+            active_states,
+            max_concurrent_moving_arms: 0,
+        },
+    )
+}
 
-    let wall_start = std::time::Instant::now();
-    loop {
-        let utime = sim_node.sim.utime();
-        if config.realtime {
-            let due = std::time::Duration::from_micros(utime.max(0) as u64);
-            if let Some(wait) = due.checked_sub(wall_start.elapsed()) {
-                std::thread::sleep(wait);
-            }
-        }
-        {
-            let mut publish = |channel: &str, bytes: Vec<u8>| {
-                if let Err(e) = lcm.publish(channel, &bytes) {
-                    publish_error.get_or_insert(e.to_string());
-                }
-            };
-            sim_node.publish_tick(&mut publish);
-        }
-        let mut acked = BTreeSet::new();
-        while acked != peers {
-            let handled = lcm.handle_pending()?;
-            let mut publish = |channel: &str, bytes: Vec<u8>| {
-                if let Err(e) = lcm.publish(channel, &bytes) {
-                    publish_error.get_or_insert(e.to_string());
-                }
-            };
-            if let (Some(inbox), Some(writer)) = (&log_inbox, log.as_mut()) {
-                for (channel, data) in inbox.drain() {
-                    writer.write(utime, &channel, &data)?;
-                }
-            }
-            for (channel, data) in perception_inbox.drain() {
-                perception.handle(&channel, &data, &mut publish);
-            }
-            for (channel, data) in exec_inbox.drain() {
-                exec.handle(&channel, &data);
-            }
-            let stepped = exec.step(&mut publish);
-            let mut heard = false;
-            for (channel, data) in sim_inbox.drain() {
-                heard = true;
-                match sim_node.handle(&channel, &data) {
-                    Input::Ack { tick, peer } if tick == sim_node.tick => {
-                        acked.insert(peer);
-                    }
-                    Input::RunEnded { event, reason } => {
-                        end.get_or_insert((event, reason, utime));
-                    }
-                    _ => {}
-                }
-            }
-            if handled == 0 && !heard && !stepped {
-                let missing: Vec<_> = peers.difference(&acked).cloned().collect();
-                return Err(TrialError::Setup(format!(
-                    "lockstep stalled at tick {}: no ack from {}",
-                    sim_node.tick,
-                    missing.join(", ")
-                )));
-            }
-        }
-        if let Some(e) = publish_error.take() {
-            return Err(TrialError::Setup(format!("publishing failed: {e}")));
-        }
-        if end.is_some() || utime >= timeout_utime {
-            break;
-        }
-        sim_node.sim.step()?;
-        sim_node.tick += 1;
-    }
-    if let (Some(inbox), Some(writer)) = (&log_inbox, log.as_mut()) {
+/// After the lockstep loop: logs what is left, lets the world settle if the plan ended, publishes the
+/// summary on `sim/trial` and closes the log.
+pub fn finish_trial<E: Endoscope>(
+    lcm: &Lcm,
+    sim_node: &mut SimNode<E>,
+    mut log: Option<TrialLog>,
+    ending: &Ending,
+    inputs: SummaryInputs<'_>,
+) -> Result<TrialSummary, TrialError> {
+    if let Some(log) = log.as_mut() {
         lcm.handle_pending()?;
-        for (channel, data) in inbox.drain() {
-            writer.write(sim_node.sim.utime(), &channel, &data)?;
-        }
+        log.drain(sim_node.sim.utime())?;
     }
-    if let Some(writer) = log {
-        writer.close()?;
-    }
-
     // The plan is over; what it dropped is still falling. Pieces count once they rest in the bowl, so
     // let the world settle (no commands) before counting.
-    if end.is_some() {
+    if matches!(ending, Ending::Plan { .. }) {
         for _ in 0..(SETTLE_S * 100.0) as usize {
             sim_node.sim.step()?;
         }
     }
-    let sim = &sim_node.sim;
-    let pieces_total = layout.pieces.len();
-    let throws_total = layout.throws.len();
-    let pieces_in_bowl = sim.pieces_in_bowl();
-    let throws_completed = sim.throws_completed();
-    let work_done = match layout.task {
-        Task::Debridement => pieces_in_bowl == pieces_total,
-        Task::Mts => throws_completed == throws_total,
-    };
-    let (completion_utime, failure) = match end {
-        Some((event, _, at)) if event == "run.finished" && work_done => (at, None),
-        Some((event, _, at)) if event == "run.finished" => (
-            at,
-            Some(match layout.task {
-                Task::Debridement => format!(
-                    "the plan finished with {pieces_in_bowl} of {pieces_total} pieces in the bowl"
-                ),
-                Task::Mts => format!(
-                    "the plan finished with {throws_completed} of {throws_total} throws completed"
-                ),
-            }),
-        ),
-        Some((_, reason, at)) => (at, Some(reason)),
-        None => (
-            sim.utime(),
-            Some(format!(
-                "timeout after {} s of sim time; active states: {}",
-                layout.timeout_s,
-                exec.active_states().join(", ")
-            )),
-        ),
-    };
-    Ok(TrialSummary {
-        task: scene_task.to_owned(),
-        plan: plan_name,
-        seed: config.seed,
-        success: failure.is_none(),
-        completion_time_s: completion_utime as f64 / 1e6,
-        collisions: sim.collisions().len(),
-        pieces_in_bowl,
-        pieces_total,
-        throws_completed,
-        throws_total,
-        max_concurrent_moving_arms: sim_node.max_concurrent_moving_arms,
-        failure,
-        sim_time_s: sim.time_s(),
-    })
+    let summary = summarize(
+        &sim_node.sim,
+        SummaryInputs {
+            max_concurrent_moving_arms: sim_node.max_concurrent_moving_arms,
+            ..inputs
+        },
+    );
+    let utime = sim_node.sim.utime();
+    lcm.publish(TRIAL, &summary.to_msg(utime).encode())?;
+    if let Some(mut log) = log {
+        lcm.handle_pending()?;
+        log.drain(utime)?;
+        log.writer.close()?;
+    }
+    Ok(summary)
 }
 
 /// One trial with parsurg's own endoscope (the software renderer) and OpenCV perception, configured by
 /// `models/ecm.toml` and `models/perception.toml`.
 pub fn run_in_process(config: &TrialConfig) -> Result<TrialSummary, TrialError> {
-    let ecm = config.models.join("ecm.toml");
-    let perception_file = crate::camera::PerceptionConfig::default_path(&config.models);
     run_trial(
         config,
-        |layout| RenderedEndoscope::new(&ecm, layout),
-        |layout| {
-            let camera = crate::camera::StereoCamera::load(&ecm)
-                .map_err(|e| e.to_string())?
-                .with_world_from_camera(layout.world_from_camera);
-            let cfg = crate::camera::PerceptionConfig::load(&perception_file)
-                .map_err(|e| e.to_string())?;
-            OpenCvPerception::new(camera, cfg, layout.task)
-        },
+        |layout| rendered_endoscope(&config.models, layout),
+        |layout| opencv_perception(&config.models, layout),
     )
 }
 
-pub fn task_name(task: Task) -> &'static str {
-    match task {
-        Task::Debridement => "debridement",
-        Task::Mts => "mts",
-    }
+/// The sim's endoscope: `models/ecm.toml` where the layout puts the camera.
+pub fn rendered_endoscope(models: &Path, layout: &Layout) -> Result<RenderedEndoscope, String> {
+    RenderedEndoscope::new(&models.join("ecm.toml"), layout)
+}
+
+/// OpenCV perception with `models/ecm.toml`'s camera (placed by the layout) and `models/perception.toml`.
+pub fn opencv_perception(models: &Path, layout: &Layout) -> Result<OpenCvPerception, String> {
+    let camera = crate::camera::StereoCamera::load(&models.join("ecm.toml"))
+        .map_err(|e| e.to_string())?
+        .with_world_from_camera(layout.world_from_camera);
+    let cfg = crate::camera::PerceptionConfig::load(&crate::camera::PerceptionConfig::default_path(
+        models,
+    ))
+    .map_err(|e| e.to_string())?;
+    OpenCvPerception::new(camera, cfg, layout.task)
 }
 
 /// A plan's name: its file stem (`models/plans/hcsm.scxml` → `hcsm`).

@@ -58,6 +58,12 @@ pub struct SimNode<E: Endoscope> {
     pub bad_messages: u64,
     /// Most arms moving (busy) at one tick so far.
     pub max_concurrent_moving_arms: usize,
+    /// Ticks published again because an ack did not come (lost message or slow peer).
+    pub republished_ticks: u64,
+    /// The plan named by the executive's `exec/event`s (for a sim that was not told it).
+    pub plan_heard: Option<String>,
+    /// The executive's active states as its `enter`/`exit` events tell them, in entry order.
+    pub exec_active_states: Vec<String>,
 }
 
 impl<E: Endoscope> SimNode<E> {
@@ -74,6 +80,9 @@ impl<E: Endoscope> SimNode<E> {
             tick: 0,
             bad_messages: 0,
             max_concurrent_moving_arms: 0,
+            republished_ticks: 0,
+            plan_heard: None,
+            exec_active_states: Vec::new(),
         }
     }
 
@@ -123,6 +132,16 @@ impl<E: Endoscope> SimNode<E> {
             }
             EXEC_EVENT => {
                 let ev = msg::ExecEvent::decode(data).map_err(e)?;
+                if self.plan_heard.is_none() && !ev.plan.is_empty() {
+                    self.plan_heard = Some(ev.plan.clone());
+                }
+                match ev.event.as_str() {
+                    "enter" if !self.exec_active_states.contains(&ev.target_state) => {
+                        self.exec_active_states.push(ev.target_state.clone());
+                    }
+                    "exit" => self.exec_active_states.retain(|s| *s != ev.source_state),
+                    _ => {}
+                }
                 if ev.event.starts_with("run.") {
                     return Ok(Input::RunEnded {
                         event: ev.event,

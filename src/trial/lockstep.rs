@@ -1,0 +1,259 @@
+//! The sim's lockstep loop, one code path for the in-process trial and `parsurg sim`: publish a tick,
+//! wait for every peer's ack of it (re-publishing it when the bus goes quiet), then step the sim.
+
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+
+use super::inbox::Inbox;
+use super::interrupt;
+use super::run::TrialError;
+use super::sim_node::{Endoscope, Input, SimNode, CLOCK};
+use crate::bus::{msg, Lcm, LcmMessage};
+use crate::world::sim::CONTROL_PERIOD_UTIME;
+
+/// The tick index of the join handshake: the sim publishes it until every peer has acknowledged it,
+/// so no peer misses tick 0.
+pub const JOIN_TICK: i64 = -1;
+
+/// Deadlines for peers in other processes (the bus may lose a message; a peer may die).
+#[derive(Debug, Clone, Copy)]
+pub struct RemotePeers {
+    /// How long the peers have to join before the trial is refused.
+    pub join_timeout: Duration,
+    /// Silence after which the sim publishes the tick again (acks are idempotent).
+    pub retry: Duration,
+    /// How long a peer has to acknowledge a tick before the trial ends without it.
+    pub peer_timeout: Duration,
+}
+
+impl Default for RemotePeers {
+    fn default() -> Self {
+        // Chosen: a trial tick takes milliseconds (a frame's perception ≈ 1 ms, DESIGN.md), so a
+        // second of silence means a lost message, and ten a dead peer, even on a loaded machine.
+        Self {
+            join_timeout: Duration::from_secs(30),
+            retry: Duration::from_secs(1),
+            peer_timeout: Duration::from_secs(10),
+        }
+    }
+}
+
+/// How the sim keeps step with its peers.
+#[derive(Debug, Clone)]
+pub struct Lockstep {
+    /// The peers whose ack every tick needs (their names in `clock_ack_t.peer`).
+    pub peers: BTreeSet<String>,
+    /// `Some`: the peers are in other processes (join handshake, waiting, re-publishing, deadlines);
+    /// `None`: they are [`LocalComponents`] of this process, so a quiet bus is a stall.
+    pub remote: Option<RemotePeers>,
+    /// Pace ticks to the wall clock.
+    pub realtime: bool,
+    /// The trial's sim-time limit, µs.
+    pub timeout_utime: i64,
+}
+
+/// Components that run inside the sim's process, driven by its loop after each batch of messages.
+pub trait LocalComponents {
+    /// Takes what arrived for them and runs them; returns whether the executive stepped.
+    fn poll(
+        &mut self,
+        utime: i64,
+        publish: &mut dyn FnMut(&str, Vec<u8>),
+    ) -> Result<bool, TrialError>;
+}
+
+/// No components in this process but the sim.
+pub struct NoLocalComponents;
+
+impl LocalComponents for NoLocalComponents {
+    fn poll(&mut self, _: i64, _: &mut dyn FnMut(&str, Vec<u8>)) -> Result<bool, TrialError> {
+        Ok(false)
+    }
+}
+
+/// How the lockstep loop ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ending {
+    /// The executive published a `run.*` event at sim time `utime`.
+    Plan {
+        event: String,
+        reason: String,
+        utime: i64,
+    },
+    /// The scene's sim-time limit was reached.
+    Timeout,
+    /// These peers did not acknowledge `tick` within the deadline.
+    PeerLost {
+        peers: Vec<String>,
+        tick: i64,
+        utime: i64,
+        waited: Duration,
+    },
+    /// SIGINT (Ctrl-C) arrived at `tick`.
+    Interrupted { tick: i64, utime: i64 },
+}
+
+/// Runs the sim until the plan ends, the sim-time limit, a lost peer or Ctrl-C. Messages for the sim
+/// arrive in `sim_inbox`; `local` runs this process's other components.
+pub fn run_lockstep<E: Endoscope>(
+    lcm: &Lcm,
+    sim_node: &mut SimNode<E>,
+    sim_inbox: &Inbox,
+    local: &mut dyn LocalComponents,
+    lockstep: &Lockstep,
+) -> Result<Ending, TrialError> {
+    let mut publish_error = None;
+    if let Some(remote) = &lockstep.remote {
+        join(lcm, sim_node, sim_inbox, local, lockstep, remote)?;
+    }
+    let mut end = None;
+    let wall_start = Instant::now();
+    loop {
+        let utime = sim_node.sim.utime();
+        if lockstep.realtime {
+            let due = Duration::from_micros(utime.max(0) as u64);
+            if let Some(wait) = due.checked_sub(wall_start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        let mut tick_messages = Vec::new();
+        sim_node.publish_tick(&mut |channel, bytes| tick_messages.push((channel.to_owned(), bytes)));
+        publish_all(lcm, &tick_messages, &mut publish_error);
+        let (first_sent, mut last_sent) = (Instant::now(), Instant::now());
+        let mut acked = BTreeSet::new();
+        while acked != lockstep.peers {
+            let handled = lcm.handle_pending()?;
+            let mut publish = |channel: &str, bytes: Vec<u8>| {
+                if let Err(e) = lcm.publish(channel, &bytes) {
+                    publish_error.get_or_insert(e.to_string());
+                }
+            };
+            let stepped = local.poll(utime, &mut publish)?;
+            let mut heard = false;
+            for (channel, data) in sim_inbox.drain() {
+                heard = true;
+                match sim_node.handle(&channel, &data) {
+                    Input::Ack { tick, peer }
+                        if tick == sim_node.tick && lockstep.peers.contains(&peer) =>
+                    {
+                        acked.insert(peer);
+                    }
+                    Input::RunEnded { event, reason } => {
+                        end.get_or_insert(Ending::Plan {
+                            event,
+                            reason,
+                            utime,
+                        });
+                    }
+                    _ => {}
+                }
+            }
+            if interrupt::requested() {
+                return Ok(Ending::Interrupted {
+                    tick: sim_node.tick,
+                    utime,
+                });
+            }
+            if handled > 0 || heard || stepped {
+                continue;
+            }
+            let missing = || lockstep.peers.difference(&acked).cloned().collect::<Vec<_>>();
+            let Some(remote) = &lockstep.remote else {
+                return Err(TrialError::Setup(format!(
+                    "lockstep stalled at tick {}: no ack from {}",
+                    sim_node.tick,
+                    missing().join(", ")
+                )));
+            };
+            if first_sent.elapsed() >= remote.peer_timeout {
+                return Ok(Ending::PeerLost {
+                    peers: missing(),
+                    tick: sim_node.tick,
+                    utime,
+                    waited: remote.peer_timeout,
+                });
+            }
+            if last_sent.elapsed() >= remote.retry {
+                tracing::warn!(tick = sim_node.tick, missing = ?missing(), "no ack: publishing the tick again");
+                publish_all(lcm, &tick_messages, &mut publish_error);
+                sim_node.republished_ticks += 1;
+                last_sent = Instant::now();
+            }
+            lcm.handle_timeout(Duration::from_millis(20))?;
+        }
+        if let Some(e) = publish_error.take() {
+            return Err(TrialError::Setup(format!("publishing failed: {e}")));
+        }
+        if let Some(end) = end {
+            return Ok(end);
+        }
+        if utime >= lockstep.timeout_utime {
+            return Ok(Ending::Timeout);
+        }
+        sim_node.sim.step()?;
+        sim_node.tick += 1;
+    }
+}
+
+/// Publishes the join tick until every peer has acknowledged it.
+fn join<E: Endoscope>(
+    lcm: &Lcm,
+    sim_node: &mut SimNode<E>,
+    sim_inbox: &Inbox,
+    local: &mut dyn LocalComponents,
+    lockstep: &Lockstep,
+    remote: &RemotePeers,
+) -> Result<(), TrialError> {
+    let clock = msg::ClockTick {
+        utime: sim_node.sim.utime(),
+        tick: JOIN_TICK,
+        period_us: CONTROL_PERIOD_UTIME as i32,
+        real_time: lockstep.realtime,
+    }
+    .encode();
+    let start = Instant::now();
+    // Chosen: a few join ticks a second; joining takes one round trip once a peer is up.
+    let every = remote.retry.min(Duration::from_millis(200));
+    let mut joined = BTreeSet::new();
+    let mut last_sent: Option<Instant> = None;
+    while joined != lockstep.peers {
+        if last_sent.is_none_or(|t| t.elapsed() >= every) {
+            lcm.publish(CLOCK, &clock)?;
+            last_sent = Some(Instant::now());
+        }
+        lcm.handle_timeout(Duration::from_millis(20))?;
+        lcm.handle_pending()?;
+        local.poll(sim_node.sim.utime(), &mut |channel, bytes| {
+            let _ = lcm.publish(channel, &bytes);
+        })?;
+        for (channel, data) in sim_inbox.drain() {
+            if let Input::Ack { tick, peer } = sim_node.handle(&channel, &data) {
+                if tick == JOIN_TICK && lockstep.peers.contains(&peer) {
+                    joined.insert(peer);
+                }
+            }
+        }
+        if interrupt::requested() {
+            return Err(TrialError::Setup("interrupted (SIGINT) while peers joined".into()));
+        }
+        if start.elapsed() >= remote.join_timeout {
+            let missing: Vec<_> = lockstep.peers.difference(&joined).cloned().collect();
+            return Err(TrialError::Setup(format!(
+                "peers did not join within {} s: {} (start them with the same --url {})",
+                remote.join_timeout.as_secs_f64(),
+                missing.join(", "),
+                lcm.url()
+            )));
+        }
+    }
+    tracing::info!(peers = ?joined, "every peer joined");
+    Ok(())
+}
+
+fn publish_all(lcm: &Lcm, messages: &[(String, Vec<u8>)], error: &mut Option<String>) {
+    for (channel, bytes) in messages {
+        if let Err(e) = lcm.publish(channel, bytes) {
+            error.get_or_insert(e.to_string());
+        }
+    }
+}

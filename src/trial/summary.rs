@@ -1,0 +1,144 @@
+//! A trial's outcome: the JSON summary `parsurg run` and `parsurg sim` print (a contract), built from
+//! the sim's state and how the lockstep loop ended, and its `sim/trial` message.
+
+use serde::{Deserialize, Serialize};
+
+use super::lockstep::Ending;
+use crate::bus::msg;
+use crate::world::scene::Task;
+use crate::world::Layout;
+use crate::world::sim::Sim;
+
+/// What `parsurg run` prints (a contract: scripts read these fields).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialSummary {
+    pub task: String,
+    pub plan: String,
+    pub seed: u64,
+    pub success: bool,
+    pub completion_time_s: f64,
+    pub collisions: usize,
+    pub pieces_in_bowl: usize,
+    pub pieces_total: usize,
+    pub throws_completed: usize,
+    pub throws_total: usize,
+    pub max_concurrent_moving_arms: usize,
+    pub failure: Option<String>,
+    /// Sim time simulated, s (the plan's time plus the settling after it).
+    pub sim_time_s: f64,
+}
+
+/// What the summary is made of besides the sim.
+pub struct SummaryInputs<'a> {
+    pub layout: &'a Layout,
+    pub plan: String,
+    pub seed: u64,
+    pub ending: &'a Ending,
+    /// The executive's active states when the loop ended (named in a timeout's failure).
+    pub active_states: Vec<String>,
+    pub max_concurrent_moving_arms: usize,
+}
+
+/// The summary of a trial whose sim is `sim` (settled, if the plan ended).
+pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialSummary {
+    let layout = inputs.layout;
+    let pieces_total = layout.pieces.len();
+    let throws_total = layout.throws.len();
+    let pieces_in_bowl = sim.pieces_in_bowl();
+    let throws_completed = sim.throws_completed();
+    let work_done = match layout.task {
+        Task::Debridement => pieces_in_bowl == pieces_total,
+        Task::Mts => throws_completed == throws_total,
+    };
+    let (completion_utime, failure) = match inputs.ending {
+        Ending::Plan { event, utime, .. } if event == "run.finished" && work_done => (*utime, None),
+        Ending::Plan { event, utime, .. } if event == "run.finished" => (
+            *utime,
+            Some(match layout.task {
+                Task::Debridement => format!(
+                    "the plan finished with {pieces_in_bowl} of {pieces_total} pieces in the bowl"
+                ),
+                Task::Mts => format!(
+                    "the plan finished with {throws_completed} of {throws_total} throws completed"
+                ),
+            }),
+        ),
+        Ending::Plan { reason, utime, .. } => (*utime, Some(reason.clone())),
+        Ending::Timeout => (
+            sim.utime(),
+            Some(format!(
+                "timeout after {} s of sim time; active states: {}",
+                layout.timeout_s,
+                inputs.active_states.join(", ")
+            )),
+        ),
+        Ending::PeerLost {
+            peers,
+            tick,
+            utime,
+            waited,
+        } => (
+            *utime,
+            Some(format!(
+                "peer {} missed its deadline: no ack of tick {tick} within {} s (the process died or \
+                 its messages are lost)",
+                peers
+                    .iter()
+                    .map(|p| format!("`{p}`"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                waited.as_secs_f64()
+            )),
+        ),
+        Ending::Interrupted { tick, utime } => (
+            *utime,
+            Some(format!("interrupted (SIGINT) at tick {tick}")),
+        ),
+    };
+    TrialSummary {
+        task: task_name(layout.task).to_owned(),
+        plan: inputs.plan,
+        seed: inputs.seed,
+        success: failure.is_none(),
+        completion_time_s: completion_utime as f64 / 1e6,
+        collisions: sim.collisions().len(),
+        pieces_in_bowl,
+        pieces_total,
+        throws_completed,
+        throws_total,
+        max_concurrent_moving_arms: inputs.max_concurrent_moving_arms,
+        failure,
+        sim_time_s: sim.time_s(),
+    }
+}
+
+impl TrialSummary {
+    /// The `sim/trial` message: the end of the trial for every peer.
+    pub fn to_msg(&self, utime: i64) -> msg::TrialSummary {
+        let (items_total, items_done) = if self.task == "mts" {
+            (self.throws_total, self.throws_completed)
+        } else {
+            (self.pieces_total, self.pieces_in_bowl)
+        };
+        msg::TrialSummary {
+            utime,
+            seed: self.seed as i64,
+            trial_index: 0,
+            task: self.task.clone(),
+            model: self.plan.clone(),
+            success: self.success,
+            completion_time_s: self.completion_time_s,
+            num_collisions: self.collisions as i32,
+            items_total: items_total as i32,
+            items_done: items_done as i32,
+            failure_reason: self.failure.clone().unwrap_or_default(),
+        }
+    }
+}
+
+pub fn task_name(task: Task) -> &'static str {
+    match task {
+        Task::Debridement => "debridement",
+        Task::Mts => "mts",
+    }
+}
