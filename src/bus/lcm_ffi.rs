@@ -63,6 +63,10 @@ extern "C" {
         userdata: *mut c_void,
     ) -> *mut LcmSubscriptionT;
     pub fn lcm_unsubscribe(lcm: *mut LcmT, handler: *mut LcmSubscriptionT) -> c_int;
+    pub fn lcm_subscription_set_queue_capacity(
+        handler: *mut LcmSubscriptionT,
+        num_messages: c_int,
+    ) -> c_int;
     pub fn lcm_publish(
         lcm: *mut LcmT,
         channel: *const c_char,

@@ -218,6 +218,25 @@ impl Lcm {
         Ok(())
     }
 
+    /// How many received messages liblcm keeps waiting for one subscription before it drops new ones
+    /// (liblcm's default: 30; 0: no limit). A burst larger than that, heard while the process is busy
+    /// (a component writing a stereo frame), would otherwise lose messages.
+    pub fn set_queue_capacity(
+        &self,
+        id: SubscriptionId,
+        num_messages: u32,
+    ) -> Result<(), TransportError> {
+        let subs = self.subs.lock().unwrap_or_else(PoisonError::into_inner);
+        let sub = subs
+            .live
+            .get(&id)
+            .ok_or(TransportError::UnknownSubscription { id: id.0 })?;
+        let n = i32::try_from(num_messages).unwrap_or(i32::MAX);
+        // SAFETY: `sub.raw` is a live subscription of this handle.
+        unsafe { ffi::lcm_subscription_set_queue_capacity(sub.raw.as_ptr(), n) };
+        Ok(())
+    }
+
     /// Patterns of the live subscriptions, in subscription order.
     pub fn subscriptions(&self) -> Vec<String> {
         let subs = self.subs.lock().unwrap_or_else(PoisonError::into_inner);

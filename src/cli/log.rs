@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use clap::Subcommand;
+use parsurg::bus::{msg, LcmMessage};
 use parsurg::bus::{
     registry, EventLogError, EventLogReader, EventLogWriter, Lcm, LogEvent, TransportError,
 };
-use parsurg::bus::{msg, LcmMessage};
 use parsurg::trial::sim_node::{ACK, CLOCK};
 use serde_json::Value;
 
@@ -75,7 +75,7 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
     let clock: Arc<Mutex<Option<(i64, i64)>>> = Arc::default();
     let heard_clock = Arc::clone(&clock);
     let acking = ack_as.is_some();
-    bus.subscribe(channels, move |m| {
+    let subscription = bus.subscribe(channels, move |m| {
         if acking && m.channel == CLOCK {
             if let Ok(tick) = msg::ClockTick::decode(m.data) {
                 *heard_clock.lock().unwrap_or_else(PoisonError::into_inner) =
@@ -90,6 +90,9 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
                 .get_or_insert(e);
         }
     })?;
+    // No limit on what liblcm queues for the recorder: a burst heard while it writes a stereo frame
+    // would otherwise be dropped past liblcm's default of 30 messages.
+    bus.set_queue_capacity(subscription, 0)?;
     eprintln!(
         "parsurg log record: recording `{channels}` on {url} into {}; Ctrl-C stops",
         out.display()

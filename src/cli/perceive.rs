@@ -127,7 +127,10 @@ fn live(ctx: &super::Context, args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("laying out seed {}", args.seed))?;
     let perception =
         parsurg::trial::run::opencv_perception(&ctx.models, &layout).map_err(anyhow::Error::msg)?;
-    let url = args.url.as_deref().context("--url is required with --live")?;
+    let url = args
+        .url
+        .as_deref()
+        .context("--url is required with --live")?;
     let sim_timeout = super::sim::seconds("--sim-timeout-s", args.sim_timeout_s)?;
     match run_perception_peer(perception, url, sim_timeout).context("live perception")? {
         PeerEnd::TrialOver(_) => Ok(ExitCode::SUCCESS),

@@ -69,18 +69,28 @@ pub fn run_processes(
     let log = config.log.clone().unwrap_or_else(|| temp_log.clone());
     let (seed, scene) = (config.seed.to_string(), config.scene.display().to_string());
 
-    let mut logger = parsurg(&["log", "record", "--url", &url, "--ack-as", "logger", "--out"])
-        .arg(&log)
-        .stderr(Stdio::piped())
-        .spawn()
-        .context("starting the logger")?;
+    let mut logger = parsurg(&[
+        "log", "record", "--url", &url, "--ack-as", "logger", "--out",
+    ])
+    .arg(&log)
+    .stderr(Stdio::piped())
+    .spawn()
+    .context("starting the logger")?;
     wait_until_recording(&mut logger)?;
     let mut children = Vec::new();
     let run = (|| {
         let mut sim = parsurg(&[
-            "sim", "--scene", &scene, "--seed", &seed, "--url", &url, "--peers",
+            "sim",
+            "--scene",
+            &scene,
+            "--seed",
+            &seed,
+            "--url",
+            &url,
+            "--peers",
             "exec,perception,logger",
-            "--plan", plan,
+            "--plan",
+            plan,
         ]);
         sim.arg("--collision-response")
             .arg(collision_response_arg(config))
@@ -109,9 +119,8 @@ pub fn run_processes(
             .context("reading the sim's summary")?;
         let status = sim.wait().context("waiting for the sim")?;
         let line = out.lines().last().unwrap_or_default();
-        serde_json::from_str::<TrialSummary>(line).with_context(|| {
-            format!("the sim ({status}) printed no summary (its error is above)")
-        })
+        serde_json::from_str::<TrialSummary>(line)
+            .with_context(|| format!("the sim ({status}) printed no summary (its error is above)"))
     })();
     let deadline = Instant::now() + PEER_EXIT;
     for child in &mut children {

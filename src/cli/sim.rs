@@ -23,7 +23,12 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// JSON lines of timed commands: {"at_s":..,"arm":"PSM1","move_cp"|"move_jp"|"jaw":..}
-    #[arg(long, value_name = "FILE.jsonl", required_unless_present = "peers", conflicts_with = "peers")]
+    #[arg(
+        long,
+        value_name = "FILE.jsonl",
+        required_unless_present = "peers",
+        conflicts_with = "peers"
+    )]
     script: Option<PathBuf>,
     /// Stop after this much sim time (default: the scene's timeout_s)
     #[arg(long, value_name = "T", requires = "script")]

@@ -18,15 +18,32 @@ pub struct Inbox {
 impl Inbox {
     /// Subscribes to every pattern (POSIX extended regexes over whole channel names).
     pub fn subscribe(lcm: &Lcm, patterns: &[&str]) -> Result<Self, TransportError> {
+        Self::subscribe_with(lcm, patterns, None)
+    }
+
+    /// As [`Inbox::subscribe`], with no limit on the messages liblcm queues for it: for a component
+    /// in a process of its own, which must not lose a message that arrives while it is busy.
+    pub fn subscribe_unbounded(lcm: &Lcm, patterns: &[&str]) -> Result<Self, TransportError> {
+        Self::subscribe_with(lcm, patterns, Some(0))
+    }
+
+    fn subscribe_with(
+        lcm: &Lcm,
+        patterns: &[&str],
+        capacity: Option<u32>,
+    ) -> Result<Self, TransportError> {
         let inbox = Self::default();
         for pattern in patterns {
             let queue = Arc::clone(&inbox.queue);
-            lcm.subscribe(pattern, move |m| {
+            let id = lcm.subscribe(pattern, move |m| {
                 queue
                     .lock()
                     .unwrap_or_else(PoisonError::into_inner)
                     .push_back((m.channel.to_owned(), m.data.to_vec()));
             })?;
+            if let Some(n) = capacity {
+                lcm.set_queue_capacity(id, n)?;
+            }
         }
         Ok(inbox)
     }

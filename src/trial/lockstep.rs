@@ -117,7 +117,8 @@ pub fn run_lockstep<E: Endoscope>(
             }
         }
         let mut tick_messages = Vec::new();
-        sim_node.publish_tick(&mut |channel, bytes| tick_messages.push((channel.to_owned(), bytes)));
+        sim_node
+            .publish_tick(&mut |channel, bytes| tick_messages.push((channel.to_owned(), bytes)));
         publish_all(lcm, &tick_messages, &mut publish_error);
         let (first_sent, mut last_sent) = (Instant::now(), Instant::now());
         let mut acked = BTreeSet::new();
@@ -157,7 +158,13 @@ pub fn run_lockstep<E: Endoscope>(
             if handled > 0 || heard || stepped {
                 continue;
             }
-            let missing = || lockstep.peers.difference(&acked).cloned().collect::<Vec<_>>();
+            let missing = || {
+                lockstep
+                    .peers
+                    .difference(&acked)
+                    .cloned()
+                    .collect::<Vec<_>>()
+            };
             let Some(remote) = &lockstep.remote else {
                 return Err(TrialError::Setup(format!(
                     "lockstep stalled at tick {}: no ack from {}",
@@ -234,7 +241,9 @@ fn join<E: Endoscope>(
             }
         }
         if interrupt::requested() {
-            return Err(TrialError::Setup("interrupted (SIGINT) while peers joined".into()));
+            return Err(TrialError::Setup(
+                "interrupted (SIGINT) while peers joined".into(),
+            ));
         }
         if start.elapsed() >= remote.join_timeout {
             let missing: Vec<_> = lockstep.peers.difference(&joined).cloned().collect();

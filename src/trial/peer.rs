@@ -33,14 +33,20 @@ pub fn run_exec_peer(
         .ok_or_else(|| TrialError::Setup("the executive needs a plan".into()))?;
     let mut exec = ExecNode::new(plan, document, setup.skills(seed)?);
     let lcm = Lcm::new(url)?;
-    let inbox = Inbox::subscribe(&lcm, EXEC_INPUTS)?;
-    peer_loop(&lcm, &inbox, sim_timeout, "executive", |channel, data, publish| {
-        if let Some((channel, data)) = channel.zip(data) {
-            exec.handle(channel, data);
-        } else {
-            exec.step(publish);
-        }
-    })
+    let inbox = Inbox::subscribe_unbounded(&lcm, EXEC_INPUTS)?;
+    peer_loop(
+        &lcm,
+        &inbox,
+        sim_timeout,
+        "executive",
+        |channel, data, publish| {
+            if let Some((channel, data)) = channel.zip(data) {
+                exec.handle(channel, data);
+            } else {
+                exec.step(publish);
+            }
+        },
+    )
 }
 
 /// Runs perception for one trial on `url`.
@@ -51,12 +57,18 @@ pub fn run_perception_peer<P: Perceive>(
 ) -> Result<PeerEnd, TrialError> {
     let mut node = PerceptionNode::new(perceive);
     let lcm = Lcm::new(url)?;
-    let inbox = Inbox::subscribe(&lcm, PERCEPTION_INPUTS)?;
-    peer_loop(&lcm, &inbox, sim_timeout, "perception", |channel, data, publish| {
-        if let Some((channel, data)) = channel.zip(data) {
-            node.handle(channel, data, publish);
-        }
-    })
+    let inbox = Inbox::subscribe_unbounded(&lcm, PERCEPTION_INPUTS)?;
+    peer_loop(
+        &lcm,
+        &inbox,
+        sim_timeout,
+        "perception",
+        |channel, data, publish| {
+            if let Some((channel, data)) = channel.zip(data) {
+                node.handle(channel, data, publish);
+            }
+        },
+    )
 }
 
 /// Feeds `component` every message (`Some(channel), Some(data)`), then once per batch a step
@@ -68,7 +80,7 @@ fn peer_loop(
     who: &str,
     mut component: impl FnMut(Option<&str>, Option<&[u8]>, &mut dyn FnMut(&str, Vec<u8>)),
 ) -> Result<PeerEnd, TrialError> {
-    let trial = Inbox::subscribe(lcm, &[TRIAL])?;
+    let trial = Inbox::subscribe_unbounded(lcm, &[TRIAL])?;
     let mut publish_error = None;
     let mut last_heard = Instant::now();
     loop {

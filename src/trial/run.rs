@@ -15,9 +15,9 @@ use super::lockstep::{run_lockstep, Ending, LocalComponents, Lockstep};
 use super::perception_cv::OpenCvPerception;
 use super::perception_node::{self, Perceive, PerceptionNode, PERCEPTION_INPUTS};
 use super::sim_node::{Endoscope, SimNode, SIM_INPUTS, TRIAL};
-pub use super::summary::{task_name, TrialSummary};
-use super::summary::{summarize, SummaryInputs};
 use super::skills::{SimSkills, SkillParams};
+use super::summary::{summarize, SummaryInputs};
+pub use super::summary::{task_name, TrialSummary};
 use crate::bus::{EventLogWriter, Lcm, LcmMessage};
 use crate::exec::Document;
 use crate::world::collision::CollisionResponse;
@@ -166,18 +166,21 @@ pub struct TrialLog {
 
 impl TrialLog {
     pub fn create(lcm: &Lcm, path: &Path) -> Result<Self, TrialError> {
-        let inbox = Inbox::subscribe(lcm, &[".*"])?;
+        let inbox = Inbox::subscribe_unbounded(lcm, &[".*"])?;
         Ok(Self {
             inbox,
             writer: EventLogWriter::create(path)?,
         })
     }
 
-    pub fn drain(&mut self, utime: i64) -> Result<(), TrialError> {
+    /// Writes what arrived; returns whether it held the trial's end (`sim/trial`).
+    pub fn drain(&mut self, utime: i64) -> Result<bool, TrialError> {
+        let mut trial_end = false;
         for (channel, data) in self.inbox.drain() {
+            trial_end |= channel == TRIAL;
             self.writer.write(utime, &channel, &data)?;
         }
-        Ok(())
+        Ok(trial_end)
     }
 }
 
@@ -308,8 +311,12 @@ pub fn finish_trial<E: Endoscope>(
     let utime = sim_node.sim.utime();
     lcm.publish(TRIAL, &summary.to_msg(utime).encode())?;
     if let Some(mut log) = log {
+        // Over udpm the summary comes back through the network: wait for it (a second at most).
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(1);
         lcm.handle_pending()?;
-        log.drain(utime)?;
+        while !log.drain(utime)? && std::time::Instant::now() < until {
+            lcm.handle_timeout(std::time::Duration::from_millis(10))?;
+        }
         log.writer.close()?;
     }
     Ok(summary)
@@ -335,9 +342,9 @@ pub fn opencv_perception(models: &Path, layout: &Layout) -> Result<OpenCvPercept
     let camera = crate::camera::StereoCamera::load(&models.join("ecm.toml"))
         .map_err(|e| e.to_string())?
         .with_world_from_camera(layout.world_from_camera);
-    let cfg = crate::camera::PerceptionConfig::load(&crate::camera::PerceptionConfig::default_path(
-        models,
-    ))
+    let cfg = crate::camera::PerceptionConfig::load(
+        &crate::camera::PerceptionConfig::default_path(models),
+    )
     .map_err(|e| e.to_string())?;
     OpenCvPerception::new(camera, cfg, layout.task)
 }

@@ -49,7 +49,7 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialSummary, TrialError> {
     let sim = setup.sim(config.collision_response)?;
     let endoscope = rendered_endoscope(&config.models, &setup.layout).map_err(TrialError::Setup)?;
     let lcm = Lcm::new(&config.url)?;
-    let sim_inbox = Inbox::subscribe(&lcm, SIM_INPUTS)?;
+    let sim_inbox = Inbox::subscribe_unbounded(&lcm, SIM_INPUTS)?;
     let mut log = match &config.log {
         Some(path) => Some(TrialLog::create(&lcm, path)?),
         None => None,

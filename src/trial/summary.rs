@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 use super::lockstep::Ending;
 use crate::bus::msg;
 use crate::world::scene::Task;
-use crate::world::Layout;
 use crate::world::sim::Sim;
+use crate::world::Layout;
 
 /// What `parsurg run` prints (a contract: scripts read these fields).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
