@@ -16,10 +16,10 @@ pub mod runner;
 pub mod sim_node;
 pub mod sim_server;
 pub mod skills;
+pub mod summary;
 pub mod suture_params;
 pub mod suturing;
 pub mod throw_marks;
-pub mod summary;
 pub mod view;
 
 pub use run::{run_in_process, run_trial, TrialConfig, TrialError};
