@@ -128,15 +128,32 @@ Pose KdlChain::fk(rust::Slice<const double> q) const {
   return from_kdl(f);
 }
 
-rust::Vec<Pose> KdlChain::link_frames(rust::Slice<const double> q) const {
-  KDL::JntArray a = impl_->to_array(q);
-  rust::Vec<Pose> out;
-  for (int s : impl_->dh_frame_segments) {
-    KDL::Frame f;
-    if (impl_->fk->JntToCart(a, f, s) < 0) throw std::runtime_error("KDL forward kinematics failed");
-    out.push_back(from_kdl(f));
+void KdlChain::link_frames_into(rust::Slice<const double> q, rust::Slice<Pose> out) const {
+  const Impl &m = *impl_;
+  if (q.size() != m.chain.getNrOfJoints()) {
+    throw std::invalid_argument("expected " + std::to_string(m.chain.getNrOfJoints()) +
+                                " joint values, got " + std::to_string(q.size()));
   }
-  return out;
+  if (out.size() != m.dh_frame_segments.size()) {
+    throw std::invalid_argument("expected room for " + std::to_string(m.dh_frame_segments.size()) +
+                                " link frames, got " + std::to_string(out.size()));
+  }
+  // The products ChainFkSolverPos_recursive::JntToCart(q, f, s) forms for each s, in its order
+  // (identity, then f = f * segment(i).pose(q_j) left to right), shared between the frames instead of
+  // redone from the base for each: the same floating-point operations, so the same bits.
+  KDL::Frame f = KDL::Frame::Identity();
+  size_t joint = 0, next = 0;
+  const unsigned segments = m.chain.getNrOfSegments();
+  for (unsigned i = 0; i < segments && next < out.size(); ++i) {
+    const KDL::Segment &segment = m.chain.getSegment(i);
+    if (segment.getJoint().getType() != KDL::Joint::Fixed) {
+      f = f * segment.pose(q[joint]);
+      ++joint;
+    } else {
+      f = f * segment.pose(0.0);
+    }
+    if (static_cast<int>(i) + 1 == m.dh_frame_segments[next]) out[next++] = from_kdl(f);
+  }
 }
 
 rust::Vec<double> KdlChain::jacobian(rust::Slice<const double> q) const {

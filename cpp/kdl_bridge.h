@@ -18,7 +18,9 @@ class KdlChain {
   size_t num_joints() const;
   Pose fk(rust::Slice<const double> q) const;
   // DH frame of every joint (frame i after joint i moved), then the tool tip, all in the base frame.
-  rust::Vec<Pose> link_frames(rust::Slice<const double> q) const;
+  // Writes into `out` the DH frame of every joint (frame i after joint i moved), then the tool tip, all
+  // in the base frame: one pass down the chain, no allocation.
+  void link_frames_into(rust::Slice<const double> q, rust::Slice<Pose> out) const;
   rust::Vec<double> jacobian(rust::Slice<const double> q) const;
   IkOutcome ik_nr_jl(const Pose &goal, rust::Slice<const double> seed, uint32_t max_iterations,
                      double eps) const;

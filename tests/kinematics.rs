@@ -28,6 +28,11 @@ fn psm1() -> Psm {
 /// Modified DH (Craig): T = RotX(α) · TransX(a) · RotZ(θ) · TransZ(d), θ or d = q + offset.
 /// The rows are typed in from DESIGN.md's table, independently of the JSON files and of KDL.
 fn reference_fk(q: &JointPositions) -> Matrix4<f64> {
+    *reference_link_frames(q).last().expect("seven frames")
+}
+
+/// DH frames 1..6 and the tool tip by the same independent product, keeping each partial product.
+fn reference_link_frames(q: &JointPositions) -> Vec<Matrix4<f64>> {
     // (alpha, a, theta, d, prismatic, offset); the dVRK files write π/2 as 1.5708, and so do we
     #[allow(clippy::approx_constant)]
     let half_pi = 1.5708;
@@ -44,6 +49,7 @@ fn reference_fk(q: &JointPositions) -> Matrix4<f64> {
     };
     let trans = |x: f64, y: f64, z: f64| Translation3::new(x, y, z).to_homogeneous();
     let mut t: Matrix4<f64> = Matrix4::identity();
+    let mut frames = Vec::new();
     for (i, &(alpha, a, theta, d, prismatic, offset)) in rows.iter().enumerate() {
         let (theta, d) = if prismatic {
             (theta, d + q[i] + offset)
@@ -55,6 +61,7 @@ fn reference_fk(q: &JointPositions) -> Matrix4<f64> {
             * trans(a, 0.0, 0.0)
             * rotation(Vector3::z_axis(), theta)
             * trans(0.0, 0.0, d);
+        frames.push(t);
     }
     #[rustfmt::skip]
     let tooltip: Matrix4<f64> = Matrix4::new(
@@ -63,7 +70,8 @@ fn reference_fk(q: &JointPositions) -> Matrix4<f64> {
         -1.0, 0.0, 0.0, 0.0,
         0.0, 0.0, 0.0, 1.0,
     );
-    t * tooltip
+    frames.push(t * tooltip);
+    frames
 }
 
 fn random_q(psm: &Psm, rng: &mut impl Rng) -> JointPositions {
@@ -147,6 +155,25 @@ fn link_frames_end_at_the_tool_tip_and_the_shaft_passes_through_the_rcm() {
             to_wrist.cross(&shaft).norm() < 1e-9,
             "wrist off the shaft axis"
         );
+    }
+}
+
+#[test]
+fn every_link_frame_matches_the_independent_dh_product_and_the_tip_is_fk_bit_for_bit() {
+    let psm = psm1();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..500 {
+        let q = random_q(&psm, &mut rng);
+        let frames = psm.link_frames_array(&q);
+        for (k, (got, want)) in frames.iter().zip(reference_link_frames(&q)).enumerate() {
+            let err = (got.to_homogeneous() - want).abs().max();
+            assert!(err < 1e-9, "frame {} of {q:?} off by {err:e}", k + 1);
+        }
+        // The sim publishes the cached last frame as measured_cp: it must be fk's exact bits.
+        let tip = psm.fk(&q);
+        assert_eq!(frames[6].translation.vector, tip.translation.vector);
+        assert_eq!(frames[6].rotation.coords, tip.rotation.coords);
+        assert_eq!(psm.link_frames(&q), frames.to_vec());
     }
 }
 

@@ -36,7 +36,7 @@ pub(crate) mod ffi {
 
         fn new_kdl_chain(joints: &[DhJoint], tip_from_last: &Pose) -> Result<UniquePtr<KdlChain>>;
         fn fk(self: &KdlChain, q: &[f64]) -> Result<Pose>;
-        fn link_frames(self: &KdlChain, q: &[f64]) -> Result<Vec<Pose>>;
+        fn link_frames_into(self: &KdlChain, q: &[f64], out: &mut [Pose]) -> Result<()>;
         fn jacobian(self: &KdlChain, q: &[f64]) -> Result<Vec<f64>>;
         fn ik_nr_jl(
             self: &KdlChain,

@@ -6,5 +6,6 @@ pub mod psm;
 
 pub use model::{DhRow, JawLimits, JointType, ModelError, MoveLimits, PsmModel};
 pub use psm::{
-    isometry_from_matrix, tool_down_rotation, JointPositions, KinematicsError, Psm, NUM_JOINTS,
+    isometry_from_matrix, tool_down_rotation, JointPositions, KinematicsError, LinkFrames, Psm,
+    NUM_JOINTS, NUM_LINK_FRAMES,
 };

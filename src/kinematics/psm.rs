@@ -10,6 +10,10 @@ use super::model::{JointType, PsmModel};
 pub const NUM_JOINTS: usize = 6;
 /// Joint positions of one PSM: yaw, pitch (rad), insertion (m), roll, wrist pitch, wrist yaw (rad).
 pub type JointPositions = [f64; NUM_JOINTS];
+/// DH frames 1..6, then the tool tip.
+pub const NUM_LINK_FRAMES: usize = NUM_JOINTS + 1;
+/// What [`Psm::link_frames_array`] returns: every link frame of one pose, base (RCM) frame.
+pub type LinkFrames = [Isometry3<f64>; NUM_LINK_FRAMES];
 
 /// Goals closer than this to the RCM are refused, as the dVRK does.
 pub const MIN_DISTANCE_FROM_RCM_M: f64 = 0.001;
@@ -140,12 +144,17 @@ impl Psm {
 
     /// DH frames 1..6 after their joints, then the tool tip, all in the base (RCM) frame.
     pub fn link_frames(&self, q: &JointPositions) -> Vec<Isometry3<f64>> {
+        self.link_frames_array(q).to_vec()
+    }
+
+    /// [`Self::link_frames`] without allocating: one pass down the KDL chain (the sim's per-tick call).
+    /// The last frame is bit for bit [`Self::fk`].
+    pub fn link_frames_array(&self, q: &JointPositions) -> LinkFrames {
+        let mut poses = [ffi::Pose { m: [0.0; 16] }; NUM_LINK_FRAMES];
         self.chain
-            .link_frames(q)
-            .expect("chain has NUM_JOINTS joints")
-            .iter()
-            .map(from_pose)
-            .collect()
+            .link_frames_into(q, &mut poses)
+            .expect("chain has NUM_JOINTS joints and NUM_LINK_FRAMES frames");
+        poses.map(|p| from_pose(&p))
     }
 
     /// Geometric Jacobian at the tool tip, in the base frame (rows: vx vy vz wx wy wz).

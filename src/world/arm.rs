@@ -4,7 +4,7 @@
 use nalgebra::Isometry3;
 
 use super::trajectory::JointTrajectory;
-use crate::kinematics::{JointPositions, Psm, NUM_JOINTS};
+use crate::kinematics::{JointPositions, LinkFrames, Psm, NUM_JOINTS};
 
 /// A command to one arm (CRTK names). Poses are world-frame tool-tip goals.
 #[derive(Debug, Clone, PartialEq)]
@@ -101,6 +101,10 @@ pub struct ArmController {
     psm: Psm,
     world_from_rcm: Isometry3<f64>,
     q: JointPositions,
+    /// FK of `q`, kept current by [`Self::tick`] (recomputed only when `q` changed): the link frames
+    /// in the world frame and the tool tip in the base frame.
+    world_from_links: LinkFrames,
+    rcm_from_tip: Isometry3<f64>,
     jaw_setpoint: [f64; 1],
     /// Set by the world while the jaws hold something: they cannot close further than this.
     jaw_stop_rad: Option<f64>,
@@ -120,11 +124,13 @@ impl ArmController {
         jaw0_rad: f64,
         ticks_per_period: u64,
     ) -> Self {
-        Self {
+        let mut arm = Self {
             name: name.into(),
             psm,
             world_from_rcm,
             q: q0,
+            world_from_links: [Isometry3::identity(); crate::kinematics::NUM_LINK_FRAMES],
+            rcm_from_tip: Isometry3::identity(),
             jaw_setpoint: [jaw0_rad],
             jaw_stop_rad: None,
             arm_motion: Motion::Hold,
@@ -132,7 +138,21 @@ impl ArmController {
             fault: None,
             faults: Vec::new(),
             ticks_per_period: ticks_per_period.max(1),
-        }
+        };
+        arm.update_link_frames();
+        arm
+    }
+
+    /// FK of the present joints into the cached link frames.
+    fn update_link_frames(&mut self) {
+        let rcm_from_links = self.psm.link_frames_array(&self.q);
+        self.rcm_from_tip = rcm_from_links[crate::kinematics::NUM_LINK_FRAMES - 1];
+        self.world_from_links = rcm_from_links.map(|l| self.world_from_rcm * l);
+    }
+
+    /// `Psm::link_frames` of the present joints, in the world frame (DH frames 1–6, then the tool tip).
+    pub fn world_from_links(&self) -> &LinkFrames {
+        &self.world_from_links
     }
 
     pub fn psm(&self) -> &Psm {
@@ -280,15 +300,21 @@ impl ArmController {
     /// Advances the controller by one physics tick (unless halted) and returns the new joints.
     pub fn tick(&mut self, dt_secs: f64, halted: bool) -> &JointPositions {
         if !halted {
+            let before = self.q.map(f64::to_bits);
             self.arm_motion.advance(dt_secs, &mut self.q);
             self.jaw_motion.advance(dt_secs, &mut self.jaw_setpoint);
+            // Bits, not `==`: a joint going from 0.0 to -0.0 must still be seen by FK.
+            if self.q.map(f64::to_bits) != before {
+                self.update_link_frames();
+            }
         }
         &self.q
     }
 
     /// The published state (measured follows the setpoint exactly: an ideal joint servo).
     pub fn state(&self) -> ArmState {
-        let measured_cp_base = self.psm.fk(&self.q);
+        // The cached tip frame is bit for bit `self.psm.fk(&self.q)` (same KDL products).
+        let measured_cp_base = self.rcm_from_tip;
         let measured_cp = self.world_from_rcm * measured_cp_base;
         ArmState {
             operating_state: self.operating_state(),

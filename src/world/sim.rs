@@ -75,6 +75,8 @@ struct ArmSlot {
     halted_until_utime: i64,
     world_from_tip: Isometry3<f64>,
     body_poses: [Isometry3<f64>; 4],
+    /// The joints and jaw (as bits) `body_poses` and the collision objects were last posed for.
+    posed_for: Option<([u64; 6], u64)>,
     jaw_before_rad: f64,
 }
 
@@ -165,6 +167,7 @@ impl Sim {
                 halted_until_utime: 0,
                 world_from_tip: Isometry3::identity(),
                 body_poses: [Isometry3::identity(); 4],
+                posed_for: None,
                 jaw_before_rad: jaw,
             });
         }
@@ -305,13 +308,11 @@ impl Sim {
     }
 
     /// FK of arm `i`, its instrument bodies posed, and whatever its jaws carry, grasp or release.
+    /// An arm whose joints and jaw have not changed keeps its bodies where they are (same poses, so
+    /// the same contacts; no FK, no pose sent to Bullet).
     fn pose_arm(&mut self, i: usize) -> Result<(), SimError> {
         let arm = &mut self.arms[i];
-        let world_from_rcm = *arm.controller.world_from_rcm();
-        let mut links = arm.controller.psm().link_frames(arm.controller.joints());
-        for l in &mut links {
-            *l = world_from_rcm * *l;
-        }
+        let links = arm.controller.world_from_links();
         arm.world_from_tip = links[6];
         let jaw_now = arm.controller.jaw_setpoint_rad();
         let stop = match self.pieces.update_jaws(
@@ -327,10 +328,18 @@ impl Sim {
                 .update_jaws(i, &arm.world_from_tip, arm.jaw_before_rad, jaw_now),
         };
         arm.controller.set_jaw_stop(stop);
-        arm.body_poses = body_poses(&links, arm.controller.jaw_rad());
+        let pose_key = (
+            arm.controller.joints().map(f64::to_bits),
+            arm.controller.jaw_rad().to_bits(),
+        );
+        if arm.posed_for == Some(pose_key) {
+            return Ok(());
+        }
+        arm.body_poses = body_poses(arm.controller.world_from_links(), arm.controller.jaw_rad());
         for (id, pose) in arm.objects.iter().zip(&arm.body_poses) {
             self.collision_world.set_pose(*id, pose)?;
         }
+        arm.posed_for = Some(pose_key);
         Ok(())
     }
 
