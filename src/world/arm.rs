@@ -101,10 +101,11 @@ pub struct ArmController {
     psm: Psm,
     world_from_rcm: Isometry3<f64>,
     q: JointPositions,
-    /// FK of `q`, kept current by [`Self::tick`] (recomputed only when `q` changed): the link frames
-    /// in the world frame and the tool tip in the base frame.
+    /// FK of the joints whose bits are `links_for` (see [`Self::update_link_frames`]): the link
+    /// frames in the world frame and the tool tip in the base frame.
     world_from_links: LinkFrames,
     rcm_from_tip: Isometry3<f64>,
+    links_for: [u64; NUM_JOINTS],
     jaw_setpoint: [f64; 1],
     /// Set by the world while the jaws hold something: they cannot close further than this.
     jaw_stop_rad: Option<f64>,
@@ -131,6 +132,7 @@ impl ArmController {
             q: q0,
             world_from_links: [Isometry3::identity(); crate::kinematics::NUM_LINK_FRAMES],
             rcm_from_tip: Isometry3::identity(),
+            links_for: [0; NUM_JOINTS],
             jaw_setpoint: [jaw0_rad],
             jaw_stop_rad: None,
             arm_motion: Motion::Hold,
@@ -139,18 +141,28 @@ impl ArmController {
             faults: Vec::new(),
             ticks_per_period: ticks_per_period.max(1),
         };
-        arm.update_link_frames();
+        arm.compute_link_frames();
         arm
     }
 
-    /// FK of the present joints into the cached link frames.
-    fn update_link_frames(&mut self) {
+    fn compute_link_frames(&mut self) {
         let rcm_from_links = self.psm.link_frames_array(&self.q);
         self.rcm_from_tip = rcm_from_links[crate::kinematics::NUM_LINK_FRAMES - 1];
         self.world_from_links = rcm_from_links.map(|l| self.world_from_rcm * l);
+        self.links_for = self.q.map(f64::to_bits);
     }
 
-    /// `Psm::link_frames` of the present joints, in the world frame (DH frames 1–6, then the tool tip).
+    /// Brings [`Self::world_from_links`] up to the present joints: FK only if they changed since the
+    /// last call (compared as bits, so that even 0.0 → -0.0 is seen).
+    pub fn update_link_frames(&mut self) -> &LinkFrames {
+        if self.q.map(f64::to_bits) != self.links_for {
+            self.compute_link_frames();
+        }
+        &self.world_from_links
+    }
+
+    /// `Psm::link_frames` in the world frame (DH frames 1–6, then the tool tip) as of the last
+    /// [`Self::update_link_frames`].
     pub fn world_from_links(&self) -> &LinkFrames {
         &self.world_from_links
     }
@@ -300,21 +312,20 @@ impl ArmController {
     /// Advances the controller by one physics tick (unless halted) and returns the new joints.
     pub fn tick(&mut self, dt_secs: f64, halted: bool) -> &JointPositions {
         if !halted {
-            let before = self.q.map(f64::to_bits);
             self.arm_motion.advance(dt_secs, &mut self.q);
             self.jaw_motion.advance(dt_secs, &mut self.jaw_setpoint);
-            // Bits, not `==`: a joint going from 0.0 to -0.0 must still be seen by FK.
-            if self.q.map(f64::to_bits) != before {
-                self.update_link_frames();
-            }
         }
         &self.q
     }
 
     /// The published state (measured follows the setpoint exactly: an ideal joint servo).
     pub fn state(&self) -> ArmState {
-        // The cached tip frame is bit for bit `self.psm.fk(&self.q)` (same KDL products).
-        let measured_cp_base = self.rcm_from_tip;
+        // The cached tip frame, when current, is bit for bit `self.psm.fk(&self.q)` (same KDL products).
+        let measured_cp_base = if self.q.map(f64::to_bits) == self.links_for {
+            self.rcm_from_tip
+        } else {
+            self.psm.fk(&self.q)
+        };
         let measured_cp = self.world_from_rcm * measured_cp_base;
         ArmState {
             operating_state: self.operating_state(),

@@ -312,7 +312,7 @@ impl Sim {
     /// the same contacts; no FK, no pose sent to Bullet).
     fn pose_arm(&mut self, i: usize) -> Result<(), SimError> {
         let arm = &mut self.arms[i];
-        let links = arm.controller.world_from_links();
+        let links = arm.controller.update_link_frames();
         arm.world_from_tip = links[6];
         let jaw_now = arm.controller.jaw_setpoint_rad();
         let stop = match self.pieces.update_jaws(
