@@ -1,0 +1,109 @@
+//! A lab's C++ executive (cpp/examples/lab_executive.cpp, lcm-gen's C++ headers, liblcm) runs
+//! debridement Case I against `parsurg sim` and `parsurg perceive --live` over udpm.
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn parsurg() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_parsurg"))
+}
+
+#[test]
+fn the_cpp_lab_executive_clears_the_tissue_through_parsurg_sim() {
+    let dir = tempfile::tempdir().unwrap();
+    let include = dir.path().join("lcm-cpp");
+    let headers = parsurg()
+        .args(["lcm", "cpp-headers", "--out"])
+        .arg(&include)
+        .output()
+        .unwrap();
+    assert!(headers.status.success());
+    let binary = dir.path().join("lab_executive");
+    let built = Command::new("g++")
+        .args(["-std=c++11", "-O1", "-Wall", "-Werror", "-I"])
+        .arg(&include)
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/cpp/examples/lab_executive.cpp"
+        ))
+        .args(["-llcm", "-o"])
+        .arg(&binary)
+        .output()
+        .unwrap();
+    assert!(
+        built.status.success(),
+        "{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+
+    let port = std::net::UdpSocket::bind("0.0.0.0:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let url = format!("udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304");
+    let sim = parsurg()
+        .args([
+            "sim",
+            "--scene",
+            "debridement",
+            "--seed",
+            "1",
+            "--url",
+            &url,
+            "--peers",
+            "lab,perception",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut perception = parsurg()
+        .args([
+            "perceive",
+            "--live",
+            "--url",
+            &url,
+            "--scene",
+            "debridement",
+            "--seed",
+            "1",
+        ])
+        .spawn()
+        .unwrap();
+    let mut lab = Command::new(&binary)
+        .arg(&url)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while lab.try_wait().unwrap().is_none() {
+        if Instant::now() > deadline {
+            let _ = lab.kill();
+            let _ = perception.kill();
+            panic!("the lab executive did not finish");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let lab = lab.wait_with_output().unwrap();
+    let sim = sim.wait_with_output().unwrap();
+    let _ = perception.wait();
+    let lab_out = String::from_utf8_lossy(&lab.stdout);
+    assert!(lab.status.success(), "{lab_out}");
+    assert!(lab_out.starts_with("success=1"), "{lab_out}");
+    let summary: serde_json::Value = serde_json::from_slice(&sim.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&sim.stderr)));
+    assert_eq!(
+        summary["plan"], "lab_executive",
+        "named by the lab's exec/event"
+    );
+    assert_eq!(summary["success"], true, "{summary}");
+    assert_eq!(
+        summary["pieces_in_bowl"], summary["pieces_total"],
+        "{summary}"
+    );
+    assert_eq!(
+        summary["max_concurrent_moving_arms"], 1,
+        "Case I moves one arm"
+    );
+}
