@@ -269,12 +269,15 @@ mod tests {
 
     #[test]
     fn the_most_whole_sighting_of_a_mark_wins() {
+        let truth = wound(0.0);
         let mut marks = ThrowMarks::default();
-        marks.add(&[mark(0.0, -0.007, 58.0), mark(0.0, 0.007, 58.0)]);
+        marks.add(&detections(&truth));
         // Half hidden: a smaller blob, its centroid shifted.
-        marks.add(&[mark(0.0004, -0.007, 30.0)]);
+        let (e, _) = truth[2];
+        marks.add(&[mark(e.x + 0.0004, e.y, 30.0)]);
         let slots = marks.slots(&Point3::new(0.08, 0.0, 0.1)).unwrap();
-        assert_eq!(slots[0].entry, Some(Point3::new(0.0, -0.007, 0.0)));
+        assert_eq!(slots[2].entry, Some(e));
+        assert_eq!(marks.len(), 12);
         assert!(ThrowMarks::default().slots(&Point3::origin()).is_err());
     }
 }
