@@ -20,6 +20,8 @@ pub struct ArmPlacement {
     pub name: String,
     pub arm_file: PathBuf,
     pub world_from_rcm: Isometry3<f64>,
+    /// The scene's home of the tool tip (tool pointing down), if it gives one.
+    pub world_from_home: Option<Isometry3<f64>>,
 }
 
 /// A tissue surface: a box whose top face (z = 0 of `world_from_surface`, z up) is the surface.
@@ -210,6 +212,12 @@ impl SceneConfig {
                         Translation3::from(Vector3::from(a.rcm_position_m)),
                         UnitQuaternion::from_euler_angles(r, p, y),
                     ),
+                    world_from_home: a.home_tip_m.map(|t| {
+                        Isometry3::from_parts(
+                            Translation3::from(Vector3::from(t)),
+                            crate::kinematics::tool_down_rotation(),
+                        )
+                    }),
                 }
             })
             .collect();

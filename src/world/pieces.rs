@@ -24,9 +24,11 @@ pub const BOWL_MATERIAL: Material = Material {
 pub const BOWL_WALL_M: f64 = 0.001;
 /// Wall segments of the bowl's collision compound (a 24-gon, within 1 % of the circle's radius).
 pub const BOWL_SEGMENTS: usize = 24;
-/// A piece is at rest below these speeds... (chosen: well below a dropped piece's ~1 m/s)
+/// A piece is at rest while no point of it moves faster than this (its centre's speed plus its angular
+/// speed times its half-diagonal)... Chosen: 5 mm/s, well below a dropped piece's ~1 m/s. (A separate
+/// bound of 0.5 rad/s on the angular speed alone failed pieces lying on other pieces, whose contact
+/// solver jitter reaches ~0.5 rad/s while no point of them moves 2 mm/s.)
 pub const REST_SPEED_M_S: f64 = 0.005;
-pub const REST_ANGULAR_SPEED_RAD_S: f64 = 0.5;
 /// ...held for this many consecutive physics ticks (0.1 s at 1 kHz).
 pub const REST_TICKS: u32 = 100;
 /// Jaws holding a piece let go once opened this far beyond the angle at which they grip it (rad).
@@ -40,7 +42,7 @@ pub enum PieceState {
     Free,
     /// Held between the jaws of arm `index` (order of the layout's arms).
     Grasped(usize),
-    /// Came to rest inside the bowl: removed (stays there under dynamics).
+    /// Came to rest inside the bowl: removed, for as long as it stays inside (still under dynamics).
     InBowl,
 }
 
@@ -227,11 +229,19 @@ impl Pieces {
             }
             let s = world.body_state(p.body)?;
             p.world_from_piece = s.world_from_body;
+            let here = Point3::from(p.world_from_piece.translation.vector);
             if p.state == PieceState::InBowl {
+                // Knocked out of the cup (by a piece falling onto it): no longer removed.
+                if self.bowl.as_ref().is_some_and(|b| !inside_bowl(b, &here)) {
+                    p.state = PieceState::Free;
+                    p.still_ticks = 0;
+                }
                 continue;
             }
-            let still = s.linear_velocity_m_s.norm() < REST_SPEED_M_S
-                && s.angular_velocity_rad_s.norm() < REST_ANGULAR_SPEED_RAD_S;
+            let half_diagonal_m = p.layout.size_m.norm() / 2.0;
+            let still = s.linear_velocity_m_s.norm()
+                + s.angular_velocity_rad_s.norm() * half_diagonal_m
+                < REST_SPEED_M_S;
             p.still_ticks = if still { p.still_ticks + 1 } else { 0 };
             if p.still_ticks >= REST_TICKS {
                 if let Some(b) = &self.bowl {

@@ -59,6 +59,10 @@ pub struct ArmConfig {
     pub rcm_position_m: [f64; 3],
     /// RCM frame orientation: roll, pitch, yaw (deg) about world x, y, z, applied in that order.
     pub rcm_rpy_deg: [f64; 3],
+    /// Optional: the tool tip's home in the world (m), tool pointing down: where an arm holding
+    /// nothing starts and where `move to=home` takes it. Absent: the sim's default start joints.
+    #[serde(default)]
+    pub home_tip_m: Option<[f64; 3]>,
 }
 
 /// `[tissue]`: the surface everything lies on, a box whose top face is the surface.

@@ -55,6 +55,9 @@ pub(crate) fn check(c: &SceneConfig) -> Check {
             &arm.rcm_position_m,
         )?;
         finite(c, &format!("arms.{name}.rcm_rpy_deg"), &arm.rcm_rpy_deg)?;
+        if let Some(home) = &arm.home_tip_m {
+            finite(c, &format!("arms.{name}.home_tip_m"), home)?;
+        }
         let file = c.arm_file(arm);
         if !file.is_file() {
             return Err(c.invalid(

@@ -30,7 +30,8 @@ const STEEL_RGB: [u8; 3] = [175, 175, 180];
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimOptions {
     pub collision_response: CollisionResponse,
-    /// Joints of an arm that holds nothing at the start. Chosen: all zero but 8 cm of insertion, which
+    /// Joints of an arm that holds nothing at the start, unless the scene gives the arm a home
+    /// (`home_tip_m`; these are then the IK's seed). Chosen: all zero but 8 cm of insertion, which
     /// puts the tool tips of the scenes' arms ~6 cm apart above the workspace centre.
     pub home_joints: JointPositions,
 }
@@ -128,6 +129,12 @@ impl Sim {
             let psm = Psm::load(&placement.arm_file).map_err(|e| arm_error(format!("{e:#}")))?;
             let mut q0 = options.home_joints;
             let mut jaw_stop = None;
+            if let Some(home) = &placement.world_from_home {
+                let base_goal = placement.world_from_rcm.inverse() * home;
+                q0 = psm.ik(&base_goal, &q0).map_err(|e| {
+                    arm_error(format!("cannot reach the scene's home_tip_m: {e}"))
+                })?;
+            }
             if let Some(start) = needles.start_grasp(index) {
                 let base_goal = placement.world_from_rcm.inverse() * start.world_from_tip;
                 q0 = psm.ik(&base_goal, &q0).map_err(|e| {
