@@ -3,6 +3,7 @@
 
 pub mod arc_stream;
 pub mod convert;
+pub mod drop_spots;
 pub mod endoscope;
 pub mod exec_node;
 pub mod inbox;

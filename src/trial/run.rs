@@ -15,6 +15,7 @@ use super::lockstep::{run_lockstep, Ending, LocalComponents, Lockstep};
 use super::perception_cv::OpenCvPerception;
 use super::perception_node::{self, Perceive, PerceptionNode, PERCEPTION_INPUTS};
 use super::sim_node::{Endoscope, SimNode, SIM_INPUTS, TRIAL};
+use super::drop_spots::DropSpots;
 use super::skills::{SimSkills, SkillParams};
 use super::summary::{summarize, SummaryInputs};
 pub use super::summary::{task_name, TrialSummary};
@@ -78,6 +79,13 @@ pub fn skill_params(scene: &SceneConfig, layout: &Layout) -> SkillParams {
         // Chosen: the rim plus 14 mm, room for an 8 mm instrument beside it.
         .map(|b| b.top_radius_m + 0.014)
         .unwrap_or(0.0);
+    // A piece's footprint at any yaw: the circle through the corners of its x-y face.
+    let piece_radius_m = scene
+        .pieces
+        .as_ref()
+        .map(|p| p.size_m[0].hypot(p.size_m[1]) / 2.0)
+        .unwrap_or(0.0);
+    let floor_radius_m = scene.bowl.as_ref().map(|b| b.bottom_radius_m).unwrap_or(0.0);
     SkillParams {
         surface_height_m: scene.tissue.surface_height_m,
         grasp_height_m: scene.reach.grasp_height_m,
@@ -92,6 +100,12 @@ pub fn skill_params(scene: &SceneConfig, layout: &Layout) -> SkillParams {
         suturing: super::suture_params::SutureParams::from_scene(scene, layout)
             .ok()
             .flatten(),
+        drop_spots: DropSpots::new(floor_radius_m, piece_radius_m),
+        home_poses: layout
+            .arms
+            .iter()
+            .filter_map(|a| a.world_from_home.map(|home| (a.name.clone(), home)))
+            .collect(),
     }
 }
 

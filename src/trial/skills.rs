@@ -8,6 +8,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::suture_params::SutureParams;
 use super::suturing::Suturing;
+use super::drop_spots::DropSpots;
 use super::view::{ArmView, DetectionSet, ExecCommand};
 use crate::exec::{
     ActionId, Arm, JawTarget, MoveTarget, NamedGuard, Outcome, SkillAction, SkillError, Skills,
@@ -46,6 +47,11 @@ pub struct SkillParams {
     pub rcm_positions: Vec<(String, Point3<f64>)>,
     /// The suturing skills' parameters (MTS scenes only).
     pub suturing: Option<SutureParams>,
+    /// Where over the bowl's perceived midpoint the jaws open, drop after drop.
+    pub drop_spots: DropSpots,
+    /// The scene's home pose of the tool tip, by arm name (`move to=home`); an arm without one goes
+    /// back to where it started.
+    pub home_poses: Vec<(String, Isometry3<f64>)>,
 }
 
 #[derive(Debug, Clone)]
@@ -101,6 +107,8 @@ pub struct SimSkills {
     tie: Option<(i64, Arm)>,
     /// The suturing skills, for an MTS scene (src/trial/suturing.rs).
     suturing: Option<Suturing>,
+    /// Moves to the bowl started so far, by any arm: the next one aims at drop spot `drops`.
+    drops: usize,
 }
 
 impl SimSkills {
@@ -109,11 +117,16 @@ impl SimSkills {
         let mut arms = Vec::new();
         for (name, rcm) in &params.rcm_positions {
             let arm: Arm = name.parse().map_err(SkillError::new)?;
+            let home = params
+                .home_poses
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, pose)| *pose);
             arms.push((
                 arm,
                 ArmSkill {
                     view: None,
-                    home: None,
+                    home,
                     rcm: *rcm,
                     pieces: Vec::new(),
                     current_piece: None,
@@ -139,6 +152,7 @@ impl SimSkills {
             bowl_seen: None,
             tie: None,
             suturing,
+            drops: 0,
         })
     }
 
@@ -206,8 +220,10 @@ impl SimSkills {
     fn check(&mut self, flight: &InFlight) -> Option<Outcome> {
         match &flight.waiting {
             Waiting::Look { request_utime } => {
+                // Any frame captured at or after the request answers it: when two arms look in turn
+                // before the first capture is answered, the executive waits for the later one only.
                 let d = self.detections.as_ref()?;
-                (d.request_utime == *request_utime).then_some(Outcome::Done)
+                (d.request_utime >= *request_utime).then_some(Outcome::Done)
             }
             Waiting::Arm {
                 command_id,
@@ -383,7 +399,10 @@ impl SimSkills {
         Ok(match to {
             MoveTarget::AbovePiece => self.at_height(&current_piece()?, clearance),
             MoveTarget::Piece => self.at_height(&current_piece()?, self.params.grasp_height_m),
-            MoveTarget::AboveBowl => self.at_height(&self.bowl()?, clearance),
+            MoveTarget::AboveBowl => {
+                let spot = self.bowl()? + self.params.drop_spots.offset(self.drops).push(0.0);
+                self.at_height(&spot, clearance)
+            }
             MoveTarget::ClearOfBowl => {
                 let bowl = self.bowl()?;
                 let away = Vector3::new(slot.rcm.x - bowl.x, slot.rcm.y - bowl.y, 0.0);
@@ -509,6 +528,9 @@ impl Skills for SimSkills {
             SkillAction::Move { arm, to } => {
                 let i = self.arm_index(*arm)?;
                 let goal = self.move_goal(i, *to)?;
+                if *to == MoveTarget::AboveBowl {
+                    self.drops += 1;
+                }
                 self.send(id, i, ArmCommand::MoveCp(goal), false);
             }
             SkillAction::Jaw { arm, to } => {
