@@ -8,6 +8,7 @@ use std::sync::Arc;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use super::drop_spots::DropSpots;
 use super::endoscope::RenderedEndoscope;
 use super::exec_node::{self, ExecNode, EXEC_INPUTS};
 use super::inbox::Inbox;
@@ -15,7 +16,6 @@ use super::lockstep::{run_lockstep, Ending, LocalComponents, Lockstep};
 use super::perception_cv::OpenCvPerception;
 use super::perception_node::{self, Perceive, PerceptionNode, PERCEPTION_INPUTS};
 use super::sim_node::{Endoscope, SimNode, SIM_INPUTS, TRIAL};
-use super::drop_spots::DropSpots;
 use super::skills::{SimSkills, SkillParams};
 use super::summary::{summarize, SummaryInputs};
 pub use super::summary::{task_name, TrialSummary};
@@ -85,7 +85,11 @@ pub fn skill_params(scene: &SceneConfig, layout: &Layout) -> SkillParams {
         .as_ref()
         .map(|p| p.size_m[0].hypot(p.size_m[1]) / 2.0)
         .unwrap_or(0.0);
-    let floor_radius_m = scene.bowl.as_ref().map(|b| b.bottom_radius_m).unwrap_or(0.0);
+    let floor_radius_m = scene
+        .bowl
+        .as_ref()
+        .map(|b| b.bottom_radius_m)
+        .unwrap_or(0.0);
     SkillParams {
         surface_height_m: scene.tissue.surface_height_m,
         grasp_height_m: scene.reach.grasp_height_m,

@@ -6,9 +6,9 @@ use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use super::drop_spots::DropSpots;
 use super::suture_params::SutureParams;
 use super::suturing::Suturing;
-use super::drop_spots::DropSpots;
 use super::view::{ArmView, DetectionSet, ExecCommand};
 use crate::exec::{
     ActionId, Arm, JawTarget, MoveTarget, NamedGuard, Outcome, SkillAction, SkillError, Skills,

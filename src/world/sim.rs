@@ -131,9 +131,9 @@ impl Sim {
             let mut jaw_stop = None;
             if let Some(home) = &placement.world_from_home {
                 let base_goal = placement.world_from_rcm.inverse() * home;
-                q0 = psm.ik(&base_goal, &q0).map_err(|e| {
-                    arm_error(format!("cannot reach the scene's home_tip_m: {e}"))
-                })?;
+                q0 = psm
+                    .ik(&base_goal, &q0)
+                    .map_err(|e| arm_error(format!("cannot reach the scene's home_tip_m: {e}")))?;
             }
             if let Some(start) = needles.start_grasp(index) {
                 let base_goal = placement.world_from_rcm.inverse() * start.world_from_tip;
