@@ -5,15 +5,16 @@ use std::f64::consts::PI;
 
 use nalgebra::{Isometry3, Translation3};
 
+mod streaming;
+
 use super::arc_stream::{ArcPath, StreamArm};
 use super::suture_params::{NeedleGrasp, SutureParams};
 use super::throw_marks::{ThrowMarks, ThrowSlot, SAME_THROW_ALONG_M};
-use super::view::{ArmView, Detection, ExecCommand};
-use crate::exec::{ActionId, Arm, ExtractUntil, MoveTarget, Outcome};
+use super::view::{ArmView, Detection};
+use crate::exec::{Arm, MoveTarget};
 use crate::kinematics::{tool_down_rotation, JointPositions, Psm};
-use crate::world::arm::{ArmCommand, OperatingState};
 use crate::world::sim::{SimOptions, CONTROL_PERIOD_UTIME};
-use crate::world::{Throw, ThrowArc};
+use crate::world::ThrowArc;
 
 /// The needle waits on its throw's circle with the tip this far (rad) before the entry point, above
 /// the tissue, before the insertion streams it in. Chosen: 0.3 rad (3 mm of needle), as tests/sim_mts.rs.
@@ -51,24 +52,6 @@ struct ArmState {
     pending_grasp: Option<(usize, NeedleGrasp)>,
 }
 
-#[derive(Debug, Clone)]
-struct Stream {
-    id: ActionId,
-    arm: usize,
-    needle: usize,
-    setpoints: std::collections::VecDeque<(Isometry3<f64>, f64)>,
-    first_command_id: i64,
-    last_command_id: i64,
-    end: StreamEnd,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum StreamEnd {
-    Inserted,
-    Partial,
-    Out,
-}
-
 /// The suturing skills of one trial.
 #[derive(Debug)]
 pub struct Suturing {
@@ -78,11 +61,8 @@ pub struct Suturing {
     marks: ThrowMarks,
     /// Throws as assigned: their marks, and whether each was completed.
     slots: Vec<(ThrowSlot, bool)>,
-    streams: Vec<Stream>,
+    streams: Vec<streaming::Stream>,
 }
-
-/// What a skill call asks of the caller.
-pub type Started = Result<Option<ArmCommand>, String>;
 
 impl Suturing {
     pub fn new(params: SutureParams) -> Result<Self, String> {
@@ -375,151 +355,5 @@ impl Suturing {
             }
         }
         Ok(())
-    }
-
-    /// Starts `insert` (tip from the approach pose until it is out of the exit, as far past it as the
-    /// jaws stay clear of the entry) or `extract` (on along the arc). Sends the first setpoint.
-    pub fn start_stream(
-        &mut self,
-        id: ActionId,
-        arm: Arm,
-        extract: Option<ExtractUntil>,
-        next_command_id: &mut i64,
-        outbox: &mut Vec<ExecCommand>,
-    ) -> Result<(), String> {
-        let i = self.arm_index(arm)?;
-        let (k, grasp) = self.held_needle(i)?;
-        let radius = self.needles[k].radius_m;
-        let (arc, from, to, end) = match extract {
-            None => {
-                let (_, arc) = self.arms[i]
-                    .current
-                    .clone()
-                    .ok_or_else(|| format!("{arm} has no current throw: next_throw first"))?;
-                let expected =
-                    arc.needle_pose(-APPROACH_RAD) * grasp.jaw_from_needle(radius).inverse();
-                let off = (self.tip(i)?.translation.vector - expected.translation.vector).norm();
-                if off > AT_APPROACH_M {
-                    return Err(format!(
-                        "{arm} is {off:.4} m from its throw's approach pose: move to=entry first"
-                    ));
-                }
-                // Slack between the tip out of the exit and the jaws at the entry, shared evenly.
-                let slack = PI - grasp.angle_from_tail_rad - arc.tip_out_rad();
-                let to = arc.tip_out_rad() + slack / 2.0;
-                (arc, -APPROACH_RAD, to, StreamEnd::Inserted)
-            }
-            Some(until) => {
-                let (_, arc, p) = self.needles[k]
-                    .in_throw
-                    .clone()
-                    .ok_or_else(|| format!("{arm}'s needle is not in the tissue"))?;
-                let to = match until {
-                    // A short end left in: half the insertion grasp's distance from the tail, so the
-                    // regrasp there is out of the tissue (paper IV-B, Case A).
-                    ExtractUntil::Partial => {
-                        arc.drawn_out_rad() - self.needles[k].insert_grasp.angle_from_tail_rad / 2.0
-                    }
-                    ExtractUntil::Out => arc.drawn_out_rad() + OUT_MARGIN_RAD,
-                };
-                let end = match until {
-                    ExtractUntil::Partial => StreamEnd::Partial,
-                    ExtractUntil::Out => StreamEnd::Out,
-                };
-                (arc, p, to, end)
-            }
-        };
-        let path = ArcPath {
-            arc,
-            jaw_from_needle: grasp.jaw_from_needle(radius),
-            from_rad: from,
-            to_rad: to,
-        };
-        let q0 = self.arms[i].q.ok_or("no joint state yet")?;
-        let plan = self.stream_arm(i).plan(&path, &q0)?;
-        if let Some(q) = plan.joints.last() {
-            self.arms[i].q = Some(*q);
-        }
-        let mut stream = Stream {
-            id,
-            arm: i,
-            needle: k,
-            setpoints: plan.setpoints.into_iter().zip(plan.progress_rad).collect(),
-            first_command_id: *next_command_id,
-            last_command_id: *next_command_id,
-            end,
-        };
-        if end == StreamEnd::Inserted {
-            let slot = self.arms[i].current.as_ref().map(|c| c.0).unwrap_or(0);
-            self.needles[k].in_throw = Some((slot, path.arc.clone(), from));
-        }
-        self.send_next(&mut stream, next_command_id, outbox);
-        self.streams.push(stream);
-        Ok(())
-    }
-
-    fn send_next(
-        &mut self,
-        s: &mut Stream,
-        next_command_id: &mut i64,
-        outbox: &mut Vec<ExecCommand>,
-    ) {
-        if let Some((goal, p)) = s.setpoints.pop_front() {
-            s.last_command_id = *next_command_id;
-            *next_command_id += 1;
-            outbox.push(ExecCommand::Arm {
-                arm: self.arms[s.arm].arm.to_string(),
-                command_id: s.last_command_id,
-                command: ArmCommand::ServoCp(goal),
-            });
-            if let Some(t) = &mut self.needles[s.needle].in_throw {
-                t.2 = p;
-            }
-        }
-    }
-
-    /// One tick of the running streams: the next setpoint of each, or its end. Returns what ended.
-    pub fn tick(
-        &mut self,
-        next_command_id: &mut i64,
-        outbox: &mut Vec<ExecCommand>,
-    ) -> Vec<(ActionId, Outcome)> {
-        let mut done = Vec::new();
-        for mut s in std::mem::take(&mut self.streams) {
-            let view = self.arms[s.arm].view.clone();
-            if let Some(v) = view.filter(|v| {
-                v.operating_state == OperatingState::Fault && v.command_id >= s.first_command_id
-            }) {
-                let reason = v.fault.unwrap_or_else(|| "arm fault".into());
-                done.push((s.id, Outcome::Fault(reason)));
-                continue;
-            }
-            if s.setpoints.is_empty() {
-                self.finish(&s);
-                done.push((s.id, Outcome::Done));
-            } else {
-                self.send_next(&mut s, next_command_id, outbox);
-                self.streams.push(s);
-            }
-        }
-        done
-    }
-
-    fn finish(&mut self, s: &Stream) {
-        if s.end == StreamEnd::Out {
-            if let Some((slot, _, _)) = self.needles[s.needle].in_throw.take() {
-                self.slots[slot].1 = true;
-            }
-        }
-        let _ = s.last_command_id;
-    }
-
-    /// The throws as assigned, with what perception saw of their marks (for tests and logs).
-    pub fn throws(&self) -> Vec<Option<Throw>> {
-        self.slots
-            .iter()
-            .enumerate()
-            .map(|(k, (s, _))| s.throw(k + 1))
-            .collect()
     }
 }
