@@ -15,6 +15,9 @@ pub struct SutureArm {
     pub arm: Arm,
     pub world_from_rcm: Isometry3<f64>,
     pub arm_file: PathBuf,
+    /// The scene's home pose (`home_tip_m`), if any: the arm's controller solved its start joints
+    /// from there.
+    pub world_from_home: Option<Isometry3<f64>>,
 }
 
 /// One needle (the scene's `[[needles]]`): size, which arm holds it at the start and how.
@@ -85,6 +88,7 @@ impl SutureParams {
                     arm: a.name.parse()?,
                     world_from_rcm: a.world_from_rcm,
                     arm_file: a.arm_file.clone(),
+                    world_from_home: a.world_from_home,
                 })
             })
             .collect::<Result<Vec<_>, String>>()?;

@@ -42,6 +42,7 @@ struct ArmState {
     arm: Arm,
     psm: Psm,
     world_from_rcm: Isometry3<f64>,
+    world_from_home: Option<Isometry3<f64>>,
     view: Option<ArmView>,
     /// Joints the controller ends at after the commands sent so far (the same IK from the same seed).
     q: Option<JointPositions>,
@@ -74,6 +75,7 @@ impl Suturing {
                     arm: a.arm,
                     psm: Psm::load(&a.arm_file).map_err(|e| format!("{}: {e:#}", a.arm))?,
                     world_from_rcm: a.world_from_rcm,
+                    world_from_home: a.world_from_home,
                     view: None,
                     q: None,
                     assigned: Vec::new(),
@@ -114,9 +116,15 @@ impl Suturing {
         for (arm, view) in views {
             if let Some(a) = self.arms.iter_mut().find(|a| a.arm == *arm) {
                 if a.q.is_none() {
-                    // The controller's start: IK of where it stands from the sim's home joints.
+                    // The controller's start, solved as the sim does (world/sim.rs): from its home
+                    // joints, through the scene's home pose if it has one, to where the arm stands.
+                    let seed = SimOptions::default().home_joints;
+                    let seed = a
+                        .world_from_home
+                        .and_then(|h| a.psm.ik(&(a.world_from_rcm.inverse() * h), &seed).ok())
+                        .unwrap_or(seed);
                     let base = a.world_from_rcm.inverse() * view.measured_cp;
-                    a.q = a.psm.ik(&base, &SimOptions::default().home_joints).ok();
+                    a.q = a.psm.ik(&base, &seed).ok();
                 }
                 a.view = Some(view.clone());
             }
