@@ -147,19 +147,25 @@ fn fill(frame: &mut Frame, v: [ScreenVertex; 3], albedo_bgr: [f32; 3], shape: u3
         if x_lo > x_hi {
             continue;
         }
-        let row = y as usize * row_len;
+        let (start, end) = (
+            y as usize * row_len + x_lo as usize,
+            y as usize * row_len + x_hi as usize + 1,
+        );
         let mut w = w_dx * x_lo as f64 + w_dy * yf + w_c;
         let mut iw = i_dx * x_lo as f64 + i_dy * yf + i_c;
-        for x in x_lo as usize..=x_hi as usize {
-            let i = row + x;
+        // The span's slices, zipped: no bounds check per pixel.
+        let span = frame.inv_depth[start..end]
+            .iter_mut()
+            .zip(&mut frame.shape_index[start..end])
+            .zip(frame.bgr[3 * start..3 * end].chunks_exact_mut(3));
+        for ((depth, index), px) in span {
             let wf = w as f32;
-            if wf > frame.inv_depth[i] {
-                frame.inv_depth[i] = wf;
-                frame.shape_index[i] = shape;
+            if wf > *depth {
+                *depth = wf;
+                *index = shape;
                 let intensity = (iw / w) as f32;
-                let px = &mut frame.bgr[3 * i..3 * i + 3];
                 for c in 0..3 {
-                    px[c] = (albedo_bgr[c] * intensity).round().clamp(0.0, 255.0) as u8;
+                    px[c] = round_to_u8(albedo_bgr[c] * intensity);
                 }
             }
             w += w_dx;
@@ -168,9 +174,78 @@ fn fill(frame: &mut Frame, v: [ScreenVertex; 3], albedo_bgr: [f32; 3], shape: u3
     }
 }
 
+/// `x.round().clamp(0.0, 255.0) as u8` for every `f32` (NaN → 0), without the `roundf` call that
+/// `f32::round` costs on baseline x86-64 (a fifth of the render time): truncate, then compare the
+/// fraction, which `x - trunc(x)` gives exactly, with one half (ties away from zero, as `round`).
+fn round_to_u8(x: f32) -> u8 {
+    if !(x > 0.0) {
+        return 0;
+    }
+    if x >= 255.0 {
+        return 255;
+    }
+    let t = x as u32;
+    if x - t as f32 >= 0.5 {
+        (t + 1) as u8
+    } else {
+        t as u8
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn round_to_u8_is_round_then_clamp_exactly() {
+        let reference = |x: f32| x.round().clamp(0.0, 255.0) as u8;
+        let mut values = vec![
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            0.0,
+            f32::MIN_POSITIVE,
+            1e-40,
+            254.5,
+            255.0,
+            255.5,
+            1e9,
+            -0.5,
+            -0.7,
+            -300.0,
+        ];
+        // Every value within 64 ulps of each half-way point and each integer from -1 to 256.
+        for k in -2..=513 {
+            let centre = k as f32 / 2.0;
+            let mut up = centre;
+            let mut down = centre;
+            for _ in 0..64 {
+                values.push(up);
+                values.push(down);
+                up = f32::from_bits(if up >= 0.0 {
+                    up.to_bits() + 1
+                } else {
+                    up.to_bits() - 1
+                });
+                down = if down > 0.0 {
+                    f32::from_bits(down.to_bits() - 1)
+                } else {
+                    f32::from_bits((-down).to_bits() + 1) * -1.0
+                };
+            }
+        }
+        // And a dense sweep of the range the shading produces.
+        values.extend((0..2_600_000).map(|i| i as f32 * 1e-4));
+        for x in values {
+            assert_eq!(
+                round_to_u8(x),
+                reference(x),
+                "x = {x:e} ({:#x})",
+                x.to_bits()
+            );
+        }
+    }
 
     const K: Intrinsics = Intrinsics {
         width: 64,
