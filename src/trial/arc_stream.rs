@@ -96,6 +96,7 @@ impl StreamArm<'_> {
             omega = 1.0;
             alpha = 1.0;
         }
+        tracing::trace!(omega, alpha, ?rate, "arc rate");
         let profile = JointTrajectory::plan(&[path.from_rad], &[path.to_rad], &[omega], &[alpha])
             .map_err(|e| e.to_string())?;
         let periods = ((profile.duration_s() / self.period_s).ceil() as usize).max(1);
