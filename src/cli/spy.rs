@@ -37,6 +37,7 @@ pub fn run(args: SpyArgs) -> anyhow::Result<ExitCode> {
             "`{needed}` is missing (packages liblcm-java, libjchart2d-java); run `bash scripts/install-deps.sh`"
         );
     }
+    warn_if_frames_drop(&url);
     let mut command = lcm_tools::spy_command(&url, &jar);
     eprintln!("parsurg spy: {}", format!("{command:?}").replace('"', ""));
     // exec only returns on failure; on success lcm-spy *is* this process (signals reach it directly).
@@ -44,4 +45,22 @@ pub fn run(args: SpyArgs) -> anyhow::Result<ExitCode> {
     Err(anyhow::anyhow!(
         "cannot start java for lcm-spy: {error} (package default-jdk-headless)"
     ))
+}
+
+/// Java's LCM (lcm-spy's) cannot raise its UDP receive buffer: it gets `net.core.rmem_default`, and a
+/// 640×480 stereo pair (1,843,200 bytes of pixels, 29 fragments) arrives whole only if that holds it.
+fn warn_if_frames_drop(url: &str) {
+    const STEREO_PAIR_BYTES: u64 = 2 * 640 * 480 * 3;
+    if !url.starts_with("udpm://") {
+        return;
+    }
+    let default = std::fs::read_to_string("/proc/sys/net/core/rmem_default")
+        .ok()
+        .and_then(|s| s.trim().parse::<u64>().ok());
+    if let Some(bytes) = default.filter(|b| *b < 2 * STEREO_PAIR_BYTES) {
+        eprintln!(
+            "parsurg spy: warning: net.core.rmem_default is {bytes} bytes, so lcm-spy drops ECM/stereo \
+             frames (every other channel shows); fix: sudo sysctl -w net.core.rmem_default=4194304"
+        );
+    }
 }

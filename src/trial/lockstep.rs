@@ -219,8 +219,8 @@ fn join<E: Endoscope>(
     }
     .encode();
     let start = Instant::now();
-    // Chosen: a few join ticks a second; joining takes one round trip once a peer is up.
-    let every = remote.retry.min(Duration::from_millis(200));
+    // Chosen: 20 join ticks a second; joining takes one round trip once a peer is up.
+    let every = remote.retry.min(Duration::from_millis(50));
     let mut joined = BTreeSet::new();
     let mut last_sent: Option<Instant> = None;
     while joined != lockstep.peers {

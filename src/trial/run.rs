@@ -12,7 +12,7 @@ use super::drop_spots::DropSpots;
 use super::endoscope::RenderedEndoscope;
 use super::exec_node::{self, ExecNode, EXEC_INPUTS};
 use super::inbox::Inbox;
-use super::lockstep::{run_lockstep, Ending, LocalComponents, Lockstep};
+use super::lockstep::{run_lockstep, Ending, LocalComponents, Lockstep, RemotePeers};
 use super::perception_cv::OpenCvPerception;
 use super::perception_node::{self, Perceive, PerceptionNode, PERCEPTION_INPUTS};
 use super::sim_node::{Endoscope, SimNode, SIM_INPUTS, TRIAL};
@@ -277,7 +277,9 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
             .into_iter()
             .map(String::from)
             .collect(),
-        remote: None,
+        // Over memq:// every message is here at once, so a quiet bus is a stall; over a network
+        // transport (say udpm://, to watch in lcm-spy) the components' own messages come back later.
+        remote: (!config.url.starts_with("memq://")).then(RemotePeers::default),
         realtime: config.realtime,
         timeout_utime: setup.timeout_utime(),
     };
