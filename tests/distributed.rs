@@ -211,22 +211,27 @@ fn four_processes_give_the_in_process_summary_and_messages() {
 
 #[test]
 fn run_processes_prints_the_in_process_json() {
-    let expected = in_process("2", None);
-    let out = parsurg()
-        .args([
-            "run",
-            "debridement",
-            "--plan",
-            "hcsm",
-            "--seed",
-            "2",
-            "--json",
-            "--processes",
-        ])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
-    assert_eq!(stdout(&out), expected);
+    // A debridement trial that fails (pieces left) and an MTS trial (looks for throw marks).
+    for args in [
+        ["debridement", "--plan", "hcsm", "--seed", "2"],
+        ["mts", "--plan", "parallel", "--seed", "3"],
+    ] {
+        let one = parsurg()
+            .arg("run")
+            .args(args)
+            .arg("--json")
+            .output()
+            .unwrap();
+        assert!(one.status.success(), "{}", stderr(&one));
+        let four = parsurg()
+            .arg("run")
+            .args(args)
+            .args(["--json", "--processes"])
+            .output()
+            .unwrap();
+        assert!(four.status.success(), "{}", stderr(&four));
+        assert_eq!(stdout(&four), stdout(&one), "{args:?}");
+    }
 }
 
 /// Waits until the bus carries `sim/clock` of tick `tick` or later.
