@@ -473,3 +473,34 @@ fn ctrl_c_closes_the_logs_of_sim_and_logger_and_the_next_trial_runs() {
     let out = procs.wait(sim, Duration::from_secs(60));
     assert_eq!(stdout(&out), in_process("1", None), "{}", stderr(&out));
 }
+
+#[test]
+fn ctrl_c_on_the_executive_ends_it_and_the_sim_names_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let url = private_url();
+    let mut procs = Procs::default();
+    let sim = start_trial(
+        &mut procs,
+        &url,
+        "1",
+        &dir.path().join("a.lcmlog"),
+        &["--peer-timeout-s", "1.5", "--retry-s", "0.3"],
+    );
+    wait_for_tick(&url, 100);
+    let exec = sim + 1;
+    procs.signal(exec, libc::SIGINT);
+    let out = procs.wait(exec, Duration::from_secs(5));
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    let out = procs.wait(sim, Duration::from_secs(20));
+    let summary: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(summary["success"], false, "{summary}");
+    let failure = summary["failure"].as_str().unwrap();
+    assert!(
+        failure.contains("peer `executive` missed its deadline"),
+        "{failure}"
+    );
+    assert!(procs
+        .wait(sim + 2, Duration::from_secs(10))
+        .status
+        .success());
+}
