@@ -365,3 +365,71 @@ impl Suturing {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trial::suture_params::SutureParams;
+    use crate::world::{SceneConfig, Throw};
+    use nalgebra::Point3;
+
+    fn suturing(seed: u64) -> (Suturing, Vec<Throw>) {
+        let scene =
+            SceneConfig::load(&crate::models::models_dir(None).join("scenes/mts.toml")).unwrap();
+        let layout = scene.layout(seed).unwrap();
+        let params = SutureParams::from_scene(&scene, &layout).unwrap().unwrap();
+        (Suturing::new(params).unwrap(), layout.throws)
+    }
+
+    /// Perfect detections of every mark, on the surface (as perception reports an unhidden one).
+    fn marks(throws: &[Throw]) -> Vec<Detection> {
+        throws
+            .iter()
+            .flat_map(|t| [t.entry, t.exit])
+            .map(|p: Point3<f64>| Detection {
+                label: "throw_mark".into(),
+                position_world: p,
+                area_px: 58.0,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn two_arms_take_contiguous_blocks_the_first_from_its_end_the_second_from_the_middle() {
+        let (mut s, throws) = suturing(3);
+        s.observe(&[], Some(&marks(&throws)));
+        s.assign(&[Arm::PSM1, Arm::PSM2]).unwrap();
+        assert_eq!(s.arms[0].assigned, vec![0, 1, 2]);
+        assert_eq!(s.arms[1].assigned, vec![3, 4, 5]);
+        // Slot k is the scene's throw k+1 (throw 1 at PSM1's +x end), both arms moving towards -x.
+        for (k, t) in throws.iter().enumerate() {
+            let seen = s.slots[k].0.throw(k + 1).unwrap();
+            assert!((seen.entry - t.entry).norm() < 1e-12, "throw {}", t.id);
+            assert!((seen.exit - t.exit).norm() < 1e-12, "throw {}", t.id);
+        }
+        s.next_throw(Arm::PSM2).unwrap();
+        assert_eq!(s.arms[1].current.as_ref().unwrap().0, 3);
+        assert!(s.throws_left(Arm::PSM2).unwrap());
+        // A completed throw is not handed out again; when all are, none is left.
+        for k in 3..6 {
+            s.slots[k].1 = true;
+        }
+        assert!(!s.throws_left(Arm::PSM2).unwrap());
+        assert!(s.next_throw(Arm::PSM2).is_err());
+        assert!(s.throws_left(Arm::PSM1).unwrap());
+    }
+
+    #[test]
+    fn one_arm_takes_every_throw_and_missing_marks_are_reported() {
+        let (mut s, throws) = suturing(5);
+        let mut seen = marks(&throws);
+        // Both marks of throw 6 hidden: five throws found of six.
+        seen.truncate(10);
+        s.observe(&[], Some(&seen));
+        let err = s.assign(&[Arm::PSM1]).unwrap_err();
+        assert!(err.contains("found 5 throws"), "{err}");
+        s.observe(&[], Some(&marks(&throws)));
+        s.assign(&[Arm::PSM1]).unwrap();
+        assert_eq!(s.arms[0].assigned, (0..6).collect::<Vec<_>>());
+    }
+}
