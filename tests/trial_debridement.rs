@@ -30,6 +30,7 @@ fn config(plan: &Path, seed: u64, log: Option<PathBuf>) -> TrialConfig {
         url: "memq://".into(),
         log,
         realtime: false,
+        frame_rate_hz: None,
         models: root().join("models"),
     }
 }

@@ -22,6 +22,7 @@ fn config(plan: &str, seed: u64) -> TrialConfig {
         url: "memq://".into(),
         log: None,
         realtime: false,
+        frame_rate_hz: None,
         models,
     }
 }

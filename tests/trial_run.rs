@@ -134,3 +134,46 @@ fn the_log_carries_ground_truth_that_matches_the_scene_layout() {
         assert!(pose.orientation_wxyz[0] >= 0.0, "{name}: w < 0");
     }
 }
+
+#[test]
+fn a_streamed_endoscope_adds_frames_to_the_log_and_changes_nothing_else() {
+    use parsurg::bus::{msg, EventLogReader, LcmMessage};
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("streamed.lcmlog");
+    let base = [
+        "debridement",
+        "--plan",
+        "case1_one_arm",
+        "--seed",
+        "4",
+        "--json",
+    ];
+    let (plain, _) = summary(&base);
+    let mut streamed_args = base.to_vec();
+    streamed_args.extend(["--frame-rate-hz", "5", "--log", log.to_str().unwrap()]);
+    let (streamed, s) = summary(&streamed_args);
+    // The executive acts on the frames it asked for; the stream is for watching and logging.
+    assert_eq!(plain, streamed);
+    let frames: Vec<i64> = EventLogReader::open(&log)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.channel == "ECM/stereo")
+        .map(|e| msg::StereoFrame::decode(&e.data).unwrap().request_utime)
+        .collect();
+    let streamed_frames = frames.iter().filter(|&&r| r == -1).count();
+    let sim_s = s["sim_time_s"].as_f64().unwrap();
+    // 5 Hz over the logged part of the run (the settling after the plan is not logged).
+    let expected = s["completion_time_s"].as_f64().unwrap() * 5.0;
+    assert!(
+        (streamed_frames as f64 - expected).abs() <= 3.0,
+        "{streamed_frames} streamed frames in {sim_s} s, expected about {expected}"
+    );
+    assert!(
+        frames.iter().any(|&r| r >= 0),
+        "no asked-for frame in the log"
+    );
+    assert!(matches!(
+        run(&["debridement", "--plan", "hcsm", "--frame-rate-hz", "0"]),
+        (false, _, ref err) if err.contains("frame rate")
+    ));
+}

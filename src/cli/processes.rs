@@ -98,6 +98,9 @@ pub fn run_processes(
         if config.realtime {
             sim.arg("--realtime");
         }
+        if let Some(hz) = config.frame_rate_hz {
+            sim.arg("--frame-rate-hz").arg(hz.to_string());
+        }
         let mut sim = sim.spawn().context("starting the sim")?;
         let exec = parsurg(&[
             "exec", task, "--plan", plan, "--seed", &seed, "--scene", &scene, "--url", &url,

@@ -34,6 +34,10 @@ pub struct RunArgs {
     /// What an arm-arm collision does: none, or stop:SECONDS (both arms halt that long)
     #[arg(long, default_value = "none", value_parser = parse_collision_response)]
     collision_response: CollisionResponse,
+    /// Also stream stereo pairs on ECM/stereo at this rate (Hz), besides the captures the executive
+    /// asks for (e.g. to watch or log the endoscope's video)
+    #[arg(long, value_name = "HZ")]
+    frame_rate_hz: Option<f64>,
     /// Print the summary as one JSON object
     #[arg(long)]
     json: bool,
@@ -82,6 +86,7 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
         log: args.log.clone(),
         realtime: args.realtime,
         models: ctx.models.clone(),
+        frame_rate_hz: args.frame_rate_hz,
     };
     trial::interrupt::install().map_err(anyhow::Error::msg)?;
     let summary = if args.processes {

@@ -53,6 +53,9 @@ pub struct SimArgs {
     /// Lockstep server: pace the sim to the wall clock (for watching in lcm-spy)
     #[arg(long)]
     realtime: bool,
+    /// Lockstep server: also stream stereo pairs on ECM/stereo at this rate (Hz), besides captures
+    #[arg(long, value_name = "HZ")]
+    frame_rate_hz: Option<f64>,
     /// Lockstep server: none, or stop:SECONDS
     #[arg(long, default_value = "none", value_parser = super::run::parse_collision_response)]
     collision_response: CollisionResponse,
@@ -112,6 +115,7 @@ fn serve_trial(ctx: &super::Context, scene: PathBuf, args: &SimArgs) -> anyhow::
         log: args.log.clone(),
         realtime: args.realtime,
         models: ctx.models.clone(),
+        frame_rate_hz: args.frame_rate_hz,
         remote: RemotePeers {
             join_timeout: seconds("--join-timeout-s", args.join_timeout_s)?,
             retry: seconds("--retry-s", args.retry_s)?,

@@ -69,6 +69,9 @@ pub struct TrialConfig {
     pub realtime: bool,
     /// The models folder (camera and perception files).
     pub models: PathBuf,
+    /// Also stream stereo pairs at this rate (Hz), besides those the executive asks for (for watching
+    /// `ECM/stereo` live or logging video); `None`: only when asked.
+    pub frame_rate_hz: Option<f64>,
 }
 
 /// Skill parameters from the scene file: heights and the bowl area, no object positions.
@@ -265,6 +268,9 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
     };
 
     let mut sim_node = SimNode::new(sim, endoscope);
+    if let Some(hz) = config.frame_rate_hz {
+        sim_node.set_frame_rate_hz(hz).map_err(TrialError::Setup)?;
+    }
     let mut local = InProcess {
         log: log.as_mut(),
         perception_inbox,

@@ -32,6 +32,7 @@ impl TrialRunner for SimTrialRunner {
             url: "memq://".into(),
             log: None,
             realtime: false,
+            frame_rate_hz: None,
             models: self.models.clone(),
         };
         match run_in_process(&config) {

@@ -28,6 +28,8 @@ pub struct SimServerConfig {
     pub realtime: bool,
     pub models: PathBuf,
     pub remote: RemotePeers,
+    /// Also stream stereo pairs at this rate (Hz), besides those asked for.
+    pub frame_rate_hz: Option<f64>,
 }
 
 /// The name a peer acknowledges with, for a name given on the command line (`exec` is the executive).
@@ -55,6 +57,9 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialSummary, TrialError> {
         None => None,
     };
     let mut sim_node = SimNode::new(sim, endoscope);
+    if let Some(hz) = config.frame_rate_hz {
+        sim_node.set_frame_rate_hz(hz).map_err(TrialError::Setup)?;
+    }
     let lockstep = Lockstep {
         peers: config.peers.clone(),
         remote: Some(config.remote),
