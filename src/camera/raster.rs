@@ -178,7 +178,8 @@ fn fill(frame: &mut Frame, v: [ScreenVertex; 3], albedo_bgr: [f32; 3], shape: u3
 /// `f32::round` costs on baseline x86-64 (a fifth of the render time): truncate, then compare the
 /// fraction, which `x - trunc(x)` gives exactly, with one half (ties away from zero, as `round`).
 fn round_to_u8(x: f32) -> u8 {
-    if !(x > 0.0) {
+    // `x <= 0.0` would let NaN through: NaN rounds to NaN, which `as u8` makes 0.
+    if x.is_nan() || x <= 0.0 {
         return 0;
     }
     if x >= 255.0 {
@@ -231,7 +232,7 @@ mod tests {
                 down = if down > 0.0 {
                     f32::from_bits(down.to_bits() - 1)
                 } else {
-                    f32::from_bits((-down).to_bits() + 1) * -1.0
+                    -f32::from_bits((-down).to_bits() + 1)
                 };
             }
         }
