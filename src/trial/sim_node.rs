@@ -56,8 +56,11 @@ pub struct SimNode<E: Endoscope> {
     pub tick: i64,
     /// Messages that could not be decoded or named an unknown arm (counted, dropped).
     pub bad_messages: u64,
-    /// Most arms moving (busy) at one tick so far.
+    /// Most arms moving at one tick so far: busy with a motion, or with joints (jaw included) other
+    /// than at the tick before (a streamed `servo_cp` path leaves the arm idle between setpoints).
     pub max_concurrent_moving_arms: usize,
+    /// Each arm's joints and jaw as published at the tick before.
+    last_joints: Vec<Option<[f64; 7]>>,
     /// Ticks published again because an ack did not come (lost message or slow peer).
     pub republished_ticks: u64,
     /// The plan named by the executive's `exec/event`s (for a sim that was not told it).
@@ -80,6 +83,7 @@ impl<E: Endoscope> SimNode<E> {
             tick: 0,
             bad_messages: 0,
             max_concurrent_moving_arms: 0,
+            last_joints: Vec::new(),
             republished_ticks: 0,
             plan_heard: None,
             exec_active_states: Vec::new(),
@@ -210,7 +214,14 @@ impl<E: Endoscope> SimNode<E> {
         let mut moving = 0;
         for (i, name) in self.arm_names.iter().enumerate() {
             let state = self.sim.arm_state(i);
-            if state.operating_state == crate::world::arm::OperatingState::Busy {
+            let q = &state.measured_js;
+            let joints = [q[0], q[1], q[2], q[3], q[4], q[5], state.jaw_measured_rad];
+            if self.last_joints.len() <= i {
+                self.last_joints.resize(i + 1, None);
+            }
+            let moved = self.last_joints[i].is_some_and(|last| last != joints);
+            self.last_joints[i] = Some(joints);
+            if moved || state.operating_state == crate::world::arm::OperatingState::Busy {
                 moving += 1;
             }
             let id = self.command_ids.get(name).copied().unwrap_or(0);
