@@ -358,13 +358,6 @@ void DynamicsWorld::set_pose(uint32_t id, const Pose &pose) {
   if (b.dynamic) b.body->activate(true);
 }
 
-void DynamicsWorld::set_velocity(uint32_t id, const Vec3 &linear, const Vec3 &angular) {
-  auto &b = impl_->get(id);
-  b.body->setLinearVelocity(to_bt_len(linear));
-  b.body->setAngularVelocity(to_bt_dir(angular));
-  if (b.dynamic) b.body->activate(true);
-}
-
 void DynamicsWorld::step(double dt_secs) {
   check_positive(dt_secs, "time step");
   // maxSubSteps = 0: exactly one step of dt_secs, no interpolation of motion states.
@@ -378,16 +371,6 @@ BodyState DynamicsWorld::body_state(uint32_t id) const {
   s.linear_velocity = from_bt_len(b.body->getLinearVelocity());
   s.angular_velocity = from_bt_dir(b.body->getAngularVelocity());
   return s;
-}
-
-rust::Vec<ContactPair> DynamicsWorld::contacts() const {
-  rust::Vec<ContactPair> out;
-  const int n = impl_->dispatcher.getNumManifolds();
-  for (int i = 0; i < n; ++i) {
-    const btPersistentManifold *m = impl_->dispatcher.getManifoldByIndexInternal(i);
-    if (m->getNumContacts() > 0) out.push_back(deepest(m));
-  }
-  return out;
 }
 
 uint32_t DynamicsWorld::num_bodies() const { return uint32_t(impl_->bodies.size()); }

@@ -48,10 +48,8 @@ class DynamicsWorld {
   // A kinematic body is moved by set_pose and pushes dynamic ones; a dynamic one falls.
   void set_kinematic(uint32_t id, bool kinematic);
   void set_pose(uint32_t id, const Pose &pose);
-  void set_velocity(uint32_t id, const Vec3 &linear, const Vec3 &angular);
   void step(double dt_secs);
   BodyState body_state(uint32_t id) const;
-  rust::Vec<ContactPair> contacts() const;
   uint32_t num_bodies() const;
 
  private:

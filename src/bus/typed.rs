@@ -161,7 +161,10 @@ impl<T: LcmMessage + Send + 'static> Inbox<T> {
 
     /// The latest message received, discarding older ones (for state channels).
     pub fn latest(&self) -> Option<Delivered<T>> {
-        self.drain().pop()
+        let mut queue = self.queue.lock().unwrap_or_else(PoisonError::into_inner);
+        let latest = queue.pop_back();
+        queue.clear();
+        latest
     }
 
     pub fn counts(&self) -> &DeliveryCounts {

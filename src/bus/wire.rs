@@ -145,7 +145,7 @@ impl<'a> Reader<'a> {
                 byte: text[offset],
             });
         }
-        Ok(text.iter().map(|&b| b as char).collect())
+        Ok(String::from_utf8(text.to_vec()).expect("checked ASCII above"))
     }
 
     /// Checks the dimensions of an array about to be read: none negative, and the element count times
@@ -245,14 +245,12 @@ pub fn try_array<T, const N: usize>(
     r: &mut Reader<'_>,
     mut read: impl FnMut(&mut Reader<'_>) -> Result<T, DecodeError>,
 ) -> Result<[T; N], DecodeError> {
-    let mut items = Vec::with_capacity(N);
-    for _ in 0..N {
-        items.push(read(r)?);
+    // On the stack: no allocation per decoded pose or vector.
+    let mut items: [Option<T>; N] = std::array::from_fn(|_| None);
+    for slot in &mut items {
+        *slot = Some(read(r)?);
     }
-    match items.try_into() {
-        Ok(array) => Ok(array),
-        Err(_) => unreachable!("exactly N elements were read"),
-    }
+    Ok(items.map(|item| item.expect("every one of the N elements was read")))
 }
 
 /// Reads `len` elements (a length already checked by [`Reader::dims`]).

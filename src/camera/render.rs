@@ -58,10 +58,10 @@ impl Renderer {
 
     /// Renders both eyes into new frames.
     pub fn render(&mut self, shapes: &[VisualShape]) -> StereoFrame {
-        let (w, h) = (self.camera.eye.width, self.camera.eye.height);
+        // Empty frames: `render_eye` sizes and clears each one once.
         let mut out = StereoFrame {
-            left: Frame::new(w, h, BACKGROUND_BGR),
-            right: Frame::new(w, h, BACKGROUND_BGR),
+            left: Frame::new(0, 0, BACKGROUND_BGR),
+            right: Frame::new(0, 0, BACKGROUND_BGR),
         };
         self.render_into(shapes, &mut out);
         out

@@ -62,15 +62,6 @@ pub trait LocalComponents {
     ) -> Result<bool, TrialError>;
 }
 
-/// No components in this process but the sim.
-pub struct NoLocalComponents;
-
-impl LocalComponents for NoLocalComponents {
-    fn poll(&mut self, _: i64, _: &mut dyn FnMut(&str, Vec<u8>)) -> Result<bool, TrialError> {
-        Ok(false)
-    }
-}
-
 /// How the lockstep loop ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Ending {

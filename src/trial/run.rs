@@ -23,7 +23,7 @@ use crate::bus::{EventLogWriter, Lcm, LcmMessage};
 use crate::exec::Document;
 use crate::world::collision::CollisionResponse;
 use crate::world::scene::SceneConfig;
-use crate::world::sim::{Sim, SimOptions};
+use crate::world::sim::{Sim, SimOptions, CONTROL_PERIOD_UTIME};
 use crate::world::Layout;
 
 /// ChaCha stream of the executive skills' RNG within a trial's seed.
@@ -323,7 +323,7 @@ pub fn finish_trial<E: Endoscope>(
     // The plan is over; what it dropped is still falling. Pieces count once they rest in the bowl, so
     // let the world settle (no commands) before counting.
     if matches!(ending, Ending::Plan { .. }) {
-        for _ in 0..(SETTLE_S * 100.0) as usize {
+        for _ in 0..(SETTLE_S * 1e6 / CONTROL_PERIOD_UTIME as f64).round() as usize {
             sim_node.sim.step()?;
         }
     }

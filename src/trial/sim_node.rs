@@ -43,11 +43,34 @@ pub enum Input {
     None,
 }
 
+/// One arm's state channels (CRTK names).
+struct ArmChannels {
+    measured_js: String,
+    measured_cp: String,
+    setpoint_cp: String,
+    jaw_measured_js: String,
+    operating_state: String,
+}
+
+impl ArmChannels {
+    fn new(arm: &str) -> Self {
+        Self {
+            measured_js: format!("{arm}/measured_js"),
+            measured_cp: format!("{arm}/measured_cp"),
+            setpoint_cp: format!("{arm}/setpoint_cp"),
+            jaw_measured_js: format!("{arm}/jaw/measured_js"),
+            operating_state: format!("{arm}/operating_state"),
+        }
+    }
+}
+
 /// The sim component's bus side.
 pub struct SimNode<E: Endoscope> {
     pub sim: Sim,
     endoscope: E,
     arm_names: Vec<String>,
+    /// Per arm, its state channels in publishing order (named once, not every tick).
+    arm_channels: Vec<ArmChannels>,
     command_ids: BTreeMap<String, i64>,
     capture_pending: Option<i64>,
     /// Stream a frame pair every this many control periods (besides those asked for), if set.
@@ -71,11 +94,14 @@ pub struct SimNode<E: Endoscope> {
 
 impl<E: Endoscope> SimNode<E> {
     pub fn new(sim: Sim, endoscope: E) -> Self {
-        let arm_names = sim.arm_names().iter().map(|s| s.to_string()).collect();
+        let arm_names: Vec<String> = sim.arm_names().iter().map(|s| s.to_string()).collect();
+        let arm_channels = arm_names.iter().map(|a| ArmChannels::new(a)).collect();
+        let last_joints = vec![None; arm_names.len()];
         Self {
             sim,
             endoscope,
             arm_names,
+            arm_channels,
             command_ids: BTreeMap::new(),
             capture_pending: None,
             frame_period_ticks: None,
@@ -83,7 +109,7 @@ impl<E: Endoscope> SimNode<E> {
             tick: 0,
             bad_messages: 0,
             max_concurrent_moving_arms: 0,
-            last_joints: Vec::new(),
+            last_joints,
             republished_ticks: 0,
             plan_heard: None,
             exec_active_states: Vec::new(),
@@ -212,13 +238,10 @@ impl<E: Endoscope> SimNode<E> {
     pub fn publish_tick(&mut self, publish: &mut dyn FnMut(&str, Vec<u8>)) {
         let utime = self.sim.utime();
         let mut moving = 0;
-        for (i, name) in self.arm_names.iter().enumerate() {
+        for (i, (name, channels)) in self.arm_names.iter().zip(&self.arm_channels).enumerate() {
             let state = self.sim.arm_state(i);
             let q = &state.measured_js;
             let joints = [q[0], q[1], q[2], q[3], q[4], q[5], state.jaw_measured_rad];
-            if self.last_joints.len() <= i {
-                self.last_joints.resize(i + 1, None);
-            }
             let moved = self.last_joints[i].is_some_and(|last| last != joints);
             self.last_joints[i] = Some(joints);
             if moved || state.operating_state == crate::world::arm::OperatingState::Busy {
@@ -227,23 +250,23 @@ impl<E: Endoscope> SimNode<E> {
             let id = self.command_ids.get(name).copied().unwrap_or(0);
             let names = &convert::JOINT_NAMES;
             publish(
-                &format!("{name}/measured_js"),
+                &channels.measured_js,
                 convert::joint_state(utime, names, &state.measured_js).encode(),
             );
             publish(
-                &format!("{name}/measured_cp"),
+                &channels.measured_cp,
                 convert::cartesian_state(utime, "world", name, &state.measured_cp).encode(),
             );
             publish(
-                &format!("{name}/setpoint_cp"),
+                &channels.setpoint_cp,
                 convert::cartesian_state(utime, "world", name, &state.setpoint_cp).encode(),
             );
             publish(
-                &format!("{name}/jaw/measured_js"),
+                &channels.jaw_measured_js,
                 convert::joint_state(utime, &["jaw"], &[state.jaw_measured_rad]).encode(),
             );
             publish(
-                &format!("{name}/operating_state"),
+                &channels.operating_state,
                 convert::operating_state(utime, &state, id).encode(),
             );
         }

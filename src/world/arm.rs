@@ -51,9 +51,10 @@ enum Motion {
         trajectory: JointTrajectory,
         ticks: u64,
     },
+    /// Arm joints only (the jaw has no servo command).
     Servo {
-        from: Vec<f64>,
-        to: Vec<f64>,
+        from: JointPositions,
+        to: JointPositions,
         ticks: u64,
         span: u64,
     },
@@ -254,8 +255,8 @@ impl ArmController {
 
     fn servo_to(&self, goal: &JointPositions) -> Motion {
         Motion::Servo {
-            from: self.q.to_vec(),
-            to: goal.to_vec(),
+            from: self.q,
+            to: *goal,
             ticks: 0,
             span: self.ticks_per_period,
         }

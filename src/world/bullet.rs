@@ -322,18 +322,6 @@ impl DynamicsWorld {
             .map_err(refused("a pose"))
     }
 
-    pub fn set_velocity(
-        &mut self,
-        id: BodyId,
-        linear_m_s: &Vector3<f64>,
-        angular_rad_s: &Vector3<f64>,
-    ) -> Result<(), BulletError> {
-        self.inner
-            .pin_mut()
-            .set_velocity(id.0, &vec3(linear_m_s), &vec3(angular_rad_s))
-            .map_err(refused("a velocity"))
-    }
-
     /// One fixed step of `dt_secs`.
     pub fn step(&mut self, dt_secs: f64) -> Result<(), BulletError> {
         self.inner
@@ -352,14 +340,6 @@ impl DynamicsWorld {
             linear_velocity_m_s: from_vec3(&s.linear_velocity),
             angular_velocity_rad_s: from_vec3(&s.angular_velocity),
         })
-    }
-
-    /// Contacts found by the last step (manifolds that hold points), sorted by ids.
-    pub fn contacts(&self) -> Result<Vec<Contact>, BulletError> {
-        self.inner
-            .contacts()
-            .map(sorted)
-            .map_err(refused("contacts"))
     }
 }
 

@@ -112,15 +112,8 @@ pub(crate) mod ffi {
         ) -> Result<u32>;
         fn set_kinematic(self: Pin<&mut DynamicsWorld>, id: u32, kinematic: bool) -> Result<()>;
         fn set_pose(self: Pin<&mut DynamicsWorld>, id: u32, pose: &Pose) -> Result<()>;
-        fn set_velocity(
-            self: Pin<&mut DynamicsWorld>,
-            id: u32,
-            linear: &Vec3,
-            angular: &Vec3,
-        ) -> Result<()>;
         fn step(self: Pin<&mut DynamicsWorld>, dt_secs: f64) -> Result<()>;
         fn body_state(self: &DynamicsWorld, id: u32) -> Result<BodyState>;
-        fn contacts(self: &DynamicsWorld) -> Result<Vec<ContactPair>>;
         fn num_bodies(self: &DynamicsWorld) -> u32;
     }
 }

@@ -245,7 +245,7 @@ impl Pieces {
             p.still_ticks = if still { p.still_ticks + 1 } else { 0 };
             if p.still_ticks >= REST_TICKS {
                 if let Some(b) = &self.bowl {
-                    if inside_bowl(b, &Point3::from(p.world_from_piece.translation.vector)) {
+                    if inside_bowl(b, &here) {
                         p.state = PieceState::InBowl;
                     }
                 }

@@ -74,7 +74,6 @@ struct ArmSlot {
     controller: ArmController,
     objects: [BodyId; 4],
     halted_until_utime: i64,
-    world_from_tip: Isometry3<f64>,
     body_poses: [Isometry3<f64>; 4],
     /// The joints and jaw (as bits) `body_poses` and the collision objects were last posed for.
     posed_for: Option<([u64; 6], u64)>,
@@ -172,7 +171,6 @@ impl Sim {
                 controller,
                 objects: ids,
                 halted_until_utime: 0,
-                world_from_tip: Isometry3::identity(),
                 body_poses: [Isometry3::identity(); 4],
                 posed_for: None,
                 jaw_before_rad: jaw,
@@ -320,19 +318,19 @@ impl Sim {
     fn pose_arm(&mut self, i: usize) -> Result<(), SimError> {
         let arm = &mut self.arms[i];
         let links = arm.controller.update_link_frames();
-        arm.world_from_tip = links[6];
+        let world_from_tip = links[6];
         let jaw_now = arm.controller.jaw_setpoint_rad();
         let stop = match self.pieces.update_jaws(
             &mut self.dynamics,
             i,
-            &arm.world_from_tip,
+            &world_from_tip,
             arm.jaw_before_rad,
             jaw_now,
         )? {
             Some(stop) => Some(stop),
             None => self
                 .needles
-                .update_jaws(i, &arm.world_from_tip, arm.jaw_before_rad, jaw_now),
+                .update_jaws(i, &world_from_tip, arm.jaw_before_rad, jaw_now),
         };
         arm.controller.set_jaw_stop(stop);
         let pose_key = (
