@@ -4,11 +4,15 @@
 //! Layers, bottom up (see `ARCHITECTURE.md`): [`kinematics`] (KDL), [`bus`] (LCM), [`world`] (the sim,
 //! Bullet), [`camera`] (renderer and OpenCV perception), [`exec`] (statecharts), [`experiment`].
 
+pub mod arm_api;
 pub mod bus;
 pub mod camera;
 pub mod exec;
 pub mod experiment;
 pub mod kinematics;
 pub mod models;
+#[cfg(test)]
+mod module_graph;
+pub mod skills;
 pub mod trial;
 pub mod world;

@@ -80,6 +80,9 @@ pub enum DecodeError {
         type_name: &'static str,
         trailing: usize,
     },
+    /// A message on a channel no message type is wired to (see the trial's channel table).
+    #[error("no message type is wired to channel `{channel}`")]
+    UnwiredChannel { channel: String },
 }
 
 impl DecodeError {

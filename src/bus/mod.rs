@@ -23,4 +23,7 @@ pub mod typed;
 pub use eventlog::{EventLogError, EventLogReader, EventLogWriter, LogEvent};
 pub use transport::{default_url, Lcm, Received, SubscriptionId, LCM_DEFAULT_URL};
 pub use transport_error::TransportError;
-pub use typed::{Delivered, DeliveryCounts, Inbox, PublishError, Publisher, TypedSubscription};
+pub use typed::{
+    Delivered, DeliveryCounts, Inbox, Incoming, PublishError, Publisher, Queueing, Raw,
+    TypedSubscription,
+};

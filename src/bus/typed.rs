@@ -1,5 +1,7 @@
-//! Typed publish/subscribe over the transport: [`LcmMessage`] values in, bytes on the bus, values out.
-//! A message that does not decode is counted and dropped, and delivery goes on (never a panic).
+//! Typed publish/subscribe over the transport, the one message layer of parsurg's components:
+//! [`LcmMessage`] values in, bytes on the bus, values out. A component's [`Inbox`] queues what arrives
+//! on its channels, decoded, in arrival order (across all its channels) until its step takes them. A
+//! message that does not decode is counted and dropped, and delivery goes on (never a panic).
 
 use std::collections::VecDeque;
 use std::marker::PhantomData;
@@ -55,6 +57,32 @@ impl<T: LcmMessage> Publisher<T> {
     }
 }
 
+/// What an [`Inbox`] can hold: decoded from a message's channel and bytes. Every [`LcmMessage`] is one
+/// (whatever the channel); a component's enum of its inputs decodes by channel (the channel table).
+pub trait Incoming: Sized + Send + 'static {
+    /// The type name said in a warning about a message that did not decode.
+    const NAME: &'static str;
+    fn decode_from(channel: &str, data: &[u8]) -> Result<Self, DecodeError>;
+}
+
+impl<T: LcmMessage + Send + 'static> Incoming for T {
+    const NAME: &'static str = T::TYPE_NAME;
+    fn decode_from(_channel: &str, data: &[u8]) -> Result<Self, DecodeError> {
+        T::decode(data)
+    }
+}
+
+/// A message as it came, undecoded (for loggers).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Raw(pub Vec<u8>);
+
+impl Incoming for Raw {
+    const NAME: &'static str = "raw bytes";
+    fn decode_from(_channel: &str, data: &[u8]) -> Result<Self, DecodeError> {
+        Ok(Raw(data.to_vec()))
+    }
+}
+
 /// A decoded message and where it came from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Delivered<T> {
@@ -104,50 +132,97 @@ pub struct TypedSubscription {
 pub fn subscribe<T, F>(
     bus: &Lcm,
     pattern: &str,
+    handler: F,
+) -> Result<TypedSubscription, TransportError>
+where
+    T: Incoming,
+    F: FnMut(Delivered<T>) + Send + 'static,
+{
+    subscribe_counted(bus, pattern, Arc::default(), handler)
+}
+
+/// As [`subscribe`], counting into `counts` (shared by the subscriptions of one inbox).
+fn subscribe_counted<T, F>(
+    bus: &Lcm,
+    pattern: &str,
+    counts: Arc<DeliveryCounts>,
     mut handler: F,
 ) -> Result<TypedSubscription, TransportError>
 where
-    T: LcmMessage,
+    T: Incoming,
     F: FnMut(Delivered<T>) + Send + 'static,
 {
-    let counts = Arc::new(DeliveryCounts::default());
     let shared = Arc::clone(&counts);
-    let id = bus.subscribe(pattern, move |raw| match T::decode(raw.data) {
+    let id = bus.subscribe(pattern, move |raw| match T::decode_from(raw.channel, raw.data) {
         Ok(message) => {
             shared.decoded.fetch_add(1, Ordering::Relaxed);
             handler(Delivered { channel: raw.channel.to_owned(), recv_utime: raw.recv_utime, message });
         }
         Err(error) => {
             shared.dropped.fetch_add(1, Ordering::Relaxed);
-            tracing::warn!(channel = raw.channel, type_name = T::TYPE_NAME, %error, "dropped a bad message");
+            tracing::warn!(channel = raw.channel, type_name = T::NAME, %error, "dropped a bad message");
             *shared.last_error.lock().unwrap_or_else(PoisonError::into_inner) = Some((raw.channel.to_owned(), error));
         }
     })?;
     Ok(TypedSubscription { id, counts })
 }
 
-/// Queues decoded messages of one type for a component to take at its next step (the component
-/// never runs inside a liblcm callback). Unsubscribes when dropped.
+/// Queues decoded messages for a component to take at its next step (the component never runs
+/// inside a liblcm callback), in arrival order across all its channels. Unsubscribes when dropped.
 pub struct Inbox<T> {
     bus: Arc<Lcm>,
-    subscription: TypedSubscription,
+    subscriptions: Vec<SubscriptionId>,
+    counts: Arc<DeliveryCounts>,
     queue: Arc<Mutex<VecDeque<Delivered<T>>>>,
 }
 
-impl<T: LcmMessage + Send + 'static> Inbox<T> {
+/// How much liblcm queues for an inbox between two `handle` calls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Queueing {
+    /// liblcm's default limit (30 messages a subscription).
+    Bounded,
+    /// No limit: for a component in a process of its own, which must not lose a message that
+    /// arrives while it is busy.
+    Unbounded,
+}
+
+impl<T: Incoming> Inbox<T> {
     pub fn new(bus: Arc<Lcm>, pattern: &str) -> Result<Self, TransportError> {
+        Self::subscribe(bus, &[pattern], Queueing::Bounded)
+    }
+
+    /// One subscription per pattern (POSIX extended regexes over whole channel names), one queue.
+    pub fn subscribe<S: AsRef<str>>(
+        bus: Arc<Lcm>,
+        patterns: &[S],
+        queueing: Queueing,
+    ) -> Result<Self, TransportError> {
         let queue: Arc<Mutex<VecDeque<Delivered<T>>>> = Arc::default();
-        let sink = Arc::clone(&queue);
-        let subscription = subscribe(&bus, pattern, move |d| {
-            sink.lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .push_back(d);
-        })?;
-        Ok(Self {
+        let counts = Arc::new(DeliveryCounts::default());
+        let mut inbox = Self {
             bus,
-            subscription,
+            subscriptions: Vec::new(),
+            counts,
             queue,
-        })
+        };
+        for pattern in patterns {
+            let sink = Arc::clone(&inbox.queue);
+            let sub = subscribe_counted(
+                &inbox.bus,
+                pattern.as_ref(),
+                Arc::clone(&inbox.counts),
+                move |d| {
+                    sink.lock()
+                        .unwrap_or_else(PoisonError::into_inner)
+                        .push_back(d);
+                },
+            )?;
+            inbox.subscriptions.push(sub.id);
+            if queueing == Queueing::Unbounded {
+                inbox.bus.set_queue_capacity(sub.id, 0)?;
+            }
+        }
+        Ok(inbox)
     }
 
     /// Everything received since the last call, oldest first.
@@ -168,14 +243,16 @@ impl<T: LcmMessage + Send + 'static> Inbox<T> {
     }
 
     pub fn counts(&self) -> &DeliveryCounts {
-        &self.subscription.counts
+        &self.counts
     }
 }
 
 impl<T> Drop for Inbox<T> {
     fn drop(&mut self) {
-        // Already gone only if someone unsubscribed our id by hand; nothing to report then.
-        let _ = self.bus.unsubscribe(self.subscription.id);
+        // Already gone only if someone unsubscribed our ids by hand; nothing to report then.
+        for id in &self.subscriptions {
+            let _ = self.bus.unsubscribe(*id);
+        }
     }
 }
 

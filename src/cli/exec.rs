@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::Args;
 use parsurg::trial::peer::{run_exec_peer, PeerEnd};
-use parsurg::trial::run::TrialSetup;
+use parsurg::trial::setup::TrialSetup;
 
 #[derive(Args)]
 pub struct ExecArgs {

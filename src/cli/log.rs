@@ -14,7 +14,7 @@ use parsurg::bus::{msg, LcmMessage};
 use parsurg::bus::{
     registry, EventLogError, EventLogReader, EventLogWriter, Lcm, LogEvent, TransportError,
 };
-use parsurg::trial::sim_node::{ACK, CLOCK};
+use parsurg::trial::channels::{ACK, CLOCK};
 use serde_json::Value;
 
 /// How often the recorder pushes events to disk (as `lcm-logger --flush-interval`'s default).

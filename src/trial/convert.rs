@@ -3,9 +3,15 @@
 
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 
-use super::view::{ArmView, Detection};
+use super::channels::{ArmMessage, ArmVerb};
+use super::summary::TrialSummary;
+use crate::arm_api::{ArmCommand, OperatingState, CONTROL_PERIOD_UTIME};
 use crate::bus::msg;
-use crate::world::arm::{ArmState, OperatingState};
+use crate::camera::Detection as Found;
+use crate::exec::{TraceEntry, TraceStep};
+use crate::skills::view::{ArmView, Detection, DetectionSet};
+use crate::world::arm::ArmState;
+use crate::world::collision::CollisionEpisode;
 use crate::world::sim::Sim;
 
 /// A pose as `pose_t`: the quaternion with `w >= 0`, as the type says (q and −q are one rotation).
@@ -140,5 +146,205 @@ pub fn object_poses(utime: i64, sim: &Sim) -> msg::ObjectPoses {
         num_objects: name.len() as i32,
         name,
         pose,
+    }
+}
+
+/// `sim/collision` for the `k`th (from 0) contact episode of the trial.
+pub fn collision(k: usize, c: &CollisionEpisode) -> msg::Collision {
+    msg::Collision {
+        utime: c.start_utime,
+        episode: k as i32 + 1,
+        body_a: format!("{}/{}", c.arms[0], c.bodies[0].name()),
+        body_b: format!("{}/{}", c.arms[1], c.bodies[1].name()),
+        point_world_m: [c.point.x, c.point.y, c.point.z],
+        depth_m: c.max_depth_m,
+    }
+}
+
+/// `ECM/stereo`: a rendered pair of packed BGR images.
+pub fn stereo_frame(
+    utime: i64,
+    request_utime: i64,
+    (width, height): (u32, u32),
+    left_bgr: Vec<u8>,
+    right_bgr: Vec<u8>,
+) -> msg::StereoFrame {
+    let image = |data: Vec<u8>| msg::Image {
+        width: width as i32,
+        height: height as i32,
+        row_stride: width as i32 * 3,
+        pixel_format: "bgr8".into(),
+        size: data.len() as i32,
+        data,
+    };
+    msg::StereoFrame {
+        utime,
+        camera_id: "ECM".into(),
+        request_utime,
+        left: image(left_bgr),
+        right: image(right_bgr),
+    }
+}
+
+/// `sim/clock` of tick `tick` at sim time `utime`.
+pub fn clock_tick(utime: i64, tick: i64, real_time: bool) -> msg::ClockTick {
+    msg::ClockTick {
+        utime,
+        tick,
+        period_us: CONTROL_PERIOD_UTIME as i32,
+        real_time,
+    }
+}
+
+/// `sim/ack`: `peer` has handled tick `tick` (at `utime`).
+pub fn clock_ack(utime: i64, tick: i64, peer: &str) -> msg::ClockAck {
+    msg::ClockAck {
+        utime,
+        tick,
+        peer: peer.into(),
+    }
+}
+
+/// `ECM/capture`.
+pub fn capture_request(utime: i64, requester: &str) -> msg::CaptureRequest {
+    msg::CaptureRequest {
+        utime,
+        requester: requester.into(),
+    }
+}
+
+/// An arm command as the message on its channel: (verb, encoded message).
+pub fn arm_command_to_msg(utime: i64, command_id: i64, command: &ArmCommand) -> ArmMessage {
+    let cartesian = |goal| msg::CartesianCommand {
+        utime,
+        command_id,
+        goal: pose_to_msg(goal),
+    };
+    let joints = |q: &[f64]| msg::JointCommand {
+        utime,
+        command_id,
+        num_joints: q.len() as i32,
+        position: q.to_vec(),
+    };
+    match command {
+        ArmCommand::MoveCp(g) => ArmMessage::MoveCp(cartesian(g)),
+        ArmCommand::ServoCp(g) => ArmMessage::ServoCp(cartesian(g)),
+        ArmCommand::MoveJp(q) => ArmMessage::MoveJp(joints(q)),
+        ArmCommand::ServoJp(q) => ArmMessage::ServoJp(joints(q)),
+        ArmCommand::JawMoveJp(j) => ArmMessage::JawMoveJp(joints(&[*j])),
+    }
+}
+
+/// A command message from an arm channel: (command id, command). `Ok(None)`: not a command channel.
+pub fn arm_command_from_msg(m: &ArmMessage) -> Result<Option<(i64, ArmCommand)>, String> {
+    let goal = |c: &msg::CartesianCommand| {
+        pose_from_msg(&c.goal)
+            .ok_or_else(|| "goal pose is not finite or has a zero quaternion".to_string())
+    };
+    let arm_joints = |verb: ArmVerb, c: &msg::JointCommand| -> Result<[f64; 6], String> {
+        let verb = verb.as_str();
+        let q: [f64; 6] = c
+            .position
+            .as_slice()
+            .try_into()
+            .map_err(|_| format!("{verb} needs 6 joints, got {}", c.position.len()))?;
+        if !q.iter().all(|v| v.is_finite()) {
+            return Err(format!("{verb}: non-finite joint value"));
+        }
+        Ok(q)
+    };
+    Ok(Some(match m {
+        ArmMessage::MoveCp(c) => (c.command_id, ArmCommand::MoveCp(goal(c)?)),
+        ArmMessage::ServoCp(c) => (c.command_id, ArmCommand::ServoCp(goal(c)?)),
+        ArmMessage::MoveJp(c) => (
+            c.command_id,
+            ArmCommand::MoveJp(arm_joints(ArmVerb::MoveJp, c)?),
+        ),
+        ArmMessage::ServoJp(c) => (
+            c.command_id,
+            ArmCommand::ServoJp(arm_joints(ArmVerb::ServoJp, c)?),
+        ),
+        ArmMessage::JawMoveJp(c) => {
+            let jaw = match c.position.as_slice() {
+                [v] if v.is_finite() => *v,
+                _ => return Err("jaw/move_jp needs one finite jaw angle".into()),
+            };
+            (c.command_id, ArmCommand::JawMoveJp(jaw))
+        }
+        _ => return Ok(None),
+    }))
+}
+
+/// A `perception/detections` list from what perception found in the frame of `frame_utime`.
+pub fn detection_list(frame_utime: i64, found: Vec<Found>) -> msg::DetectionList {
+    msg::DetectionList {
+        utime: frame_utime,
+        frame_utime,
+        num_detections: found.len() as i32,
+        detections: found
+            .into_iter()
+            .map(|f| msg::Detection {
+                label: f.label,
+                position_camera_m: f.position_camera_m.coords.into(),
+                position_world_m: f.position_world_m.coords.into(),
+                pixel_left: f.left_px.coords.into(),
+                pixel_right: f.right_px.coords.into(),
+                area_px2: f.area_px,
+            })
+            .collect(),
+    }
+}
+
+/// The detections of one `perception/detections` list, as the executive keeps them.
+pub fn detection_set(list: &msg::DetectionList) -> DetectionSet {
+    DetectionSet {
+        request_utime: list.frame_utime,
+        detections: list.detections.iter().map(detection_from_msg).collect(),
+    }
+}
+
+/// `exec/event` for one entry of the executive's trace.
+pub fn exec_event(plan: &str, entry: &TraceEntry) -> msg::ExecEvent {
+    let (kind, source, target, event) = entry.fields();
+    let arm = match &entry.step {
+        TraceStep::ActionStarted { arm: Some(a), .. }
+        | TraceStep::LockGranted { arm: a, .. }
+        | TraceStep::LockQueued { arm: a, .. }
+        | TraceStep::LockReleased { arm: a, .. } => a.to_string(),
+        _ => String::new(),
+    };
+    msg::ExecEvent {
+        utime: entry.utime,
+        plan: plan.to_owned(),
+        source_state: source,
+        target_state: target,
+        event: if event.is_empty() {
+            kind.to_owned()
+        } else {
+            format!("{kind}:{event}")
+        },
+        arm,
+    }
+}
+
+/// The `sim/trial` message: the end of the trial for every peer.
+pub fn trial_summary(summary: &TrialSummary, utime: i64) -> msg::TrialSummary {
+    let (items_total, items_done) = if summary.task == "mts" {
+        (summary.throws_total, summary.throws_completed)
+    } else {
+        (summary.pieces_total, summary.pieces_in_bowl)
+    };
+    msg::TrialSummary {
+        utime,
+        seed: summary.seed as i64,
+        trial_index: 0,
+        task: summary.task.clone(),
+        model: summary.plan.clone(),
+        success: summary.success,
+        completion_time_s: summary.completion_time_s,
+        num_collisions: summary.collisions as i32,
+        items_total: items_total as i32,
+        items_done: items_done as i32,
+        failure_reason: summary.failure.clone().unwrap_or_default(),
     }
 }

@@ -40,3 +40,8 @@ impl Endoscope for RenderedEndoscope {
         )
     }
 }
+
+/// The sim's endoscope: `models/ecm.toml` where the layout puts the camera.
+pub fn rendered_endoscope(models: &Path, layout: &Layout) -> Result<RenderedEndoscope, String> {
+    RenderedEndoscope::new(&models.join("ecm.toml"), layout)
+}

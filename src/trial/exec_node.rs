@@ -5,20 +5,13 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
+use super::channels::{ArmMessage, Message, ACK, CAPTURE, EXEC_EVENT};
 use super::convert;
-use super::sim_node::{ACK, CAPTURE, CLOCK, DETECTIONS, EXEC_EVENT};
-use super::skills::SimSkills;
-use super::view::{ArmView, DetectionSet, ExecCommand};
 use crate::bus::{msg, LcmMessage};
-use crate::exec::{Document, Interpreter, Status, TraceEntry, TraceStep};
-use crate::world::arm::ArmCommand;
+use crate::exec::{ActionId, Document, ExecError, Interpreter, Outcome, Status};
+use crate::skills::sim_skills::SimSkills;
+use crate::skills::view::{ArmView, DetectionSet, ExecCommand};
 
-/// Patterns the executive listens to.
-pub const EXEC_INPUTS: &[&str] = &[
-    "PSM[0-9]+/(operating_state|measured_cp|jaw/measured_js)",
-    "perception/detections",
-    "sim/clock",
-];
 /// The executive's name in acks.
 pub const PEER: &str = "executive";
 
@@ -72,42 +65,29 @@ impl ExecNode {
     }
 
     /// Takes one message from the bus.
-    pub fn handle(&mut self, channel: &str, data: &[u8]) {
-        if let Err(reason) = self.try_handle(channel, data) {
-            self.bad_messages += 1;
-            tracing::warn!(channel, %reason, "executive dropped a message");
+    pub fn handle(&mut self, message: &Message) {
+        match message {
+            Message::Clock(clock) => self.clock = Some(clock.clone()),
+            Message::Detections(list) => self.detections.push(convert::detection_set(list)),
+            Message::Arm { arm, message } => {
+                let slot = self.arms.entry(arm.clone()).or_default();
+                match message {
+                    ArmMessage::OperatingState(m) => slot.state = Some(m.clone()),
+                    ArmMessage::MeasuredCp(m) => slot.cp = Some(m.clone()),
+                    ArmMessage::JawMeasuredJs(m) => slot.jaw = Some(m.clone()),
+                    other => self.unexpected(other),
+                }
+            }
+            other => self.unexpected(other),
         }
     }
 
-    fn try_handle(&mut self, channel: &str, data: &[u8]) -> Result<(), String> {
-        let e = |e: crate::bus::DecodeError| e.to_string();
-        if channel == CLOCK {
-            self.clock = Some(msg::ClockTick::decode(data).map_err(e)?);
-            return Ok(());
-        }
-        if channel == DETECTIONS {
-            let list = msg::DetectionList::decode(data).map_err(e)?;
-            self.detections.push(DetectionSet {
-                request_utime: list.frame_utime,
-                detections: list
-                    .detections
-                    .iter()
-                    .map(convert::detection_from_msg)
-                    .collect(),
-            });
-            return Ok(());
-        }
-        let (arm, verb) = channel
-            .split_once('/')
-            .ok_or_else(|| format!("unexpected channel `{channel}`"))?;
-        let slot = self.arms.entry(arm.to_owned()).or_default();
-        match verb {
-            "operating_state" => slot.state = Some(msg::OperatingState::decode(data).map_err(e)?),
-            "measured_cp" => slot.cp = Some(msg::CartesianState::decode(data).map_err(e)?),
-            "jaw/measured_js" => slot.jaw = Some(msg::JointState::decode(data).map_err(e)?),
-            _ => return Err(format!("unexpected channel `{channel}`")),
-        }
-        Ok(())
+    fn unexpected(&mut self, message: &dyn std::fmt::Debug) {
+        self.bad_messages += 1;
+        tracing::warn!(
+            ?message,
+            "executive dropped a message it does not listen to"
+        );
     }
 
     /// If the tick's clock has arrived (and, for an outstanding look, its detections), runs the
@@ -138,11 +118,7 @@ impl ExecNode {
                 self.run_tick(utime, publish);
             }
         }
-        let ack = msg::ClockAck {
-            utime,
-            tick: clock.tick,
-            peer: PEER.into(),
-        };
+        let ack = convert::clock_ack(utime, clock.tick, PEER);
         publish(ACK, ack.encode());
         true
     }
@@ -193,7 +169,7 @@ impl ExecNode {
             self.publish_command(utime, command, publish);
         }
         for entry in self.interpreter.drain_trace() {
-            publish(EXEC_EVENT, self.event(&entry).encode());
+            publish(EXEC_EVENT, convert::exec_event(&self.plan, &entry).encode());
         }
         let end = match (result, self.interpreter.status()) {
             (Err(e), _) => Some(("run.stopped", e.to_string())),
@@ -227,8 +203,8 @@ impl ExecNode {
     fn deliver(
         &mut self,
         utime: i64,
-        completions: Vec<(crate::exec::ActionId, crate::exec::Outcome)>,
-    ) -> Result<(), crate::exec::ExecError> {
+        completions: Vec<(ActionId, Outcome)>,
+    ) -> Result<(), ExecError> {
         if completions.is_empty() || *self.interpreter.status() != Status::Running {
             return Ok(());
         }
@@ -246,10 +222,7 @@ impl ExecNode {
         match command {
             ExecCommand::Capture { request_utime } => {
                 self.look_requested = Some(request_utime);
-                let m = msg::CaptureRequest {
-                    utime: request_utime,
-                    requester: PEER.into(),
-                };
+                let m = convert::capture_request(request_utime, PEER);
                 publish(CAPTURE, m.encode());
             }
             ExecCommand::Arm {
@@ -257,49 +230,9 @@ impl ExecNode {
                 command_id,
                 command,
             } => {
-                let cartesian = |goal| msg::CartesianCommand {
-                    utime,
-                    command_id,
-                    goal: convert::pose_to_msg(goal),
-                };
-                let joints = |q: &[f64]| msg::JointCommand {
-                    utime,
-                    command_id,
-                    num_joints: q.len() as i32,
-                    position: q.to_vec(),
-                };
-                let (verb, bytes) = match &command {
-                    ArmCommand::MoveCp(g) => ("move_cp", cartesian(g).encode()),
-                    ArmCommand::ServoCp(g) => ("servo_cp", cartesian(g).encode()),
-                    ArmCommand::MoveJp(q) => ("move_jp", joints(q).encode()),
-                    ArmCommand::ServoJp(q) => ("servo_jp", joints(q).encode()),
-                    ArmCommand::JawMoveJp(j) => ("jaw/move_jp", joints(&[*j]).encode()),
-                };
-                publish(&format!("{arm}/{verb}"), bytes);
+                let m = convert::arm_command_to_msg(utime, command_id, &command);
+                publish(&m.verb().channel(&arm), m.encode());
             }
-        }
-    }
-
-    fn event(&self, entry: &TraceEntry) -> msg::ExecEvent {
-        let (kind, source, target, event) = entry.fields();
-        let arm = match &entry.step {
-            TraceStep::ActionStarted { arm: Some(a), .. }
-            | TraceStep::LockGranted { arm: a, .. }
-            | TraceStep::LockQueued { arm: a, .. }
-            | TraceStep::LockReleased { arm: a, .. } => a.to_string(),
-            _ => String::new(),
-        };
-        msg::ExecEvent {
-            utime: entry.utime,
-            plan: self.plan.clone(),
-            source_state: source,
-            target_state: target,
-            event: if event.is_empty() {
-                kind.to_owned()
-            } else {
-                format!("{kind}:{event}")
-            },
-            arm,
         }
     }
 }

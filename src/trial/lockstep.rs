@@ -4,12 +4,13 @@
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
-use super::inbox::Inbox;
+use super::channels::{Message, CLOCK};
+use super::convert;
+use super::error::TrialError;
 use super::interrupt;
-use super::run::TrialError;
-use super::sim_node::{Endoscope, Input, SimNode, CLOCK};
-use crate::bus::{msg, Lcm, LcmMessage};
-use crate::world::sim::CONTROL_PERIOD_UTIME;
+use super::sim_node::{Endoscope, Input, SimNode};
+pub use super::summary::Ending;
+use crate::bus::{Inbox, Lcm, LcmMessage};
 
 /// The tick index of the join handshake: the sim publishes it until every peer has acknowledged it,
 /// so no peer misses tick 0.
@@ -62,34 +63,12 @@ pub trait LocalComponents {
     ) -> Result<bool, TrialError>;
 }
 
-/// How the lockstep loop ended.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Ending {
-    /// The executive published a `run.*` event at sim time `utime`.
-    Plan {
-        event: String,
-        reason: String,
-        utime: i64,
-    },
-    /// The scene's sim-time limit was reached.
-    Timeout,
-    /// These peers did not acknowledge `tick` within the deadline.
-    PeerLost {
-        peers: Vec<String>,
-        tick: i64,
-        utime: i64,
-        waited: Duration,
-    },
-    /// SIGINT (Ctrl-C) arrived at `tick`.
-    Interrupted { tick: i64, utime: i64 },
-}
-
 /// Runs the sim until the plan ends, the sim-time limit, a lost peer or Ctrl-C. Messages for the sim
 /// arrive in `sim_inbox`; `local` runs this process's other components.
 pub fn run_lockstep<E: Endoscope>(
     lcm: &Lcm,
     sim_node: &mut SimNode<E>,
-    sim_inbox: &Inbox,
+    sim_inbox: &Inbox<Message>,
     local: &mut dyn LocalComponents,
     lockstep: &Lockstep,
 ) -> Result<Ending, TrialError> {
@@ -122,9 +101,9 @@ pub fn run_lockstep<E: Endoscope>(
             };
             let stepped = local.poll(utime, &mut publish)?;
             let mut heard = false;
-            for (channel, data) in sim_inbox.drain() {
+            for d in sim_inbox.drain() {
                 heard = true;
-                match sim_node.handle(&channel, &data) {
+                match sim_node.handle(&d.message) {
                     Input::Ack { tick, peer }
                         if tick == sim_node.tick && lockstep.peers.contains(&peer) =>
                     {
@@ -197,18 +176,12 @@ pub fn run_lockstep<E: Endoscope>(
 fn join<E: Endoscope>(
     lcm: &Lcm,
     sim_node: &mut SimNode<E>,
-    sim_inbox: &Inbox,
+    sim_inbox: &Inbox<Message>,
     local: &mut dyn LocalComponents,
     lockstep: &Lockstep,
     remote: &RemotePeers,
 ) -> Result<(), TrialError> {
-    let clock = msg::ClockTick {
-        utime: sim_node.sim.utime(),
-        tick: JOIN_TICK,
-        period_us: CONTROL_PERIOD_UTIME as i32,
-        real_time: lockstep.realtime,
-    }
-    .encode();
+    let clock = convert::clock_tick(sim_node.sim.utime(), JOIN_TICK, lockstep.realtime).encode();
     let start = Instant::now();
     // Chosen: 20 join ticks a second; joining takes one round trip once a peer is up.
     let every = remote.retry.min(Duration::from_millis(50));
@@ -224,8 +197,8 @@ fn join<E: Endoscope>(
         local.poll(sim_node.sim.utime(), &mut |channel, bytes| {
             let _ = lcm.publish(channel, &bytes);
         })?;
-        for (channel, data) in sim_inbox.drain() {
-            if let Input::Ack { tick, peer } = sim_node.handle(&channel, &data) {
+        for d in sim_inbox.drain() {
+            if let Input::Ack { tick, peer } = sim_node.handle(&d.message) {
                 if tick == JOIN_TICK && lockstep.peers.contains(&peer) {
                     joined.insert(peer);
                 }

@@ -1,27 +1,26 @@
-//! One trial: the sim, perception, executive and logger as components on the bus, their adapters
-//! (message ↔ value), the executive's skills on the simulated dVRK, and the lockstep wiring.
+//! One trial's wiring: the sim, perception, executive and logger as components on the bus, their
+//! adapters (message ↔ value) and the lockstep loop. The executive's skills are in `crate::skills`.
 
-pub mod arc_stream;
+pub mod channels;
 pub mod convert;
-pub mod drop_spots;
 pub mod endoscope;
+pub mod error;
 pub mod exec_node;
-pub mod inbox;
+pub mod finish;
 pub mod interrupt;
 pub mod lockstep;
+pub mod logger;
 pub mod peer;
 pub mod perception_cv;
 pub mod perception_node;
 pub mod run;
 pub mod runner;
+pub mod setup;
 pub mod sim_node;
 pub mod sim_server;
-pub mod skills;
 pub mod summary;
-pub mod suture_params;
-pub mod suturing;
-pub mod throw_marks;
-pub mod view;
+pub mod wiring;
 
-pub use run::{run_in_process, run_trial, TrialConfig, TrialError};
+pub use error::TrialError;
+pub use run::{run_in_process, run_trial, TrialConfig};
 pub use summary::TrialSummary;

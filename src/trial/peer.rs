@@ -3,13 +3,14 @@
 
 use std::time::{Duration, Instant};
 
-use super::exec_node::{ExecNode, EXEC_INPUTS};
-use super::inbox::Inbox;
+use super::channels::{Component, Message};
+use super::error::TrialError;
+use super::exec_node::ExecNode;
 use super::interrupt;
-use super::perception_node::{Perceive, PerceptionNode, PERCEPTION_INPUTS};
-use super::run::{TrialError, TrialSetup};
-use super::sim_node::TRIAL;
-use crate::bus::{msg, Lcm, LcmMessage};
+use super::perception_node::{Perceive, PerceptionNode};
+use super::setup::TrialSetup;
+use super::wiring::Wiring;
+use crate::bus::{msg, Inbox, Queueing};
 
 /// How a peer process ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,17 +33,16 @@ pub fn run_exec_peer(
         .clone()
         .ok_or_else(|| TrialError::Setup("the executive needs a plan".into()))?;
     let mut exec = ExecNode::new(plan, document, setup.skills(seed)?);
-    let lcm = Lcm::new(url)?;
-    let inbox = Inbox::subscribe_unbounded(&lcm, EXEC_INPUTS)?;
+    let wiring = Wiring::new(url, Queueing::Unbounded)?;
+    let inbox = wiring.inbox(Component::Executive)?;
     peer_loop(
-        &lcm,
+        &wiring,
         &inbox,
         sim_timeout,
         "executive",
-        |channel, data, publish| {
-            if let Some((channel, data)) = channel.zip(data) {
-                exec.handle(channel, data);
-            } else {
+        |message, publish| match message {
+            Some(message) => exec.handle(message),
+            None => {
                 exec.step(publish);
             }
         },
@@ -56,31 +56,32 @@ pub fn run_perception_peer<P: Perceive>(
     sim_timeout: Duration,
 ) -> Result<PeerEnd, TrialError> {
     let mut node = PerceptionNode::new(perceive);
-    let lcm = Lcm::new(url)?;
-    let inbox = Inbox::subscribe_unbounded(&lcm, PERCEPTION_INPUTS)?;
+    let wiring = Wiring::new(url, Queueing::Unbounded)?;
+    let inbox = wiring.inbox(Component::Perception)?;
     peer_loop(
-        &lcm,
+        &wiring,
         &inbox,
         sim_timeout,
         "perception",
-        |channel, data, publish| {
-            if let Some((channel, data)) = channel.zip(data) {
-                node.handle(channel, data, publish);
+        |message, publish| {
+            if let Some(message) = message {
+                node.handle(message, publish);
             }
         },
     )
 }
 
-/// Feeds `component` every message (`Some(channel), Some(data)`), then once per batch a step
-/// (`None, None`), until `sim/trial`, Ctrl-C or `sim_timeout` of silence.
+/// Feeds `component` every message (`Some`), then once per batch a step (`None`), until `sim/trial`,
+/// Ctrl-C or `sim_timeout` of silence.
 fn peer_loop(
-    lcm: &Lcm,
-    inbox: &Inbox,
+    wiring: &Wiring,
+    inbox: &Inbox<Message>,
     sim_timeout: Duration,
     who: &str,
-    mut component: impl FnMut(Option<&str>, Option<&[u8]>, &mut dyn FnMut(&str, Vec<u8>)),
+    mut component: impl FnMut(Option<&Message>, &mut dyn FnMut(&str, Vec<u8>)),
 ) -> Result<PeerEnd, TrialError> {
-    let trial = Inbox::subscribe_unbounded(lcm, &[TRIAL])?;
+    let lcm = &wiring.lcm;
+    let trial = wiring.peer_end()?;
     let mut publish_error = None;
     let mut last_heard = Instant::now();
     loop {
@@ -94,18 +95,21 @@ fn peer_loop(
                 publish_error.get_or_insert(e.to_string());
             }
         };
-        for (channel, data) in inbox.drain() {
+        for d in inbox.drain() {
             last_heard = Instant::now();
-            component(Some(&channel), Some(&data), &mut publish);
+            component(Some(&d.message), &mut publish);
         }
-        component(None, None, &mut publish);
+        component(None, &mut publish);
         if let Some(e) = publish_error.take() {
             return Err(TrialError::Setup(format!("{who}: publishing failed: {e}")));
         }
-        if let Some((_, data)) = trial.drain().into_iter().next() {
-            let summary = msg::TrialSummary::decode(&data)
-                .map_err(|e| TrialError::Setup(format!("{who}: bad sim/trial message: {e}")))?;
-            return Ok(PeerEnd::TrialOver(summary));
+        if let Some(d) = trial.drain().into_iter().next() {
+            return Ok(PeerEnd::TrialOver(d.message));
+        }
+        if let Some((_, e)) = trial.counts().last_error() {
+            return Err(TrialError::Setup(format!(
+                "{who}: bad sim/trial message: {e}"
+            )));
         }
         if last_heard.elapsed() >= sim_timeout {
             return Err(TrialError::Setup(format!(

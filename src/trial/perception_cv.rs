@@ -4,8 +4,11 @@
 use opencv::core::{Mat, Vec3b};
 use opencv::prelude::*;
 
-use super::perception_node::{Found, Perceive};
+use super::perception_node::Perceive;
+use std::path::Path;
+
 use crate::camera::{PerceptionConfig, StereoCamera};
+use crate::world::Layout;
 use crate::world::Task;
 
 /// `camera::Perception` for one task's classes.
@@ -28,32 +31,25 @@ impl Perceive for OpenCvPerception {
         height: u32,
         left: &[u8],
         right: &[u8],
-    ) -> Result<Vec<Found>, String> {
+    ) -> Result<Vec<crate::camera::Detection>, String> {
         let mat = |bytes: &[u8]| -> Result<Mat, String> {
             Mat::new_rows_cols_with_bytes::<Vec3b>(height as i32, width as i32, bytes)
                 .and_then(|m| m.try_clone())
                 .map_err(|e| e.to_string())
         };
         let (l, r) = (mat(left)?, mat(right)?);
-        let found = self.inner.detect(&l, &r).map_err(|e| e.to_string())?;
-        Ok(found
-            .into_iter()
-            .map(|d| Found {
-                label: d.label,
-                position_camera_m: [
-                    d.position_camera_m.x,
-                    d.position_camera_m.y,
-                    d.position_camera_m.z,
-                ],
-                position_world_m: [
-                    d.position_world_m.x,
-                    d.position_world_m.y,
-                    d.position_world_m.z,
-                ],
-                left_px: [d.left_px.x, d.left_px.y],
-                right_px: [d.right_px.x, d.right_px.y],
-                area_px: d.area_px,
-            })
-            .collect())
+        self.inner.detect(&l, &r).map_err(|e| e.to_string())
     }
+}
+
+/// OpenCV perception with `models/ecm.toml`'s camera (placed by the layout) and `models/perception.toml`.
+pub fn opencv_perception(models: &Path, layout: &Layout) -> Result<OpenCvPerception, String> {
+    let camera = crate::camera::StereoCamera::load(&models.join("ecm.toml"))
+        .map_err(|e| e.to_string())?
+        .with_world_from_camera(layout.world_from_camera);
+    let cfg = crate::camera::PerceptionConfig::load(
+        &crate::camera::PerceptionConfig::default_path(models),
+    )
+    .map_err(|e| e.to_string())?;
+    OpenCvPerception::new(camera, cfg, layout.task)
 }

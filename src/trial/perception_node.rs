@@ -1,24 +1,13 @@
 //! Perception on the bus: each `ECM/stereo` frame pair becomes one `perception/detections` list; each
 //! `sim/clock` is acknowledged once every frame before it has been answered.
 
-use super::sim_node::{ACK, CLOCK, DETECTIONS, STEREO};
+use super::channels::{Message, ACK, DETECTIONS};
+use super::convert;
 use crate::bus::{msg, LcmMessage};
+use crate::camera::Detection;
 
-/// Patterns perception listens to.
-pub const PERCEPTION_INPUTS: &[&str] = &["ECM/stereo", "sim/clock"];
 /// Perception's name in acks.
 pub const PEER: &str = "perception";
-
-/// One object found in a stereo pair.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Found {
-    pub label: String,
-    pub position_camera_m: [f64; 3],
-    pub position_world_m: [f64; 3],
-    pub left_px: [f64; 2],
-    pub right_px: [f64; 2],
-    pub area_px: f64,
-}
 
 /// What turns a BGR stereo pair into detections (the OpenCV pipeline in `camera`).
 pub trait Perceive {
@@ -28,7 +17,7 @@ pub trait Perceive {
         height: u32,
         left_bgr: &[u8],
         right_bgr: &[u8],
-    ) -> Result<Vec<Found>, String>;
+    ) -> Result<Vec<Detection>, String>;
 }
 
 /// The perception component's bus side.
@@ -48,35 +37,24 @@ impl<P: Perceive> PerceptionNode<P> {
     }
 
     /// Takes one message and publishes what it calls for (detections, or the tick's ack).
-    pub fn handle(&mut self, channel: &str, data: &[u8], publish: &mut dyn FnMut(&str, Vec<u8>)) {
-        match channel {
-            STEREO => match self.answer(data) {
+    pub fn handle(&mut self, message: &Message, publish: &mut dyn FnMut(&str, Vec<u8>)) {
+        match message {
+            Message::Stereo(frame) => match self.answer(frame) {
                 Ok(list) => publish(DETECTIONS, list.encode()),
                 Err(reason) => {
                     self.bad_messages += 1;
                     tracing::warn!(%reason, "perception dropped a frame");
                 }
             },
-            CLOCK => match msg::ClockTick::decode(data) {
-                Ok(tick) => {
-                    let ack = msg::ClockAck {
-                        utime: tick.utime,
-                        tick: tick.tick,
-                        peer: PEER.into(),
-                    };
-                    publish(ACK, ack.encode());
-                }
-                Err(e) => {
-                    self.bad_messages += 1;
-                    tracing::warn!(reason = %e, "perception dropped a clock tick");
-                }
-            },
+            Message::Clock(tick) => {
+                let ack = convert::clock_ack(tick.utime, tick.tick, PEER);
+                publish(ACK, ack.encode());
+            }
             _ => self.bad_messages += 1,
         }
     }
 
-    fn answer(&mut self, data: &[u8]) -> Result<msg::DetectionList, String> {
-        let frame = msg::StereoFrame::decode(data).map_err(|e| e.to_string())?;
+    fn answer(&mut self, frame: &msg::StereoFrame) -> Result<msg::DetectionList, String> {
         let (l, r) = (&frame.left, &frame.right);
         if l.width != r.width || l.height != r.height {
             return Err(format!(
@@ -103,21 +81,6 @@ impl<P: Perceive> PerceptionNode<P> {
             .perception
             .perceive(l.width as u32, l.height as u32, &l.data, &r.data)?;
         self.frames += 1;
-        Ok(msg::DetectionList {
-            utime: frame.utime,
-            frame_utime: frame.utime,
-            num_detections: found.len() as i32,
-            detections: found
-                .into_iter()
-                .map(|f| msg::Detection {
-                    label: f.label,
-                    position_camera_m: f.position_camera_m,
-                    position_world_m: f.position_world_m,
-                    pixel_left: f.left_px,
-                    pixel_right: f.right_px,
-                    area_px2: f.area_px,
-                })
-                .collect(),
-        })
+        Ok(convert::detection_list(frame.utime, found))
     }
 }

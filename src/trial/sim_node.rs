@@ -4,30 +4,14 @@
 
 use std::collections::BTreeMap;
 
+use super::channels::{ArmVerb, Message, CLOCK, COLLISION, GROUND_TRUTH, STEREO};
 use super::convert;
-use crate::bus::{msg, LcmMessage};
-use crate::world::arm::ArmCommand;
+use crate::arm_api::OperatingState;
+use crate::bus::LcmMessage;
 use crate::world::sim::{Sim, CONTROL_PERIOD_UTIME};
 
-/// Channel names (DESIGN.md).
-pub const CLOCK: &str = "sim/clock";
-pub const ACK: &str = "sim/ack";
-pub const COLLISION: &str = "sim/collision";
-pub const TRIAL: &str = "sim/trial";
-pub const GROUND_TRUTH: &str = "sim/ground_truth";
 /// `request_utime` of a frame the sim streams at its configured rate rather than for a capture request.
 pub const STREAMED_FRAME: i64 = -1;
-pub const CAPTURE: &str = "ECM/capture";
-pub const STEREO: &str = "ECM/stereo";
-pub const DETECTIONS: &str = "perception/detections";
-pub const EXEC_EVENT: &str = "exec/event";
-/// Patterns the sim listens to.
-pub const SIM_INPUTS: &[&str] = &[
-    "PSM[0-9]+/(move_cp|servo_cp|move_jp|servo_jp|jaw/move_jp)",
-    "ECM/capture",
-    "sim/ack",
-    "exec/event",
-];
 
 /// A renderer of the sim's visual shapes into a stereo pair of BGR images (the endoscope).
 pub trait Endoscope {
@@ -55,11 +39,11 @@ struct ArmChannels {
 impl ArmChannels {
     fn new(arm: &str) -> Self {
         Self {
-            measured_js: format!("{arm}/measured_js"),
-            measured_cp: format!("{arm}/measured_cp"),
-            setpoint_cp: format!("{arm}/setpoint_cp"),
-            jaw_measured_js: format!("{arm}/jaw/measured_js"),
-            operating_state: format!("{arm}/operating_state"),
+            measured_js: ArmVerb::MeasuredJs.channel(arm),
+            measured_cp: ArmVerb::MeasuredCp.channel(arm),
+            setpoint_cp: ArmVerb::SetpointCp.channel(arm),
+            jaw_measured_js: ArmVerb::JawMeasuredJs.channel(arm),
+            operating_state: ArmVerb::OperatingState.channel(arm),
         }
     }
 }
@@ -134,34 +118,28 @@ impl<E: Endoscope> SimNode<E> {
     }
 
     /// Takes one message from the bus.
-    pub fn handle(&mut self, channel: &str, data: &[u8]) -> Input {
-        match self.try_handle(channel, data) {
+    pub fn handle(&mut self, message: &Message) -> Input {
+        match self.try_handle(message) {
             Ok(input) => input,
             Err(reason) => {
                 self.bad_messages += 1;
-                tracing::warn!(channel, %reason, "sim dropped a message");
+                tracing::warn!(%reason, "sim dropped a message");
                 Input::None
             }
         }
     }
 
-    fn try_handle(&mut self, channel: &str, data: &[u8]) -> Result<Input, String> {
-        let e = |e: crate::bus::DecodeError| e.to_string();
-        match channel {
-            ACK => {
-                let ack = msg::ClockAck::decode(data).map_err(e)?;
-                return Ok(Input::Ack {
-                    tick: ack.tick,
-                    peer: ack.peer,
-                });
-            }
-            CAPTURE => {
-                let req = msg::CaptureRequest::decode(data).map_err(e)?;
+    fn try_handle(&mut self, message: &Message) -> Result<Input, String> {
+        match message {
+            Message::Ack(ack) => Ok(Input::Ack {
+                tick: ack.tick,
+                peer: ack.peer.clone(),
+            }),
+            Message::Capture(req) => {
                 self.capture_pending = Some(req.utime);
-                return Ok(Input::None);
+                Ok(Input::None)
             }
-            EXEC_EVENT => {
-                let ev = msg::ExecEvent::decode(data).map_err(e)?;
+            Message::ExecEvent(ev) => {
                 if self.plan_heard.is_none() && !ev.plan.is_empty() {
                     self.plan_heard = Some(ev.plan.clone());
                 }
@@ -174,63 +152,24 @@ impl<E: Endoscope> SimNode<E> {
                 }
                 if ev.event.starts_with("run.") {
                     return Ok(Input::RunEnded {
-                        event: ev.event,
-                        reason: ev.target_state,
+                        event: ev.event.clone(),
+                        reason: ev.target_state.clone(),
                     });
                 }
-                return Ok(Input::None);
+                Ok(Input::None)
             }
-            _ => {}
-        }
-        let (arm, verb) = channel
-            .split_once('/')
-            .ok_or_else(|| format!("unexpected channel `{channel}`"))?;
-        if !self.arm_names.iter().any(|a| a == arm) {
-            return Err(format!("no arm `{arm}` in this scene"));
-        }
-        let (command_id, command) = match verb {
-            "move_cp" | "servo_cp" => {
-                let c = msg::CartesianCommand::decode(data).map_err(e)?;
-                let goal = convert::pose_from_msg(&c.goal).ok_or_else(|| {
-                    "goal pose is not finite or has a zero quaternion".to_string()
-                })?;
-                let cmd = if verb == "move_cp" {
-                    ArmCommand::MoveCp(goal)
-                } else {
-                    ArmCommand::ServoCp(goal)
-                };
-                (c.command_id, cmd)
-            }
-            "move_jp" | "servo_jp" => {
-                let c = msg::JointCommand::decode(data).map_err(e)?;
-                let q: [f64; 6] = c
-                    .position
-                    .as_slice()
-                    .try_into()
-                    .map_err(|_| format!("{verb} needs 6 joints, got {}", c.position.len()))?;
-                if !q.iter().all(|v| v.is_finite()) {
-                    return Err(format!("{verb}: non-finite joint value"));
+            Message::Arm { arm, message } => {
+                if !self.arm_names.iter().any(|a| a == arm) {
+                    return Err(format!("no arm `{arm}` in this scene"));
                 }
-                let cmd = if verb == "move_jp" {
-                    ArmCommand::MoveJp(q)
-                } else {
-                    ArmCommand::ServoJp(q)
-                };
-                (c.command_id, cmd)
+                let (command_id, command) = convert::arm_command_from_msg(message)?
+                    .ok_or_else(|| format!("{arm}: not a command: {message:?}"))?;
+                self.sim.command(arm, command).map_err(|e| e.to_string())?;
+                self.command_ids.insert(arm.to_owned(), command_id);
+                Ok(Input::None)
             }
-            "jaw/move_jp" => {
-                let c = msg::JointCommand::decode(data).map_err(e)?;
-                let jaw = match c.position.as_slice() {
-                    [v] if v.is_finite() => *v,
-                    _ => return Err("jaw/move_jp needs one finite jaw angle".into()),
-                };
-                (c.command_id, ArmCommand::JawMoveJp(jaw))
-            }
-            _ => return Err(format!("unexpected channel `{channel}`")),
-        };
-        self.sim.command(arm, command).map_err(|e| e.to_string())?;
-        self.command_ids.insert(arm.to_owned(), command_id);
-        Ok(Input::None)
+            other => Err(format!("unexpected message {other:?}")),
+        }
     }
 
     /// Publishes this control period's messages; `sim/clock` goes last, so a peer that has it has the
@@ -244,7 +183,7 @@ impl<E: Endoscope> SimNode<E> {
             let joints = [q[0], q[1], q[2], q[3], q[4], q[5], state.jaw_measured_rad];
             let moved = self.last_joints[i].is_some_and(|last| last != joints);
             self.last_joints[i] = Some(joints);
-            if moved || state.operating_state == crate::world::arm::OperatingState::Busy {
+            if moved || state.operating_state == OperatingState::Busy {
                 moving += 1;
             }
             let id = self.command_ids.get(name).copied().unwrap_or(0);
@@ -273,15 +212,7 @@ impl<E: Endoscope> SimNode<E> {
         self.max_concurrent_moving_arms = self.max_concurrent_moving_arms.max(moving);
         let episodes = self.sim.collisions();
         for (k, c) in episodes.iter().enumerate().skip(self.published_collisions) {
-            let m = msg::Collision {
-                utime: c.start_utime,
-                episode: k as i32 + 1,
-                body_a: format!("{}/{}", c.arms[0], c.bodies[0].name()),
-                body_b: format!("{}/{}", c.arms[1], c.bodies[1].name()),
-                point_world_m: [c.point.x, c.point.y, c.point.z],
-                depth_m: c.max_depth_m,
-            };
-            publish(COLLISION, m.encode());
+            publish(COLLISION, convert::collision(k, c).encode());
         }
         self.published_collisions = episodes.len();
         publish(
@@ -294,29 +225,10 @@ impl<E: Endoscope> SimNode<E> {
             .then_some(STREAMED_FRAME);
         if let Some(request_utime) = self.capture_pending.take().or(streamed) {
             let (width, height, left, right) = self.endoscope.render(&self.sim);
-            let image = |data: Vec<u8>| msg::Image {
-                width: width as i32,
-                height: height as i32,
-                row_stride: width as i32 * 3,
-                pixel_format: "bgr8".into(),
-                size: data.len() as i32,
-                data,
-            };
-            let frame = msg::StereoFrame {
-                utime,
-                camera_id: "ECM".into(),
-                request_utime,
-                left: image(left),
-                right: image(right),
-            };
+            let frame = convert::stereo_frame(utime, request_utime, (width, height), left, right);
             publish(STEREO, frame.encode());
         }
-        let clock = msg::ClockTick {
-            utime,
-            tick: self.tick,
-            period_us: CONTROL_PERIOD_UTIME as i32,
-            real_time: false,
-        };
+        let clock = convert::clock_tick(utime, self.tick, false);
         publish(CLOCK, clock.encode());
     }
 }
@@ -324,6 +236,7 @@ impl<E: Endoscope> SimNode<E> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bus::msg;
     use crate::world::{SceneConfig, SimOptions};
 
     /// Counts renders; the frames are blank (the rate, not the picture, is under test).
@@ -370,7 +283,7 @@ mod tests {
             utime: 1234,
             ..Default::default()
         };
-        n.handle(CAPTURE, &request.encode());
+        n.handle(&Message::Capture(request));
         assert_eq!(frames(&mut n, 50), vec![1234]);
     }
 
@@ -384,7 +297,7 @@ mod tests {
             utime: 99,
             ..Default::default()
         };
-        n.handle(CAPTURE, &request.encode());
+        n.handle(&Message::Capture(request));
         // The asked-for frame goes out at once; the stream goes on at its own ticks.
         let sent = frames(&mut n, 20);
         assert_eq!(sent[0], 99);

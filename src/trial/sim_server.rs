@@ -4,12 +4,18 @@
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
-use super::inbox::Inbox;
+use super::channels::Component;
+use super::endoscope::rendered_endoscope;
+use super::error::TrialError;
+use super::exec_node;
+use super::finish::finish_trial;
 use super::lockstep::{run_lockstep, Lockstep, RemotePeers};
-use super::run::{finish_trial, rendered_endoscope, LogOnly, TrialError, TrialLog, TrialSetup};
-use super::sim_node::{SimNode, SIM_INPUTS};
+use super::logger::LogOnly;
+use super::setup::TrialSetup;
+use super::sim_node::SimNode;
 use super::summary::{SummaryInputs, TrialSummary};
-use crate::bus::Lcm;
+use super::wiring::Wiring;
+use crate::bus::Queueing;
 use crate::world::collision::CollisionResponse;
 
 /// How to serve one trial.
@@ -35,7 +41,7 @@ pub struct SimServerConfig {
 /// The name a peer acknowledges with, for a name given on the command line (`exec` is the executive).
 pub fn peer_name(name: &str) -> String {
     match name {
-        "exec" => super::exec_node::PEER.to_owned(),
+        "exec" => exec_node::PEER.to_owned(),
         other => other.to_owned(),
     }
 }
@@ -50,12 +56,10 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialSummary, TrialError> {
     let setup = TrialSetup::load(&config.scene, config.seed, config.plan.as_deref())?;
     let sim = setup.sim(config.collision_response)?;
     let endoscope = rendered_endoscope(&config.models, &setup.layout).map_err(TrialError::Setup)?;
-    let lcm = Lcm::new(&config.url)?;
-    let sim_inbox = Inbox::subscribe_unbounded(&lcm, SIM_INPUTS)?;
-    let mut log = match &config.log {
-        Some(path) => Some(TrialLog::create(&lcm, path)?),
-        None => None,
-    };
+    let wiring = Wiring::new(&config.url, Queueing::Unbounded)?;
+    let lcm = &wiring.lcm;
+    let sim_inbox = wiring.inbox(Component::Sim)?;
+    let mut log = wiring.log(config.log.as_deref())?;
     let mut sim_node = SimNode::new(sim, endoscope);
     if let Some(hz) = config.frame_rate_hz {
         sim_node.set_frame_rate_hz(hz).map_err(TrialError::Setup)?;
@@ -72,7 +76,7 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialSummary, TrialError> {
         config.peers.iter().cloned().collect::<Vec<_>>().join(", ")
     );
     let ending = run_lockstep(
-        &lcm,
+        lcm,
         &mut sim_node,
         &sim_inbox,
         &mut LogOnly(log.as_mut()),
@@ -97,7 +101,7 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialSummary, TrialError> {
             .unwrap_or_else(|| "unknown".into()),
     };
     finish_trial(
-        &lcm,
+        lcm,
         &mut sim_node,
         log,
         &ending,

@@ -3,11 +3,33 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::lockstep::Ending;
-use crate::bus::msg;
+use std::time::Duration;
+
 use crate::world::scene::Task;
 use crate::world::sim::Sim;
 use crate::world::Layout;
+
+/// How the lockstep loop ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ending {
+    /// The executive published a `run.*` event at sim time `utime`.
+    Plan {
+        event: String,
+        reason: String,
+        utime: i64,
+    },
+    /// The scene's sim-time limit was reached.
+    Timeout,
+    /// These peers did not acknowledge `tick` within the deadline.
+    PeerLost {
+        peers: Vec<String>,
+        tick: i64,
+        utime: i64,
+        waited: Duration,
+    },
+    /// SIGINT (Ctrl-C) arrived at `tick`.
+    Interrupted { tick: i64, utime: i64 },
+}
 
 /// What `parsurg run` prints (a contract: scripts read these fields).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -109,30 +131,6 @@ pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialSummary {
         max_concurrent_moving_arms: inputs.max_concurrent_moving_arms,
         failure,
         sim_time_s: sim.time_s(),
-    }
-}
-
-impl TrialSummary {
-    /// The `sim/trial` message: the end of the trial for every peer.
-    pub fn to_msg(&self, utime: i64) -> msg::TrialSummary {
-        let (items_total, items_done) = if self.task == "mts" {
-            (self.throws_total, self.throws_completed)
-        } else {
-            (self.pieces_total, self.pieces_in_bowl)
-        };
-        msg::TrialSummary {
-            utime,
-            seed: self.seed as i64,
-            trial_index: 0,
-            task: self.task.clone(),
-            model: self.plan.clone(),
-            success: self.success,
-            completion_time_s: self.completion_time_s,
-            num_collisions: self.collisions as i32,
-            items_total: items_total as i32,
-            items_done: items_done as i32,
-            failure_reason: self.failure.clone().unwrap_or_default(),
-        }
     }
 }
 

@@ -6,25 +6,7 @@ use nalgebra::Isometry3;
 use super::trajectory::JointTrajectory;
 use crate::kinematics::{JointPositions, LinkFrames, Psm, NUM_JOINTS};
 
-/// A command to one arm (CRTK names). Poses are world-frame tool-tip goals.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ArmCommand {
-    MoveJp(JointPositions),
-    MoveCp(Isometry3<f64>),
-    ServoJp(JointPositions),
-    ServoCp(Isometry3<f64>),
-    /// Jaw opening (rad), as a trapezoidal move.
-    JawMoveJp(f64),
-}
-
-/// CRTK operating state, reduced to what an executive needs to know.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum OperatingState {
-    Idle,
-    Busy,
-    Fault,
-}
+pub use crate::arm_api::{ArmCommand, OperatingState};
 
 /// What the arm publishes each control period.
 #[derive(Debug, Clone, PartialEq)]

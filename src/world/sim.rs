@@ -19,7 +19,8 @@ pub const PHYSICS_DT_S: f64 = 0.001;
 pub const PHYSICS_DT_UTIME: i64 = 1_000;
 /// Control (commands, published state) runs at 100 Hz: ten physics ticks per period.
 pub const TICKS_PER_PERIOD: u64 = 10;
-pub const CONTROL_PERIOD_UTIME: i64 = PHYSICS_DT_UTIME * TICKS_PER_PERIOD as i64;
+pub use crate::arm_api::CONTROL_PERIOD_UTIME;
+const _: () = assert!(PHYSICS_DT_UTIME * TICKS_PER_PERIOD as i64 == CONTROL_PERIOD_UTIME);
 /// Standard gravity, world −z.
 pub const GRAVITY_M_S2: f64 = 9.80665;
 /// Instrument colours as the camera sees them: black shaft, steel wrist and jaws. Chosen.
@@ -31,8 +32,8 @@ const STEEL_RGB: [u8; 3] = [175, 175, 180];
 pub struct SimOptions {
     pub collision_response: CollisionResponse,
     /// Joints of an arm that holds nothing at the start, unless the scene gives the arm a home
-    /// (`home_tip_m`; these are then the IK's seed). Chosen: all zero but 8 cm of insertion, which
-    /// puts the tool tips of the scenes' arms ~6 cm apart above the workspace centre.
+    /// (`home_tip_m`; these are then the IK's seed). Default: [`crate::arm_api::HOME_JOINTS`], which
+    /// the executive's skills assume too.
     pub home_joints: JointPositions,
 }
 
@@ -40,7 +41,7 @@ impl Default for SimOptions {
     fn default() -> Self {
         Self {
             collision_response: CollisionResponse::None,
-            home_joints: [0.0, 0.0, 0.08, 0.0, 0.0, 0.0],
+            home_joints: crate::arm_api::HOME_JOINTS,
         }
     }
 }
@@ -126,14 +127,14 @@ impl Sim {
                 message,
             };
             let psm = Psm::load(&placement.arm_file).map_err(|e| arm_error(format!("{e:#}")))?;
-            let mut q0 = options.home_joints;
+            let mut q0 = crate::arm_api::start_joints(
+                &psm,
+                &placement.world_from_rcm,
+                placement.world_from_home.as_ref(),
+                &options.home_joints,
+            )
+            .map_err(|e| arm_error(format!("cannot reach the scene's home_tip_m: {e}")))?;
             let mut jaw_stop = None;
-            if let Some(home) = &placement.world_from_home {
-                let base_goal = placement.world_from_rcm.inverse() * home;
-                q0 = psm
-                    .ik(&base_goal, &q0)
-                    .map_err(|e| arm_error(format!("cannot reach the scene's home_tip_m: {e}")))?;
-            }
             if let Some(start) = needles.start_grasp(index) {
                 let base_goal = placement.world_from_rcm.inverse() * start.world_from_tip;
                 q0 = psm.ik(&base_goal, &q0).map_err(|e| {

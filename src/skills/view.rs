@@ -1,9 +1,9 @@
 //! What the executive knows of the world: arm states and detections as they arrive on the bus, and the
-//! commands it sends back. Plain values; the bus adapter converts them to and from LCM messages.
+//! commands it sends back. Plain values; the wiring converts them to and from bus messages.
 
 use nalgebra::{Isometry3, Point3};
 
-use crate::world::arm::{ArmCommand, OperatingState};
+use crate::arm_api::{ArmCommand, OperatingState};
 
 /// One arm as its published state shows it (`PSM*/operating_state`, `measured_cp`, `jaw/measured_js`).
 #[derive(Debug, Clone, PartialEq)]

@@ -10,11 +10,12 @@ use super::drop_spots::DropSpots;
 use super::suture_params::SutureParams;
 use super::suturing::Suturing;
 use super::view::{ArmView, DetectionSet, ExecCommand};
+use crate::arm_api::{ArmCommand, OperatingState};
 use crate::exec::{
     ActionId, Arm, JawTarget, MoveTarget, NamedGuard, Outcome, SkillAction, SkillError, Skills,
 };
 use crate::kinematics::tool_down_rotation;
-use crate::world::arm::{ArmCommand, OperatingState};
+use crate::world::{Layout, SceneConfig};
 
 /// Jaw opening for "open" (rad). Chosen: 1.0 rad (57°), inside the Large Needle Driver's 80° limit and
 /// wide enough to take a 5 mm piece at mid-jaw.
@@ -52,6 +53,48 @@ pub struct SkillParams {
     /// The scene's home pose of the tool tip, by arm name (`move to=home`); an arm without one goes
     /// back to where it started.
     pub home_poses: Vec<(String, Isometry3<f64>)>,
+}
+
+impl SkillParams {
+    /// Skill parameters from the scene file: heights and the bowl area, no object positions.
+    pub fn from_scene(scene: &SceneConfig, layout: &Layout) -> Self {
+        let bowl_area_radius_m = scene
+            .bowl
+            .as_ref()
+            // Chosen: the rim plus 14 mm, room for an 8 mm instrument beside it.
+            .map(|b| b.top_radius_m + 0.014)
+            .unwrap_or(0.0);
+        // A piece's footprint at any yaw: the circle through the corners of its x-y face.
+        let piece_radius_m = scene
+            .pieces
+            .as_ref()
+            .map(|p| p.size_m[0].hypot(p.size_m[1]) / 2.0)
+            .unwrap_or(0.0);
+        let floor_radius_m = scene
+            .bowl
+            .as_ref()
+            .map(|b| b.bottom_radius_m)
+            .unwrap_or(0.0);
+        Self {
+            surface_height_m: scene.tissue.surface_height_m,
+            grasp_height_m: scene.reach.grasp_height_m,
+            clearance_height_m: scene.reach.clearance_height_m,
+            bowl_area_radius_m,
+            rcm_positions: layout
+                .arms
+                .iter()
+                .map(|a| (a.name.clone(), a.world_from_rcm.translation.vector.into()))
+                .collect(),
+            // Arm names that are not PSMs already stop `SimSkills::new`.
+            suturing: SutureParams::from_scene(scene, layout).ok().flatten(),
+            drop_spots: DropSpots::new(floor_radius_m, piece_radius_m),
+            home_poses: layout
+                .arms
+                .iter()
+                .filter_map(|a| a.world_from_home.map(|home| (a.name.clone(), home)))
+                .collect(),
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -105,7 +148,7 @@ pub struct SimSkills {
     bowl_seen: Option<(Point3<f64>, f64)>,
     /// The tie decided by `bowl_first`: (utime of the tie, the arm that goes first).
     tie: Option<(i64, Arm)>,
-    /// The suturing skills, for an MTS scene (src/trial/suturing.rs).
+    /// The suturing skills, for an MTS scene (`suturing.rs`).
     suturing: Option<Suturing>,
     /// Moves to the bowl started so far, by any arm: the next one aims at drop spot `drops`.
     drops: usize,

@@ -11,9 +11,9 @@ use super::arc_stream::{ArcPath, StreamArm};
 use super::suture_params::{NeedleGrasp, SutureParams};
 use super::throw_marks::{ThrowMarks, ThrowSlot, SAME_THROW_ALONG_M};
 use super::view::{ArmView, Detection};
+use crate::arm_api::{start_joints, CONTROL_PERIOD_UTIME, HOME_JOINTS};
 use crate::exec::{Arm, MoveTarget};
 use crate::kinematics::{tool_down_rotation, JointPositions, Psm};
-use crate::world::sim::{SimOptions, CONTROL_PERIOD_UTIME};
 use crate::world::ThrowArc;
 
 /// The needle waits on its throw's circle with the tip this far (rad) before the entry point, above
@@ -116,13 +116,15 @@ impl Suturing {
         for (arm, view) in views {
             if let Some(a) = self.arms.iter_mut().find(|a| a.arm == *arm) {
                 if a.q.is_none() {
-                    // The controller's start, solved as the sim does (world/sim.rs): from its home
+                    // The controller's start, solved as the sim does (arm_api): from the home
                     // joints, through the scene's home pose if it has one, to where the arm stands.
-                    let seed = SimOptions::default().home_joints;
-                    let seed = a
-                        .world_from_home
-                        .and_then(|h| a.psm.ik(&(a.world_from_rcm.inverse() * h), &seed).ok())
-                        .unwrap_or(seed);
+                    let seed = start_joints(
+                        &a.psm,
+                        &a.world_from_rcm,
+                        a.world_from_home.as_ref(),
+                        &HOME_JOINTS,
+                    )
+                    .unwrap_or(HOME_JOINTS);
                     let base = a.world_from_rcm.inverse() * view.measured_cp;
                     a.q = a.psm.ik(&base, &seed).ok();
                 }
@@ -369,7 +371,7 @@ impl Suturing {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::trial::suture_params::SutureParams;
+    use crate::skills::suture_params::SutureParams;
     use crate::world::{SceneConfig, Throw};
     use nalgebra::Point3;
 

@@ -7,10 +7,10 @@ use std::f64::consts::PI;
 use nalgebra::Isometry3;
 
 use super::{Suturing, APPROACH_RAD, AT_APPROACH_M, OUT_MARGIN_RAD};
+use crate::arm_api::{ArmCommand, OperatingState};
 use crate::exec::{ActionId, Arm, ExtractUntil, Outcome};
-use crate::trial::arc_stream::ArcPath;
-use crate::trial::view::ExecCommand;
-use crate::world::arm::{ArmCommand, OperatingState};
+use crate::skills::arc_stream::ArcPath;
+use crate::skills::view::ExecCommand;
 
 /// One running `insert` or `extract`.
 #[derive(Debug, Clone)]
