@@ -1,6 +1,9 @@
 //! Golden interop tests against the real other side: lcm-gen 1.3.1 generates C++ and Python for every
 //! `.lcm` file at test time; fingerprints and bytes must match Rust's both ways, for every type.
 
+#[path = "support/python.rs"]
+mod python;
+
 use parsurg::bus::{msg::golden, registry, TypeInfo};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -121,7 +124,7 @@ fn interop() -> &'static Interop {
         std::fs::write(d.join("types.inc"), type_list).unwrap();
 
         // Python: fingerprints, Rust samples decoded and re-encoded, and messages of its own.
-        let py_report = run(Command::new("python3")
+        let py_report = run(python::python()
             .arg(manifest_dir().join("tests/lcm_interop/roundtrip.py"))
             .args([
                 d.join("py"),

@@ -2,6 +2,9 @@
 //! lcm-gen's Java classes) and by Python (PyPI lcm's EventLog + lcm-gen's Python); logs written by
 //! Debian's lcm-logger, and replayed by lcm-logplayer into `parsurg log record`, read by parsurg.
 
+#[path = "support/python.rs"]
+mod python;
+
 #[path = "bus_transport/common.rs"]
 mod common;
 
@@ -133,7 +136,7 @@ fn python_reads_a_parsurg_log_with_pypi_lcm_and_lcm_gen_modules() {
     let pydir = dir.path().join("py");
     lcm_tools::python_modules(&lcm_tools::lcm_types_dir(), &pydir).unwrap();
     let output = run_ok(
-        Command::new("python3")
+        python::python()
             .arg(repo_file("tests/bus_transport/log_read.py"))
             .arg(&log)
             .arg(&pydir),

@@ -110,13 +110,10 @@ fn ik_inverts_fk_line_by_line_and_reports_unreachable_goals() {
 
 #[test]
 fn model_flag_reads_a_real_dvrk_arm_file_and_a_missing_one_is_a_clear_error() {
-    let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .ancestors()
-        .map(|d| d.join("shared/dvrk/arm/PSM_KIN_SIMULATED_LARGE_NEEDLE_DRIVER_400006.json"))
-        .find(|p| p.is_file())
-        .expect("shared/dvrk beside the checkout");
+    let dvrk_arm = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/dvrk/arm/PSM_KIN_SIMULATED_LARGE_NEEDLE_DRIVER_400006.json");
     let (code, lines) = kin(
-        &["fk", "--model", shared.to_str().unwrap()],
+        &["fk", "--model", dvrk_arm.to_str().unwrap()],
         "0,0,0.12,0,0,0\n",
     );
     assert_eq!(code, 0);

@@ -1,6 +1,9 @@
 //! Distributed co-simulation: sim, executive, perception and logger as separate processes over udpm
 //! (private ports, ttl=0) give the in-process run's summary and messages; faults end trials cleanly.
 
+#[path = "support/python.rs"]
+mod python;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
@@ -393,7 +396,7 @@ fn a_lost_tick_is_published_again_and_the_trial_is_unchanged() {
 
 /// Events in a log as Python's `lcm.EventLog` (PyPI lcm) reads them: count and last channel.
 fn python_reads(path: &Path) -> (usize, String) {
-    let out = Command::new("python3")
+    let out = python::python()
         .args([
             "-c",
             "import lcm, sys\nn, last = 0, ''\nfor e in lcm.EventLog(sys.argv[1], 'r'):\n    n, last = n + 1, e.channel\nprint(n, last)",

@@ -12,13 +12,10 @@ fn models() -> PathBuf {
     parsurg::models::models_dir(None)
 }
 
-/// `shared/dvrk` beside the checkout (CI lays `shared/` next to the clone).
-fn shared_dvrk() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .ancestors()
-        .map(|d| d.join("shared/dvrk"))
-        .find(|d| d.is_dir())
-        .expect("shared/dvrk beside the checkout")
+/// Real dVRK configuration files, unmodified, in the repository (`tests/data/dvrk/README.md`: source,
+/// commit and licence).
+fn dvrk_data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/dvrk")
 }
 
 fn psm1() -> Psm {
@@ -266,7 +263,7 @@ fn ik_refuses_goals_near_the_rcm_and_out_of_reach() {
 
 #[test]
 fn real_dvrk_files_load_unchanged_and_match_parsurgs_own() {
-    let arm = shared_dvrk().join("arm/PSM_KIN_SIMULATED_LARGE_NEEDLE_DRIVER_400006.json");
+    let arm = dvrk_data().join("arm/PSM_KIN_SIMULATED_LARGE_NEEDLE_DRIVER_400006.json");
     let theirs = Psm::load(&arm).expect("the dVRK's own arm file loads");
     let ours = psm1();
     let mut rng = ChaCha8Rng::seed_from_u64(5);
@@ -284,7 +281,7 @@ fn real_dvrk_files_load_unchanged_and_match_parsurgs_own() {
 fn si_arm(dir: &Path, tool: &str) -> PathBuf {
     for sub in ["kinematic", "tool"] {
         std::fs::create_dir_all(dir.join(sub)).unwrap();
-        for entry in std::fs::read_dir(shared_dvrk().join(sub)).unwrap() {
+        for entry in std::fs::read_dir(dvrk_data().join(sub)).unwrap() {
             let entry = entry.unwrap();
             std::fs::copy(entry.path(), dir.join(sub).join(entry.file_name())).unwrap();
         }
