@@ -1,24 +1,34 @@
 //! A lab's C++ executive (cpp/examples/lab_executive.cpp, lcm-gen's C++ headers, liblcm) runs
 //! debridement Case I against `parsurg sim` and `parsurg perceive --live` over udpm.
 
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 fn parsurg() -> Command {
     Command::new(env!("CARGO_BIN_EXE_parsurg"))
 }
 
-#[test]
-fn the_cpp_lab_executive_clears_the_tissue_through_parsurg_sim() {
-    let dir = tempfile::tempdir().unwrap();
-    let include = dir.path().join("lcm-cpp");
+/// The example built as the README says (lcm-gen's headers, liblcm), once for this test binary.
+fn lab_executive() -> &'static Path {
+    static BUILT: OnceLock<PathBuf> = OnceLock::new();
+    BUILT.get_or_init(|| {
+        let dir =
+            Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("lab-{}", std::process::id()));
+        build(&dir)
+    })
+}
+
+fn build(dir: &Path) -> PathBuf {
+    let include = dir.join("lcm-cpp");
     let headers = parsurg()
         .args(["lcm", "cpp-headers", "--out"])
         .arg(&include)
         .output()
         .unwrap();
     assert!(headers.status.success());
-    let binary = dir.path().join("lab_executive");
+    let binary = dir.join("lab_executive");
     let built = Command::new("g++")
         .args(["-std=c++11", "-O1", "-Wall", "-Werror", "-I"])
         .arg(&include)
@@ -35,13 +45,47 @@ fn the_cpp_lab_executive_clears_the_tissue_through_parsurg_sim() {
         "{}",
         String::from_utf8_lossy(&built.stderr)
     );
+    binary
+}
 
+#[test]
+fn the_cpp_lab_executive_gives_up_with_a_hint_when_no_sim_answers() {
+    let url = free_url();
+    let start = Instant::now();
+    let out = Command::new(lab_executive())
+        .args([url.as_str(), "1"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        start.elapsed() < Duration::from_secs(20),
+        "gave up after {:?}",
+        start.elapsed()
+    );
+    assert!(
+        stderr.contains("nothing from the sim on")
+            && stderr.contains(&url)
+            && stderr.contains("for 1 s")
+            && stderr.contains("parsurg sim --peers lab,perception"),
+        "{stderr}"
+    );
+}
+
+fn free_url() -> String {
     let port = std::net::UdpSocket::bind("0.0.0.0:0")
         .unwrap()
         .local_addr()
         .unwrap()
         .port();
-    let url = format!("udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304");
+    format!("udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304")
+}
+
+#[test]
+fn the_cpp_lab_executive_clears_the_tissue_through_parsurg_sim() {
+    let binary = lab_executive();
+
+    let url = free_url();
     let sim = parsurg()
         .args([
             "sim",
@@ -71,7 +115,7 @@ fn the_cpp_lab_executive_clears_the_tissue_through_parsurg_sim() {
         ])
         .spawn()
         .unwrap();
-    let mut lab = Command::new(&binary)
+    let mut lab = Command::new(binary)
         .arg(&url)
         .stdout(Stdio::piped())
         .spawn()

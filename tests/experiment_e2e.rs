@@ -393,3 +393,38 @@ fn cli_runs_real_trials_and_merges_real_folders() {
     );
     assert!(merged.join("report.md").exists());
 }
+
+/// Every file report.md names (a word ending in a file extension) is one the run wrote or one in the
+/// repository: a user who has only the results and the clone can follow each reference.
+#[test]
+fn report_cites_only_files_in_the_results_or_the_repository() {
+    let dir = tempfile::tempdir().unwrap();
+    run_experiment(&SeededTestDouble, &config(1, None), dir.path()).unwrap();
+    let report = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    const EXTENSIONS: [&str; 10] = [
+        ".md", ".png", ".svg", ".csv", ".json", ".jsonl", ".toml", ".scxml", ".rs", ".lcm",
+    ];
+    let mut cited = Vec::new();
+    for word in report.split(|c: char| !(c.is_ascii_alphanumeric() || "_./-".contains(c))) {
+        let word = word.trim_end_matches('.');
+        if EXTENSIONS
+            .iter()
+            .any(|e| word.ends_with(e) && word.len() > e.len())
+        {
+            cited.push(word.to_owned());
+        }
+    }
+    assert!(
+        cited.iter().any(|w| w.ends_with(".png")),
+        "the report names its figures: {cited:?}"
+    );
+    let missing: Vec<_> = cited
+        .iter()
+        .filter(|w| !dir.path().join(w).exists() && !repo.join(w).exists())
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "report.md names files neither in the results nor in the repository: {missing:?}"
+    );
+}

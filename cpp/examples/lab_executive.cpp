@@ -9,10 +9,13 @@
 // Run (each in its own terminal, the same URL):
 //   parsurg sim --scene debridement --seed 1 --url URL --peers lab,perception
 //   parsurg perceive --live --url URL --scene debridement --seed 1
-//   target/lab_executive URL
-// Prints the sim's sim/trial summary; exits 0 if the trial succeeded, 1 if not, 2 on a bus error.
+//   target/lab_executive URL [SIM_TIMEOUT_S]
+// Prints the sim's sim/trial summary; exits 0 if the trial succeeded, 1 if not, 2 on a bus error or
+// when the sim is silent for SIM_TIMEOUT_S seconds (default 60, as `parsurg exec --sim-timeout-s`).
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -71,6 +74,8 @@ class LabExecutive {
     }
 
     bool over() const { return trial_over_; }
+    // When the sim was last heard (its clock or the trial's end); other programs on the bus do not count.
+    std::chrono::steady_clock::time_point last_heard() const { return last_heard_; }
     const parsurg::trial_summary_t& summary() const { return summary_; }
 
     // Runs the tick whose clock arrived, unless it must wait for the detections of a look.
@@ -97,6 +102,7 @@ class LabExecutive {
     void on_clock(const lcm::ReceiveBuffer*, const std::string&, const parsurg::clock_tick_t* m) {
         clock_ = *m;
         has_clock_ = true;
+        last_heard_ = std::chrono::steady_clock::now();
     }
     void on_state(const lcm::ReceiveBuffer*, const std::string&, const parsurg::operating_state_t* m) {
         state_ = *m;
@@ -114,6 +120,7 @@ class LabExecutive {
     void on_trial(const lcm::ReceiveBuffer*, const std::string&, const parsurg::trial_summary_t* m) {
         summary_ = *m;
         trial_over_ = true;
+        last_heard_ = std::chrono::steady_clock::now();
     }
 
     // Detections of a frame after the look and before this tick (so runs do not depend on timing).
@@ -261,28 +268,40 @@ class LabExecutive {
     Step step_ = Step::Look;
     bool trial_over_ = false;
     parsurg::trial_summary_t summary_{};
+    std::chrono::steady_clock::time_point last_heard_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace
 
 int main(int argc, char** argv) {
-    lcm::LCM bus(argc > 1 ? argv[1] : "");
+    const std::string url = argc > 1 ? argv[1] : "";
+    const double sim_timeout_s = argc > 2 ? std::atof(argv[2]) : 60.0;
+    if (!(sim_timeout_s > 0.0)) {
+        std::fprintf(stderr, "lab_executive: SIM_TIMEOUT_S must be a positive number of seconds\n");
+        return 2;
+    }
+    lcm::LCM bus(url);
     if (!bus.good()) {
-        std::fprintf(stderr, "lab_executive: cannot open the LCM bus\n");
+        std::fprintf(stderr,
+                     "lab_executive: cannot open the LCM bus `%s` (if multicast is not routed: "
+                     "sudo ip route add 224.0.0.0/4 dev lo)\n",
+                     url.c_str());
         return 2;
     }
     LabExecutive exec(&bus);
-    // Silence guard: 60 s without a message from the sim ends the program.
-    int quiet_ms = 0;
+    // Silence guard, as `parsurg exec` has: no word from the sim for sim_timeout_s ends the program.
+    const auto sim_timeout = std::chrono::duration<double>(sim_timeout_s);
     while (!exec.over()) {
-        int rc = bus.handleTimeout(50);
-        if (rc < 0) {
+        if (bus.handleTimeout(50) < 0) {
             std::fprintf(stderr, "lab_executive: LCM handle failed\n");
             return 2;
         }
-        quiet_ms = rc == 0 ? quiet_ms + 50 : 0;
-        if (quiet_ms > 60000) {
-            std::fprintf(stderr, "lab_executive: nothing from the sim for 60 s\n");
+        if (std::chrono::steady_clock::now() - exec.last_heard() > sim_timeout) {
+            std::fprintf(stderr,
+                         "lab_executive: nothing from the sim on `%s` for %g s (is `parsurg sim "
+                         "--peers lab,perception` running with the same --url? if it is, multicast "
+                         "may not be routed: see the error `parsurg sim` printed)\n",
+                         url.c_str(), sim_timeout_s);
             return 2;
         }
         exec.try_step();

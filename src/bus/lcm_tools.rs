@@ -40,11 +40,15 @@ pub fn lcm_types_dir() -> PathBuf {
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("lcm_types"))
 }
 
-/// Where built artefacts are cached: `$CARGO_TARGET_DIR`, else the source tree's `target/`.
+/// Where built artefacts (the lcm-spy types jar) are cached, never in the source tree:
+/// `$XDG_CACHE_HOME/parsurg`, else `$HOME/.cache/parsurg`, else `parsurg-cache` in the temp folder.
 pub fn cache_root() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
+    let non_empty = |name: &str| std::env::var_os(name).filter(|v| !v.is_empty());
+    non_empty("XDG_CACHE_HOME")
         .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"))
+        .or_else(|| non_empty("HOME").map(|home| Path::new(&home).join(".cache")))
+        .map(|cache| cache.join("parsurg"))
+        .unwrap_or_else(|| std::env::temp_dir().join("parsurg-cache"))
 }
 
 /// Debian's lcm-gen 1.3.1. Named by its full path on purpose: PyPI's `lcm` package puts its own,

@@ -19,8 +19,8 @@ pub struct ExecArgs {
     /// The trial's seed (the sim's): the layout the skills plan in, and their random draws
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Another scene file for the task
-    #[arg(long, value_name = "FILE")]
+    /// Another scene for the task: a name under models/scenes/ or a .toml file
+    #[arg(long, value_name = "NAME|FILE")]
     scene: Option<PathBuf>,
     /// The LCM URL of the sim's bus (udpm://… or tcpq://…)
     #[arg(long)]
@@ -35,11 +35,14 @@ pub fn run(ctx: &super::Context, args: ExecArgs) -> anyhow::Result<ExitCode> {
         anyhow::bail!("unknown task `{}`: expected debridement or mts", args.task);
     }
     parsurg::trial::interrupt::install().map_err(anyhow::Error::msg)?;
-    let scene = args
-        .scene
-        .clone()
-        .unwrap_or_else(|| super::scene::scene_file(&ctx.models, &args.task));
-    let plan = super::run::plan_file(&ctx.models, &args.plan);
+    let scene = super::scene::scene_file(
+        &ctx.models,
+        &args
+            .scene
+            .as_deref()
+            .map_or(args.task.clone(), |s| s.to_string_lossy().into_owned()),
+    )?;
+    let plan = super::run::plan_file(&ctx.models, &args.plan)?;
     let setup = TrialSetup::load(&scene, args.seed, Some(&plan))?;
     let sim_timeout = super::sim::seconds("--sim-timeout-s", args.sim_timeout_s)?;
     match run_exec_peer(&setup, args.seed, &args.url, sim_timeout).context("the executive")? {

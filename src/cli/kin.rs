@@ -106,7 +106,15 @@ fn parse_values(line: &str, expected: usize) -> Result<Vec<f64>, String> {
             s.parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| format!("value {} `{s}` is not a finite number", i + 1))
+                .ok_or_else(|| {
+                    // "0 0 0.12 …" is one unparsable value: say how values are separated.
+                    let hint = if s.split_whitespace().count() > 1 {
+                        " (separate the values with commas)"
+                    } else {
+                        ""
+                    };
+                    format!("value {} `{s}` is not a finite number{hint}", i + 1)
+                })
         })
         .collect::<Result<_, _>>()?;
     if values.len() != expected {
@@ -156,4 +164,15 @@ fn ik_line(psm: &Psm, line: &str, seed: &JointPositions) -> Result<JointPosition
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let goal = Isometry3::from_parts(Translation3::new(v[0], v[1], v[2]), rotation);
     psm.ik(&goal, seed).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn space_separated_values_are_told_to_use_commas() {
+        let err = super::parse_values("0 0 0.12 0 0 0", 6).unwrap_err();
+        assert!(err.contains("separate the values with commas"), "{err}");
+        let err = super::parse_values("0,x,0.12,0,0,0", 6).unwrap_err();
+        assert_eq!(err, "value 2 `x` is not a finite number");
+    }
 }

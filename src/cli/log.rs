@@ -14,7 +14,7 @@ use parsurg::bus::{msg, LcmMessage};
 use parsurg::bus::{
     registry, EventLogError, EventLogReader, EventLogWriter, Lcm, LogEvent, TransportError,
 };
-use parsurg::trial::sim_node::{ACK, CLOCK};
+use parsurg::trial::sim_node::{ACK, CLOCK, TRIAL};
 use serde_json::Value;
 
 /// How often the recorder pushes events to disk (as `lcm-logger --flush-interval`'s default).
@@ -34,7 +34,8 @@ pub enum LogCommand {
         #[arg(long, value_name = "REGEX", default_value = ".*")]
         channels: String,
         /// Join a lockstep trial as this peer (e.g. `logger`, listed in `parsurg sim --peers`): acknowledge
-        /// each `sim/clock` once everything before it is written, so the sim never outruns the log
+        /// each `sim/clock` once everything before it is written, so the sim never outruns the log; the
+        /// recording ends with the trial (`sim/trial`)
         #[arg(long, value_name = "NAME")]
         ack_as: Option<String>,
     },
@@ -75,7 +76,13 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
     let clock: Arc<Mutex<Option<(i64, i64)>>> = Arc::default();
     let heard_clock = Arc::clone(&clock);
     let acking = ack_as.is_some();
+    // A lockstep peer leaves when it hears the trial's end, as the other peers do.
+    let trial_over = Arc::new(AtomicBool::new(false));
+    let heard_end = Arc::clone(&trial_over);
     let subscription = bus.subscribe(channels, move |m| {
+        if acking && m.channel == TRIAL {
+            heard_end.store(true, Ordering::SeqCst);
+        }
         if acking && m.channel == CLOCK {
             if let Ok(tick) = msg::ClockTick::decode(m.data) {
                 *heard_clock.lock().unwrap_or_else(PoisonError::into_inner) =
@@ -94,13 +101,18 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
     // would otherwise be dropped past liblcm's default of 30 messages.
     bus.set_queue_capacity(subscription, 0)?;
     eprintln!(
-        "parsurg log record: recording `{channels}` on {url} into {}; Ctrl-C stops",
-        out.display()
+        "parsurg log record: recording `{channels}` on {url} into {}; {} stops",
+        out.display(),
+        if acking {
+            "the trial's end or Ctrl-C"
+        } else {
+            "Ctrl-C"
+        }
     );
 
     let mut last_flush = Instant::now();
     let outcome = loop {
-        if stop.load(Ordering::SeqCst) {
+        if stop.load(Ordering::SeqCst) || trial_over.load(Ordering::SeqCst) {
             break Ok(());
         }
         match bus.handle_timeout(FLUSH_INTERVAL) {
@@ -139,8 +151,14 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
     if outcome.is_ok() {
         // Messages already received (a recorder lags a busy bus) belong to the recording: take them
         // before closing, for at most a second.
+        // After the trial's end, also what its last senders still have on the way (50 ms of quiet).
+        let quiet = if trial_over.load(Ordering::SeqCst) {
+            Duration::from_millis(50)
+        } else {
+            Duration::ZERO
+        };
         let until = Instant::now() + Duration::from_secs(1);
-        while Instant::now() < until && matches!(bus.handle_timeout(Duration::ZERO), Ok(true)) {}
+        while Instant::now() < until && matches!(bus.handle_timeout(quiet), Ok(true)) {}
     }
     drop(bus); // frees the handler and its share of the writer
     let writer = Arc::into_inner(writer)

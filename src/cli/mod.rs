@@ -10,9 +10,11 @@ mod experiment;
 mod kin;
 mod lcm;
 mod log;
+mod named;
 mod perceive;
 mod plan;
 mod processes;
+mod progress;
 mod render;
 mod report;
 mod run;
@@ -82,6 +84,8 @@ pub fn main() -> ExitCode {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
         )
         .with_writer(std::io::stderr)
+        // Colours only for a terminal: WARN lines redirected to a file or a pipe stay plain text.
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let cli = Cli::parse();
     let ctx = Context {

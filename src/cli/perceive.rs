@@ -1,9 +1,10 @@
 //! `parsurg perceive --left L.png --right R.png [--camera FILE] [--frame world|camera] --json`: HSV
 //! perception on a recorded or rendered stereo pair; prints the detections as one JSON array (metres).
+//! Without `--camera` it uses the `camera.toml` beside the left image, else models/ecm.toml, and says so.
 //! `parsurg perceive --live --url URL --scene S --seed N`: the same on every `ECM/stereo` frame of a
 //! trial, as a lockstep peer of `parsurg sim` (its detections on `perception/detections`).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
@@ -31,7 +32,8 @@ pub struct PerceiveArgs {
     /// Right image, the same size
     #[arg(long, value_name = "R.png", required_unless_present = "live")]
     right: Option<PathBuf>,
-    /// Camera model file (default: models/ecm.toml; `parsurg render` writes DIR/camera.toml)
+    /// Camera model file (default: camera.toml beside the left image, as `parsurg render` writes it,
+    /// else models/ecm.toml); the one used is said on stderr
     #[arg(long, value_name = "FILE", conflicts_with = "live")]
     camera: Option<PathBuf>,
     /// Perception file (default: models/perception.toml)
@@ -81,7 +83,9 @@ pub fn run(ctx: &super::Context, args: PerceiveArgs) -> anyhow::Result<ExitCode>
     let (Some(left), Some(right)) = (&args.left, &args.right) else {
         anyhow::bail!("--left and --right are required (or --live)");
     };
-    let camera = StereoCamera::load(&args.camera.unwrap_or_else(|| ctx.models.join("ecm.toml")))?;
+    let camera_file = camera_file(ctx, args.camera, left);
+    eprintln!("parsurg perceive: camera {}", camera_file.display());
+    let camera = StereoCamera::load(&camera_file)?;
     let perception_file = args
         .perception
         .unwrap_or_else(|| PerceptionConfig::default_path(&ctx.models));
@@ -117,11 +121,27 @@ pub fn run(ctx: &super::Context, args: PerceiveArgs) -> anyhow::Result<ExitCode>
     Ok(ExitCode::SUCCESS)
 }
 
+/// The camera model: `--camera`, else the `camera.toml` beside the left image (`parsurg render` writes
+/// one with the scene's placement), else models/ecm.toml.
+fn camera_file(ctx: &super::Context, camera: Option<PathBuf>, left: &Path) -> PathBuf {
+    camera.unwrap_or_else(|| {
+        let beside = left
+            .parent()
+            .unwrap_or_else(|| Path::new(""))
+            .join("camera.toml");
+        if beside.is_file() {
+            beside
+        } else {
+            ctx.models.join("ecm.toml")
+        }
+    })
+}
+
 fn live(ctx: &super::Context, args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
     use anyhow::Context as _;
     use parsurg::trial::peer::{run_perception_peer, PeerEnd};
     parsurg::trial::interrupt::install().map_err(anyhow::Error::msg)?;
-    let scene = super::scene::scene_file(&ctx.models, &args.scene);
+    let scene = super::scene::scene_file(&ctx.models, &args.scene)?;
     let layout = parsurg::world::SceneConfig::load(&scene)?
         .layout(args.seed)
         .with_context(|| format!("laying out seed {}", args.seed))?;

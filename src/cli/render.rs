@@ -27,7 +27,7 @@ pub struct RenderArgs {
 }
 
 pub fn run(ctx: &super::Context, args: RenderArgs) -> anyhow::Result<ExitCode> {
-    let file = super::scene::scene_file(&ctx.models, &args.scene);
+    let file = super::scene::scene_file(&ctx.models, &args.scene)?;
     let layout = SceneConfig::load(&file)?
         .layout(args.seed)
         .with_context(|| format!("laying out seed {}", args.seed))?;

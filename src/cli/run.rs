@@ -19,8 +19,8 @@ pub struct RunArgs {
     /// The trial's seed: it gives the layout and every random draw
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Another scene file for the task
-    #[arg(long, value_name = "FILE")]
+    /// Another scene for the task: a name under models/scenes/ or a .toml file
+    #[arg(long, value_name = "NAME|FILE")]
     scene: Option<PathBuf>,
     /// Also write every message of the trial to this LCM event log
     #[arg(long, value_name = "FILE")]
@@ -60,26 +60,26 @@ pub fn parse_collision_response(text: &str) -> Result<CollisionResponse, String>
 }
 
 /// A plan argument as a file: a path if it names one, else models/plans/NAME.scxml.
-pub fn plan_file(models: &std::path::Path, plan: &str) -> PathBuf {
+pub fn plan_file(models: &std::path::Path, plan: &str) -> anyhow::Result<PathBuf> {
     let as_path = PathBuf::from(plan);
-    if as_path.extension().is_some() || as_path.is_file() {
-        as_path
-    } else {
-        models.join("plans").join(format!("{plan}.scxml"))
-    }
+    let is_path = as_path.extension().is_some() || as_path.is_file();
+    super::named::named_file(models, "plans", "scxml", "plan", plan, is_path)
 }
 
 pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
     if args.task != "debridement" && args.task != "mts" {
         anyhow::bail!("unknown task `{}`: expected debridement or mts", args.task);
     }
-    let scene = args
-        .scene
-        .clone()
-        .unwrap_or_else(|| super::scene::scene_file(&ctx.models, &args.task));
+    let scene = super::scene::scene_file(
+        &ctx.models,
+        &args
+            .scene
+            .as_deref()
+            .map_or(args.task.clone(), |s| s.to_string_lossy().into_owned()),
+    )?;
     let config = TrialConfig {
         scene,
-        plan: plan_file(&ctx.models, &args.plan),
+        plan: plan_file(&ctx.models, &args.plan)?,
         seed: args.seed,
         collision_response: args.collision_response,
         url: args.url.clone(),
@@ -90,8 +90,12 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
     };
     trial::interrupt::install().map_err(anyhow::Error::msg)?;
     let summary = if args.processes {
+        // The sim process paces the trial and shows its progress (`parsurg sim --realtime`).
         super::processes::run_processes(ctx, &args.task, &args.plan, &config)?
     } else {
+        let _progress = args
+            .realtime
+            .then(|| super::progress::Progress::start("parsurg run"));
         trial::run_in_process(&config).context("running the trial")?
     };
     print_summary(&summary, args.json)?;

@@ -25,13 +25,9 @@ pub struct SceneArgs {
 }
 
 /// A scene argument as a file: a path if it names one, else `models/scenes/NAME.toml`.
-pub fn scene_file(models: &Path, scene: &str) -> PathBuf {
-    let as_path = PathBuf::from(scene);
-    if scene.ends_with(".toml") || as_path.components().count() > 1 {
-        as_path
-    } else {
-        models.join("scenes").join(format!("{scene}.toml"))
-    }
+pub fn scene_file(models: &Path, scene: &str) -> anyhow::Result<PathBuf> {
+    let as_path = scene.ends_with(".toml") || Path::new(scene).components().count() > 1;
+    super::named::named_file(models, "scenes", "toml", "scene", scene, as_path)
 }
 
 fn matrix(iso: &Isometry3<f64>) -> [f64; 16] {
@@ -161,7 +157,7 @@ fn to_json(layout: &Layout) -> LayoutJson {
 }
 
 pub fn run(ctx: &super::Context, args: SceneArgs) -> anyhow::Result<ExitCode> {
-    let file = scene_file(&ctx.models, &args.scene);
+    let file = scene_file(&ctx.models, &args.scene)?;
     let config = SceneConfig::load(&file)?;
     let layout = config
         .layout(args.seed)

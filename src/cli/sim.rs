@@ -71,7 +71,7 @@ pub struct SimArgs {
 }
 
 pub fn run(ctx: &super::Context, args: SimArgs) -> anyhow::Result<ExitCode> {
-    let file = super::scene::scene_file(&ctx.models, &args.scene);
+    let file = super::scene::scene_file(&ctx.models, &args.scene)?;
     if !args.peers.is_empty() {
         return serve_trial(ctx, file, &args);
     }
@@ -108,7 +108,8 @@ fn serve_trial(ctx: &super::Context, scene: PathBuf, args: &SimArgs) -> anyhow::
         plan: args
             .plan
             .as_deref()
-            .map(|p| super::run::plan_file(&ctx.models, p)),
+            .map(|p| super::run::plan_file(&ctx.models, p))
+            .transpose()?,
         url: args.url.clone().context("--url is required with --peers")?,
         peers: args.peers.iter().map(|p| peer_name(p)).collect(),
         collision_response: args.collision_response,
@@ -122,7 +123,12 @@ fn serve_trial(ctx: &super::Context, scene: PathBuf, args: &SimArgs) -> anyhow::
             peer_timeout: seconds("--peer-timeout-s", args.peer_timeout_s)?,
         },
     };
-    let summary = serve(&config).context("serving the trial")?;
+    let summary = {
+        let _progress = args
+            .realtime
+            .then(|| super::progress::Progress::start("parsurg sim"));
+        serve(&config).context("serving the trial")?
+    };
     println!("{}", serde_json::to_string(&summary)?);
     if parsurg::trial::interrupt::requested() {
         return Ok(ExitCode::from(130));

@@ -1,5 +1,6 @@
 //! `parsurg spy`: lcm-spy with every parsurg type known — builds (or reuses) the Java types jar from
-//! `lcm_types/` under target/, then replaces this process with `java … lcm.spy.Spy -l URL`.
+//! `lcm_types/` in the user's cache folder (`lcm_tools::cache_root`), then replaces this process with
+//! `java … lcm.spy.Spy -l URL`. Without a display it says how to get one instead of starting Java.
 
 use std::os::unix::process::CommandExt as _;
 use std::path::PathBuf;
@@ -23,6 +24,9 @@ pub struct SpyArgs {
 }
 
 pub fn run(args: SpyArgs) -> anyhow::Result<ExitCode> {
+    if !args.print_jar {
+        check_display()?;
+    }
     let types = args.types.unwrap_or_else(lcm_tools::lcm_types_dir);
     let jar = lcm_tools::java_types_jar(&types, &lcm_tools::cache_root())
         .context("building the Java types jar for lcm-spy")?;
@@ -63,4 +67,15 @@ fn warn_if_frames_drop(url: &str) {
              frames (every other channel shows); fix: sudo sysctl -w net.core.rmem_default=4194304"
         );
     }
+}
+
+/// lcm-spy is a Swing window: without an X display Java only prints a `HeadlessException` trace.
+fn check_display() -> anyhow::Result<()> {
+    let display = std::env::var_os("DISPLAY").filter(|d| !d.is_empty());
+    anyhow::ensure!(
+        display.is_some(),
+        "lcm-spy needs a display and DISPLAY is not set: run it in a desktop session, over `ssh -X`, \
+         or under a virtual display: `xvfb-run -a parsurg spy …` (Debian package xvfb)"
+    );
+    Ok(())
 }

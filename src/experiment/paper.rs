@@ -260,7 +260,7 @@ pub fn fidelity_checks(t: &TaskSummary) -> Vec<FidelityCheck> {
                     t,
                     "parallel",
                     baseline,
-                    &format!("{paper} (Sec. V-B); target ≥ 35 % (DESIGN.md)"),
+                    &format!("{paper} (Sec. V-B); target ≥ 35 %"),
                     35.0,
                 ));
             }

@@ -245,7 +245,7 @@ pub fn render(summary: &Summary) -> String {
 fn fidelity_section(summary: &Summary) -> String {
     let mut s = String::from("## Fidelity to the paper\n\n");
     s.push_str(
-        "The target is the shape of the paper's results (DESIGN.md), not its absolute seconds: our \
+        "The target is the shape of the paper's results, not its absolute seconds: our \
          parameters come from the dVRK, the scene and the paper, never tuned to a result.\n\n",
     );
     s.push_str("| Subtask | Paper's statement | Paper | Ours | Criterion | Verdict |\n|---|---|---|---|---|---|\n");

@@ -2,6 +2,7 @@
 //! wait for every peer's ack of it (re-publishing it when the bus goes quiet), then step the sim.
 
 use std::collections::BTreeSet;
+use std::sync::atomic::{AtomicI64, Ordering};
 use std::time::{Duration, Instant};
 
 use super::inbox::Inbox;
@@ -14,6 +15,10 @@ use crate::world::sim::CONTROL_PERIOD_UTIME;
 /// The tick index of the join handshake: the sim publishes it until every peer has acknowledged it,
 /// so no peer misses tick 0.
 pub const JOIN_TICK: i64 = -1;
+
+/// Sim time of the tick a wall-clock-paced (`realtime`) trial is at, µs (−1 before one starts): what
+/// the command line shows as progress while the trial runs at human speed.
+pub static REALTIME_UTIME: AtomicI64 = AtomicI64::new(-1);
 
 /// Deadlines for peers in other processes (the bus may lose a message; a peer may die).
 #[derive(Debug, Clone, Copy)]
@@ -106,6 +111,7 @@ pub fn run_lockstep<E: Endoscope>(
             if let Some(wait) = due.checked_sub(wall_start.elapsed()) {
                 std::thread::sleep(wait);
             }
+            REALTIME_UTIME.store(utime, Ordering::Relaxed);
         }
         let mut tick_messages = Vec::new();
         sim_node
