@@ -136,3 +136,70 @@ fn a_bowl_over_the_piece_area_is_refused() {
     });
     assert_error(&file, r, &["bowl.position_m", "-0.01", "under its rim"]);
 }
+
+/// A shipped scene copied elsewhere, unchanged: its `arm_file = "../dvrk/arm/PSM1.json"` is not beside
+/// the copy, so it is found as the shipped scene finds it (from the models folder's `scenes/`).
+#[test]
+fn a_copied_scene_finds_its_arm_files_in_the_models_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("my-debridement.toml");
+    std::fs::copy(shipped("debridement"), &copy).unwrap();
+    let config = SceneConfig::load(&copy).unwrap();
+    let models = parsurg::models::models_dir(None);
+    for arm in config.arms.values() {
+        let found = config.arm_file(arm);
+        assert!(found.is_file(), "{}", found.display());
+        assert!(
+            found.starts_with(models.join("scenes")),
+            "{}",
+            found.display()
+        );
+    }
+}
+
+/// A lab's own arm file beside its scene (relative to the scene file) comes first.
+#[test]
+fn an_arm_file_beside_the_scene_comes_first() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("scenes")).unwrap();
+    let copy = dir.path().join("scenes/mine.toml");
+    std::fs::copy(shipped("debridement"), &copy).unwrap();
+    // The lab's own copy of the dVRK folder (arm, kinematic and tool files) beside its scenes.
+    let models = parsurg::models::models_dir(None);
+    for sub in ["arm", "kinematic", "tool"] {
+        let to = dir.path().join("dvrk").join(sub);
+        std::fs::create_dir_all(&to).unwrap();
+        for entry in std::fs::read_dir(models.join("dvrk").join(sub)).unwrap() {
+            let entry = entry.unwrap();
+            std::fs::copy(entry.path(), to.join(entry.file_name())).unwrap();
+        }
+    }
+    let own = dir.path().join("dvrk/arm/PSM1.json");
+    let config = SceneConfig::load(&copy).unwrap();
+    let found = config.arm_file(&config.arms["PSM1"]);
+    assert_eq!(found.canonicalize().unwrap(), own.canonicalize().unwrap());
+}
+
+#[test]
+fn a_missing_arm_file_names_every_path_tried() {
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("mine.toml");
+    let text = std::fs::read_to_string(shipped("mts"))
+        .unwrap()
+        .replace("arm/PSM2.json", "arm/PSM9.json");
+    std::fs::write(&copy, text).unwrap();
+    let message = SceneConfig::load(&copy).unwrap_err().to_string();
+    let models = parsurg::models::models_dir(None);
+    for tried in [
+        dir.path().join("../dvrk/arm/PSM9.json"),
+        models.join("scenes/../dvrk/arm/PSM9.json"),
+        models.join("../dvrk/arm/PSM9.json"),
+    ] {
+        assert!(
+            message.contains(&tried.display().to_string()),
+            "`{}` missing from: {message}",
+            tried.display()
+        );
+    }
+    assert!(message.contains("arms.PSM2.arm_file"), "{message}");
+}

@@ -198,3 +198,41 @@ fn a_script_error_exits_1_naming_the_line() {
         assert!(out.stdout.is_empty());
     }
 }
+
+/// The documented example script (README "Scripted arms") runs without a fault and leaves each arm
+/// where its last command sent it.
+#[test]
+fn the_example_script_in_models_runs_as_documented() {
+    let script = parsurg::models::models_dir(None).join("scripts/debridement_example.jsonl");
+    let out = Command::new(env!("CARGO_BIN_EXE_parsurg"))
+        .args([
+            "sim",
+            "--scene",
+            "debridement",
+            "--seed",
+            "1",
+            "--json",
+            "--script",
+        ])
+        .arg(&script)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for (arm, goal) in [("PSM1", [0.06, 0.0, 0.07]), ("PSM2", [-0.02, -0.01, 0.03])] {
+        assert_eq!(v["arms"][arm]["faults"].as_array().unwrap().len(), 0, "{v}");
+        let p: Vec<f64> = v["arms"][arm]["position"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        for k in 0..3 {
+            assert!((p[k] - goal[k]).abs() < 1e-4, "{arm}: {p:?} vs {goal:?}");
+        }
+    }
+}

@@ -88,6 +88,11 @@ pub fn main() -> ExitCode {
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let cli = Cli::parse();
+    if let Some(dir) = &cli.models {
+        // One models folder for everything this process and its children load (scene files look
+        // for their arm files there too), before any thread starts.
+        std::env::set_var("PARSURG_MODELS", dir);
+    }
     let ctx = Context {
         models: parsurg::models::models_dir(cli.models.as_deref()),
     };

@@ -22,7 +22,9 @@ pub struct SimArgs {
     /// Trial seed: picks the random layout
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// JSON lines of timed commands: {"at_s":..,"arm":"PSM1","move_cp"|"move_jp"|"jaw":..}
+    /// JSON lines of timed commands, each {"at_s":S,"arm":"PSM1"} with one of "move_cp":{"position":[x,y,z]}
+    /// (world m; optional "rotation":[9 row-major], default tool down), "move_jp":[6 joints] or "jaw":RAD;
+    /// example: models/scripts/debridement_example.jsonl
     #[arg(
         long,
         value_name = "FILE.jsonl",

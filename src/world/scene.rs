@@ -245,12 +245,34 @@ impl SceneConfig {
         Ok(config)
     }
 
-    /// An arm's file, resolved against the scene file's folder.
+    /// An arm's file: the first of [`Self::arm_file_candidates`] that exists (else the first).
     pub fn arm_file(&self, arm: &ArmConfig) -> PathBuf {
-        match self.source.parent() {
-            Some(dir) if arm.arm_file.is_relative() => dir.join(&arm.arm_file),
-            _ => arm.arm_file.clone(),
+        let candidates = self.arm_file_candidates(arm);
+        candidates
+            .iter()
+            .find(|p| p.is_file())
+            .unwrap_or(&candidates[0])
+            .clone()
+    }
+
+    /// Where a relative `arm_file` is looked for, in order: beside the scene file; in the models
+    /// folder's `scenes/` (where the shipped scenes are, so a copy of one elsewhere keeps its
+    /// `../dvrk/arm/PSM1.json`); in the models folder itself (`dvrk/arm/PSM1.json`). An absolute one is
+    /// only itself.
+    pub fn arm_file_candidates(&self, arm: &ArmConfig) -> Vec<PathBuf> {
+        if arm.arm_file.is_absolute() {
+            return vec![arm.arm_file.clone()];
         }
+        let models = crate::models::models_dir(None);
+        let scene_dir = self.source.parent().unwrap_or_else(|| Path::new(""));
+        let mut candidates = Vec::new();
+        for dir in [scene_dir, &models.join("scenes"), &models] {
+            let candidate = dir.join(&arm.arm_file);
+            if !candidates.contains(&candidate) {
+                candidates.push(candidate);
+            }
+        }
+        candidates
     }
 
     /// An error about `field` of this file.

@@ -58,12 +58,19 @@ pub(crate) fn check(c: &SceneConfig) -> Check {
         if let Some(home) = &arm.home_tip_m {
             finite(c, &format!("arms.{name}.home_tip_m"), home)?;
         }
-        let file = c.arm_file(arm);
-        if !file.is_file() {
+        if !c.arm_file(arm).is_file() {
+            let tried: Vec<String> = c
+                .arm_file_candidates(arm)
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect();
             return Err(c.invalid(
                 &format!("arms.{name}.arm_file"),
                 &arm.arm_file,
-                format!("no such file: {}", file.display()),
+                format!(
+                    "no such file (relative to the scene file, then the models folder); tried {}",
+                    tried.join(", ")
+                ),
             ));
         }
     }
