@@ -10,9 +10,11 @@ mod experiment;
 mod kin;
 mod lcm;
 mod log;
+mod named;
 mod perceive;
 mod plan;
 mod processes;
+mod progress;
 mod render;
 mod report;
 mod run;
@@ -82,8 +84,15 @@ pub fn main() -> ExitCode {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
         )
         .with_writer(std::io::stderr)
+        // Colours only for a terminal: WARN lines redirected to a file or a pipe stay plain text.
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let cli = Cli::parse();
+    if let Some(dir) = &cli.models {
+        // One models folder for everything this process and its children load (scene files look
+        // for their arm files there too), before any thread starts.
+        std::env::set_var("PARSURG_MODELS", dir);
+    }
     let ctx = Context {
         models: parsurg::models::models_dir(cli.models.as_deref()),
     };
