@@ -265,3 +265,101 @@ fn parsurg_records_an_lcm_logplayer_replay_and_closes_on_ctrl_c() {
         "every replayed message recorded byte for byte, nothing else"
     );
 }
+
+/// Every event of a log, as parsurg reads it, failing on any reader report.
+fn all_events(path: &Path) -> Vec<parsurg::bus::LogEvent> {
+    EventLogReader::open(path)
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn lcm_logplayer_replays_a_parsurg_log_that_lcm_logger_records_event_for_event() {
+    let dir = tempfile::tempdir().unwrap();
+    let samples = samples_log(dir.path());
+    let recorded = dir.path().join("lcm-logger.lcmlog");
+    let url = private_udpm(2);
+    let mut logger = Spawned::new(
+        Command::new("/usr/bin/lcm-logger")
+            .args(["-f", "-c", "parsurg\\..*"])
+            .arg(format!("--lcm-url={url}"))
+            .arg(&recorded),
+        false,
+    );
+    // lcm-logger subscribes as it starts; give it the time to join the group before the replay.
+    std::thread::sleep(Duration::from_millis(500));
+    run_ok(
+        Command::new("/usr/bin/lcm-logplayer")
+            .args(["-s", "20", "-l", &url])
+            .arg(&samples),
+    );
+    let wanted = registry::all().len();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while events_so_far(&recorded).len() < wanted && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(logger.interrupt().success());
+    let sent = all_events(&samples);
+    let got = all_events(&recorded);
+    let pairs = |events: &[parsurg::bus::LogEvent]| -> Vec<(String, Vec<u8>)> {
+        events
+            .iter()
+            .map(|e| (e.channel.clone(), e.data.clone()))
+            .collect()
+    };
+    assert_eq!(
+        pairs(&got),
+        pairs(&sent),
+        "liblcm's player read every event of parsurg's log, in order, byte for byte"
+    );
+    let numbers: Vec<i64> = got.iter().map(|e| e.eventnum).collect();
+    assert_eq!(numbers, (0..wanted as i64).collect::<Vec<_>>());
+}
+
+/// The project venv's Python if there is one, else `python3` (the interpreter with PyPI `lcm`).
+fn python() -> Command {
+    let venv = repo_file(".venv/bin/python");
+    Command::new(if venv.is_file() {
+        venv
+    } else {
+        "python3".into()
+    })
+}
+
+#[test]
+fn parsurg_writes_the_same_bytes_as_liblcms_writer() {
+    let dir = tempfile::tempdir().unwrap();
+    let ours = dir.path().join("ours.lcmlog");
+    let theirs = dir.path().join("theirs.lcmlog");
+    let events: Vec<(i64, String, Vec<u8>)> = registry::all()
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (i as i64 * 7 - 3, t.type_name.to_owned(), (t.sample)()))
+        .chain([
+            (i64::MAX, "x".repeat(63), Vec::new()),
+            (i64::MIN, "big".to_owned(), vec![0xED; 300_000]),
+        ])
+        .collect();
+    let mut log = EventLogWriter::create(&ours).unwrap();
+    let mut script =
+        String::from("import lcm, sys\nlog = lcm.EventLog(sys.argv[1], 'w', overwrite=True)\n");
+    for (utime, channel, data) in &events {
+        log.write(*utime, channel, data).unwrap();
+        let hex: String = data.iter().map(|b| format!("{b:02x}")).collect();
+        script.push_str(&format!(
+            "log.write_event({utime}, {channel:?}, bytes.fromhex('{hex}'))\n"
+        ));
+    }
+    log.close().unwrap();
+    script.push_str("log.close()\n");
+    let script_path = dir.path().join("write.py");
+    std::fs::write(&script_path, script).unwrap();
+    run_ok(python().arg(&script_path).arg(&theirs));
+    let (a, b) = (
+        std::fs::read(&ours).unwrap(),
+        std::fs::read(&theirs).unwrap(),
+    );
+    assert_eq!(a.len(), b.len());
+    assert!(a == b, "parsurg's log and liblcm's (PyPI lcm) differ");
+}

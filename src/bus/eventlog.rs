@@ -1,17 +1,50 @@
 //! LCM event logs (the format of `lcm-logger`, `lcm-logplayer`, Java's `lcm.logging.Log` and Python's
-//! `lcm.EventLog`) written and read through liblcm's own eventlog API.
+//! `lcm.EventLog`), written and read in Rust.
+//!
+//! The format (liblcm's `eventlog.c`), every number big-endian, one event after the other:
+//!
+//! | bytes | field                                  |
+//! |-------|----------------------------------------|
+//! | 4     | sync word `0xEDA1DA01`                 |
+//! | 8     | event number (`i64`, 0-based)          |
+//! | 8     | timestamp, µs (`i64`)                  |
+//! | 4     | channel length (`i32`)                 |
+//! | 4     | data length (`i32`)                    |
+//! | n     | channel name (no terminator)           |
+//! | m     | data (the encoded message)             |
+//!
+//! The writer refuses what the reader would refuse: channels of 1 to [`MAX_CHANNEL_LEN`] bytes (LCM's
+//! own limit) and at most [`MAX_DATA_LEN`] data bytes (the largest message liblcm sends). The reader
+//! is in [`reader`]: every length is checked before anything is allocated, and bytes that are not an
+//! event are skipped up to the next sync word (as liblcm and lcm.jar resynchronise), each skipped
+//! stretch reported with its byte offset.
 
-use std::ffi::{CStr, CString};
+mod reader;
+#[cfg(test)]
+mod reader_tests;
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::ptr::NonNull;
 
-use super::lcm_ffi as ffi;
+pub use reader::EventLogReader;
+
+use super::lcm_ffi::{LCM_MAX_CHANNEL_NAME_LENGTH, LCM_MAX_MESSAGE_SIZE};
 use super::transport::checked_channel;
+
+/// The word that starts every event.
+pub const SYNC_WORD: u32 = 0xEDA1_DA01;
+/// Bytes of an event before its channel name: sync word, event number, timestamp, the two lengths.
+pub const HEADER_LEN: u64 = 4 + 8 + 8 + 4 + 4;
+/// The longest channel name of an event (`LCM_MAX_CHANNEL_NAME_LENGTH` of `lcm/lcm.h`).
+pub const MAX_CHANNEL_LEN: usize = LCM_MAX_CHANNEL_NAME_LENGTH;
+/// The most data bytes of an event (`LCM_MAX_MESSAGE_SIZE`, 256 MiB: no LCM transport carries more).
+pub const MAX_DATA_LEN: usize = LCM_MAX_MESSAGE_SIZE;
 
 /// One event of a log.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LogEvent {
-    /// Position in the log (0-based, as liblcm numbers them).
+    /// Its number as stored in the log (0-based and consecutive in logs liblcm or parsurg wrote).
     pub eventnum: i64,
     /// Timestamp in µs (for `lcm-logger`: the receive time; for parsurg: the sim time of the message).
     pub utime: i64,
@@ -20,7 +53,8 @@ pub struct LogEvent {
     pub data: Vec<u8>,
 }
 
-/// Errors of event-log files; each names the file.
+/// Errors of event-log files; each names the file. [`EventLogError::Skipped`] and
+/// [`EventLogError::Torn`] are reports of the reader, which goes on after a skipped stretch.
 #[derive(Debug, thiserror::Error)]
 pub enum EventLogError {
     #[error("cannot open event log `{path}` for {mode}: {error}")]
@@ -29,8 +63,6 @@ pub enum EventLogError {
         mode: &'static str,
         error: std::io::Error,
     },
-    #[error("event log path `{path}` contains a NUL byte")]
-    BadPath { path: PathBuf },
     #[error("cannot write event {eventnum} (channel `{channel}`) to `{path}`: {error}")]
     Write {
         path: PathBuf,
@@ -45,52 +77,79 @@ pub enum EventLogError {
         path: PathBuf,
         error: std::io::Error,
     },
-    #[error("event log `{path}` is truncated or corrupt: {trailing_bytes} bytes at offset {offset} (after {events_read} good events) do not form an event")]
-    Corrupt {
+    #[error("cannot read event log `{path}` at offset {offset}: {error}")]
+    Read {
         path: PathBuf,
         offset: u64,
-        trailing_bytes: u64,
-        events_read: u64,
+        error: std::io::Error,
+    },
+    #[error("event log `{path}`: {len} bytes at offset {offset} are not an event ({reason}); {}", resumed(*.resumed_at))]
+    Skipped {
+        path: PathBuf,
+        /// Where the stretch starts.
+        offset: u64,
+        len: u64,
+        /// Why its first bytes are not an event.
+        reason: String,
+        /// The offset of the next good event, `None` if the stretch runs to the end of the file.
+        resumed_at: Option<u64>,
+    },
+    #[error("event log `{path}` ends in a torn event: the event at offset {offset} needs {} bytes, the file ends {have} bytes into it", need_text(*.need))]
+    Torn {
+        path: PathBuf,
+        offset: u64,
+        /// Bytes of the event present.
+        have: u64,
+        /// Bytes a whole event needs; `None` when the header itself is cut (at least [`HEADER_LEN`]).
+        need: Option<u64>,
     },
 }
 
-fn c_path(path: &Path) -> Result<CString, EventLogError> {
-    use std::os::unix::ffi::OsStrExt;
-    CString::new(path.as_os_str().as_bytes()).map_err(|_| EventLogError::BadPath {
-        path: path.to_owned(),
-    })
+fn resumed(at: Option<u64>) -> String {
+    match at {
+        Some(at) => format!("reading resumes at offset {at}"),
+        None => "no event follows".to_owned(),
+    }
 }
 
-fn open(path: &Path, mode: &'static str) -> Result<NonNull<ffi::LcmEventlogT>, EventLogError> {
-    let c = c_path(path)?;
-    let c_mode = if mode == "reading" { c"r" } else { c"w" };
-    // SAFETY: valid NUL-terminated strings; mode is one liblcm accepts.
-    let raw = unsafe { ffi::lcm_eventlog_create(c.as_ptr(), c_mode.as_ptr()) };
-    let os_error = std::io::Error::last_os_error();
-    NonNull::new(raw).ok_or_else(|| EventLogError::Open {
-        path: path.to_owned(),
-        mode,
-        error: os_error,
-    })
+fn need_text(need: Option<u64>) -> String {
+    match need {
+        Some(n) => n.to_string(),
+        None => format!("at least {HEADER_LEN}"),
+    }
 }
 
-/// Writes an event log; flushed and closed on drop (use [`EventLogWriter::close`] to see errors).
+/// The header of one event, as written to the file.
+fn header(eventnum: i64, utime: i64, channel_len: i32, data_len: i32) -> [u8; HEADER_LEN as usize] {
+    let mut h = [0u8; HEADER_LEN as usize];
+    h[0..4].copy_from_slice(&SYNC_WORD.to_be_bytes());
+    h[4..12].copy_from_slice(&eventnum.to_be_bytes());
+    h[12..20].copy_from_slice(&utime.to_be_bytes());
+    h[20..24].copy_from_slice(&channel_len.to_be_bytes());
+    h[24..28].copy_from_slice(&data_len.to_be_bytes());
+    h
+}
+
+/// Writes an event log; events are numbered 0, 1, … as liblcm numbers them. Buffered: flushed on
+/// [`EventLogWriter::flush`] and [`EventLogWriter::close`] (which report a failed write, e.g. a full
+/// disk); a drop flushes without reporting.
 pub struct EventLogWriter {
-    raw: Option<NonNull<ffi::LcmEventlogT>>,
+    file: BufWriter<File>,
     path: PathBuf,
     written: i64,
 }
-
-// SAFETY: the eventlog (a `FILE*` and a counter) has no thread affinity; `&mut self` serializes use.
-unsafe impl Send for EventLogWriter {}
 
 impl EventLogWriter {
     /// Creates (or truncates) `path`.
     pub fn create(path: impl AsRef<Path>) -> Result<Self, EventLogError> {
         let path = path.as_ref();
-        let raw = open(path, "writing")?;
+        let file = File::create(path).map_err(|error| EventLogError::Open {
+            path: path.to_owned(),
+            mode: "writing",
+            error,
+        })?;
         Ok(Self {
-            raw: Some(raw),
+            file: BufWriter::with_capacity(1 << 16, file),
             path: path.to_owned(),
             written: 0,
         })
@@ -111,168 +170,41 @@ impl EventLogWriter {
             channel: channel.to_owned(),
             reason,
         };
-        let c_channel = checked_channel(channel).map_err(|e| bad(e.to_string()))?;
-        let datalen = i32::try_from(data.len())
-            .map_err(|_| bad(format!("{} bytes do not fit a log event", data.len())))?;
-        let mut event = ffi::LcmEventlogEventT {
-            eventnum: 0,
-            timestamp: utime,
-            channellen: channel.len() as i32,
-            datalen,
-            channel: c_channel.as_ptr().cast_mut(),
-            data: data.as_ptr().cast_mut().cast(),
-        };
-        let raw = self.raw.expect("open until close");
-        // SAFETY: `raw` is open; liblcm only reads `channel`/`data` (valid for the given lengths).
-        let rc = unsafe { ffi::lcm_eventlog_write_event(raw.as_ptr(), &mut event) };
-        if rc != 0 {
-            return Err(EventLogError::Write {
-                path: self.path.clone(),
-                channel: channel.to_owned(),
-                eventnum: self.written,
-                error: std::io::Error::last_os_error(),
-            });
+        checked_channel(channel).map_err(|e| bad(e.to_string()))?;
+        if data.len() > MAX_DATA_LEN {
+            return Err(bad(format!(
+                "{} bytes of data are more than an event holds ({MAX_DATA_LEN})",
+                data.len()
+            )));
         }
+        // Both lengths are bounded above (63 and 2^28), so they fit an i32.
+        let head = header(self.written, utime, channel.len() as i32, data.len() as i32);
+        let written = self
+            .file
+            .write_all(&head)
+            .and_then(|()| self.file.write_all(channel.as_bytes()))
+            .and_then(|()| self.file.write_all(data));
+        written.map_err(|error| EventLogError::Write {
+            path: self.path.clone(),
+            channel: channel.to_owned(),
+            eventnum: self.written,
+            error,
+        })?;
         self.written += 1;
         Ok(())
     }
 
     /// Pushes buffered events to the file.
     pub fn flush(&mut self) -> Result<(), EventLogError> {
-        let raw = self.raw.expect("open until close");
-        // SAFETY: `f` is the open FILE* of this eventlog.
-        let rc = unsafe { libc::fflush((*raw.as_ptr()).f) };
-        if rc != 0 {
-            return Err(EventLogError::Flush {
-                path: self.path.clone(),
-                error: std::io::Error::last_os_error(),
-            });
-        }
-        Ok(())
+        self.file.flush().map_err(|error| EventLogError::Flush {
+            path: self.path.clone(),
+            error,
+        })
     }
 
     /// Flushes and closes the log, reporting a failed flush.
     pub fn close(mut self) -> Result<(), EventLogError> {
-        let flushed = self.flush();
-        self.destroy();
-        flushed
-    }
-
-    fn destroy(&mut self) {
-        if let Some(raw) = self.raw.take() {
-            // SAFETY: created by `lcm_eventlog_create`, destroyed once.
-            unsafe { ffi::lcm_eventlog_destroy(raw.as_ptr()) };
-        }
-    }
-}
-
-impl Drop for EventLogWriter {
-    fn drop(&mut self) {
-        self.destroy();
-    }
-}
-
-/// Reads an event log in order; an iterator of events that ends with an error if the file's tail is
-/// not a whole event (a truncated or corrupt log).
-pub struct EventLogReader {
-    raw: Option<NonNull<ffi::LcmEventlogT>>,
-    path: PathBuf,
-    file_len: u64,
-    read: u64,
-}
-
-// SAFETY: as for the writer.
-unsafe impl Send for EventLogReader {}
-
-impl EventLogReader {
-    pub fn open(path: impl AsRef<Path>) -> Result<Self, EventLogError> {
-        let path = path.as_ref();
-        let file_len = std::fs::metadata(path)
-            .map_err(|error| EventLogError::Open {
-                path: path.to_owned(),
-                mode: "reading",
-                error,
-            })?
-            .len();
-        let raw = open(path, "reading")?;
-        Ok(Self {
-            raw: Some(raw),
-            path: path.to_owned(),
-            file_len,
-            read: 0,
-        })
-    }
-
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    fn next_event(
-        &mut self,
-        raw: NonNull<ffi::LcmEventlogT>,
-    ) -> Option<Result<LogEvent, EventLogError>> {
-        // SAFETY: `f` is the open FILE* of this eventlog.
-        let offset = unsafe { libc::ftello((*raw.as_ptr()).f) }.max(0) as u64;
-        // SAFETY: `raw` is open; a non-NULL event is ours to read and free.
-        let event = unsafe { ffi::lcm_eventlog_read_next_event(raw.as_ptr()) };
-        let Some(event) = NonNull::new(event) else {
-            return (offset < self.file_len).then(|| {
-                Err(EventLogError::Corrupt {
-                    path: self.path.clone(),
-                    offset,
-                    trailing_bytes: self.file_len - offset,
-                    events_read: self.read,
-                })
-            });
-        };
-        // SAFETY: liblcm filled `channel` (NUL-terminated) and `datalen` bytes of `data`.
-        let out = unsafe {
-            let e = event.as_ref();
-            let data = if e.data.is_null() || e.datalen <= 0 {
-                Vec::new()
-            } else {
-                std::slice::from_raw_parts(e.data.cast::<u8>(), e.datalen as usize).to_vec()
-            };
-            let channel = CStr::from_ptr(e.channel).to_string_lossy().into_owned();
-            let out = LogEvent {
-                eventnum: e.eventnum,
-                utime: e.timestamp,
-                channel,
-                data,
-            };
-            ffi::lcm_eventlog_free_event(event.as_ptr());
-            out
-        };
-        self.read += 1;
-        Some(Ok(out))
-    }
-}
-
-impl Iterator for EventLogReader {
-    type Item = Result<LogEvent, EventLogError>;
-
-    fn next(&mut self) -> Option<Self::Item> {
-        let raw = self.raw?;
-        let next = self.next_event(raw);
-        if !matches!(next, Some(Ok(_))) {
-            self.close();
-        }
-        next
-    }
-}
-
-impl EventLogReader {
-    fn close(&mut self) {
-        if let Some(raw) = self.raw.take() {
-            // SAFETY: created by `lcm_eventlog_create`, destroyed once.
-            unsafe { ffi::lcm_eventlog_destroy(raw.as_ptr()) };
-        }
-    }
-}
-
-impl Drop for EventLogReader {
-    fn drop(&mut self) {
-        self.close();
+        self.flush()
     }
 }
 
@@ -281,60 +213,34 @@ mod tests {
     use super::*;
 
     #[test]
-    fn events_round_trip_through_liblcm() {
+    fn the_header_is_the_documented_big_endian_layout() {
+        let h = header(1, -2, 3, 0x0102_0304);
+        assert_eq!(
+            h,
+            [
+                0xED, 0xA1, 0xDA, 0x01, 0, 0, 0, 0, 0, 0, 0, 1, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF,
+                0xFF, 0xFE, 0, 0, 0, 3, 1, 2, 3, 4
+            ]
+        );
+    }
+
+    #[test]
+    fn events_are_numbered_from_zero_and_written_back_to_back() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("a.lcmlog");
         let mut w = EventLogWriter::create(&path).unwrap();
-        w.write(10, "PSM1/measured_js", &[1, 2, 3]).unwrap();
-        w.write(20, "sim/clock", &[]).unwrap();
-        w.write(-5, "x", &vec![7u8; 100_000]).unwrap();
+        w.write(10, "ab", &[9]).unwrap();
+        w.write(20, "c", &[]).unwrap();
         w.close().unwrap();
-        let events: Vec<_> = EventLogReader::open(&path)
-            .unwrap()
-            .collect::<Result<_, _>>()
-            .unwrap();
-        assert_eq!(events.len(), 3);
-        assert_eq!(
-            (
-                events[0].eventnum,
-                events[0].utime,
-                events[0].channel.as_str()
-            ),
-            (0, 10, "PSM1/measured_js")
-        );
-        assert_eq!(events[0].data, [1, 2, 3]);
-        assert_eq!((events[1].eventnum, events[1].data.len()), (1, 0));
-        assert_eq!((events[2].utime, events[2].data.len()), (-5, 100_000));
+        let mut want = header(0, 10, 2, 1).to_vec();
+        want.extend_from_slice(b"ab\x09");
+        want.extend_from_slice(&header(1, 20, 1, 0));
+        want.extend_from_slice(b"c");
+        assert_eq!(std::fs::read(&path).unwrap(), want);
     }
 
     #[test]
-    fn truncated_log_is_an_error_naming_the_offset() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("t.lcmlog");
-        let mut w = EventLogWriter::create(&path).unwrap();
-        w.write(1, "a", &[1; 40]).unwrap();
-        w.write(2, "b", &[2; 40]).unwrap();
-        w.close().unwrap();
-        let full = std::fs::read(&path).unwrap();
-        let first_len = 4 + 8 + 8 + 4 + 4 + 1 + 40;
-        std::fs::write(&path, &full[..full.len() - 10]).unwrap();
-        let mut r = EventLogReader::open(&path).unwrap();
-        assert!(r.next().unwrap().is_ok());
-        match r.next() {
-            Some(Err(EventLogError::Corrupt {
-                offset,
-                events_read: 1,
-                ..
-            })) => assert_eq!(offset, first_len),
-            other => panic!("expected Corrupt, got {other:?}"),
-        }
-        assert!(r.next().is_none());
-    }
-
-    #[test]
-    fn missing_file_and_bad_channel_are_errors() {
-        let err = EventLogReader::open("/nonexistent/x.lcmlog").err().unwrap();
-        assert!(err.to_string().contains("/nonexistent/x.lcmlog"), "{err}");
+    fn bad_channels_and_paths_are_errors() {
         let dir = tempfile::tempdir().unwrap();
         let mut w = EventLogWriter::create(dir.path().join("c.lcmlog")).unwrap();
         assert!(matches!(
@@ -345,6 +251,24 @@ mod tests {
             w.write(0, &"x".repeat(64), &[]),
             Err(EventLogError::BadEvent { .. })
         ));
-        assert!(EventLogWriter::create("/nonexistent/dir/c.lcmlog").is_err());
+        assert!(w.write(0, &"x".repeat(63), &[]).is_ok());
+        let err = EventLogWriter::create("/nonexistent/dir/c.lcmlog")
+            .err()
+            .unwrap();
+        assert!(
+            err.to_string().contains("/nonexistent/dir/c.lcmlog"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_full_disk_is_an_error_naming_the_log() {
+        let mut w = EventLogWriter::create("/dev/full").unwrap();
+        let wrote = w.write(0, "x", &[0; 1 << 17]);
+        let err = match wrote {
+            Err(e) => e,
+            Ok(()) => w.close().unwrap_err(),
+        };
+        assert!(err.to_string().contains("/dev/full"), "{err}");
     }
 }

@@ -1,5 +1,6 @@
-//! Raw `extern "C"` declarations for the parts of liblcm 1.3.1 parsurg uses (`lcm/lcm.h`, `lcm/eventlog.h`).
-//! Only `transport.rs` and `eventlog.rs` call these; everything else goes through their safe wrappers.
+//! Raw `extern "C"` declarations for the parts of liblcm 1.3.1 parsurg uses (`lcm/lcm.h`). Only
+//! `transport.rs` calls these; everything else goes through its safe wrapper. (Event logs are read and
+//! written in Rust: `eventlog.rs`.)
 
 use std::ffi::{c_char, c_int, c_uint, c_void};
 
@@ -27,24 +28,6 @@ pub struct LcmRecvBufT {
 /// `lcm_msg_handler_t`.
 pub type LcmMsgHandlerT =
     unsafe extern "C" fn(rbuf: *const LcmRecvBufT, channel: *const c_char, user_data: *mut c_void);
-
-/// `lcm_eventlog_t`: the `FILE*` is public in the header (flushing goes through it).
-#[repr(C)]
-pub struct LcmEventlogT {
-    pub f: *mut libc::FILE,
-    pub eventcount: i64,
-}
-
-/// `lcm_eventlog_event_t`.
-#[repr(C)]
-pub struct LcmEventlogEventT {
-    pub eventnum: i64,
-    pub timestamp: i64,
-    pub channellen: i32,
-    pub datalen: i32,
-    pub channel: *mut c_char,
-    pub data: *mut c_void,
-}
 
 /// The largest message liblcm accepts (`LCM_MAX_MESSAGE_SIZE`).
 pub const LCM_MAX_MESSAGE_SIZE: usize = 1 << 28;
@@ -74,13 +57,4 @@ extern "C" {
         datalen: c_uint,
     ) -> c_int;
     pub fn lcm_handle_timeout(lcm: *mut LcmT, timeout_millis: c_int) -> c_int;
-
-    pub fn lcm_eventlog_create(path: *const c_char, mode: *const c_char) -> *mut LcmEventlogT;
-    pub fn lcm_eventlog_read_next_event(eventlog: *mut LcmEventlogT) -> *mut LcmEventlogEventT;
-    pub fn lcm_eventlog_free_event(event: *mut LcmEventlogEventT);
-    pub fn lcm_eventlog_write_event(
-        eventlog: *mut LcmEventlogT,
-        event: *mut LcmEventlogEventT,
-    ) -> c_int;
-    pub fn lcm_eventlog_destroy(eventlog: *mut LcmEventlogT);
 }
