@@ -1,7 +1,7 @@
-//! `parsurg log record|dump`: record a live LCM bus into an event log (like `lcm-logger`), and print a
-//! log as one JSON line per event, decoded with parsurg's types (an unknown fingerprint said as such).
+//! `parsurg log record|dump|export`: record a live LCM bus into an event log (like `lcm-logger`), print
+//! a log as one JSON line per event (`log_dump.rs`), or export it as one CSV per channel
+//! (`log_export.rs`).
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -11,11 +11,8 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use clap::Subcommand;
 use parsurg::bus::{msg, LcmMessage};
-use parsurg::bus::{
-    registry, EventLogError, EventLogReader, EventLogWriter, Lcm, LogEvent, TransportError,
-};
+use parsurg::bus::{EventLogError, EventLogWriter, Lcm, TransportError};
 use parsurg::trial::sim_node::{ACK, CLOCK};
-use serde_json::Value;
 
 /// How often the recorder pushes events to disk (as `lcm-logger --flush-interval`'s default).
 const FLUSH_INTERVAL: Duration = Duration::from_millis(100);
@@ -39,10 +36,30 @@ pub enum LogCommand {
         ack_as: Option<String>,
     },
     /// Prints each event as {"utime":..,"channel":"..","type":"parsurg.x_t","fields":{..}}; exit 1 if
-    /// any event could not be decoded (unknown type, bad message)
+    /// any event could not be decoded (unknown type, bad message) or the log has bytes that are not
+    /// events (each skipped stretch is reported on stderr with its offset, and reading goes on)
     Dump {
         /// An LCM event log (parsurg's, lcm-logger's, or any other)
         file: PathBuf,
+        /// Only channels matching this regular expression (whole name), e.g. `PSM[12]/measured_js`
+        #[arg(long, value_name = "REGEX")]
+        channels: Option<String>,
+        /// Print stereo frames' pixels in full (by default each image's `data` is summarised as
+        /// {"bytes":N,"crc32":"0x…"}, zlib's CRC-32)
+        #[arg(long)]
+        frames: bool,
+    },
+    /// Writes one CSV file per channel into DIR (columns `utime`, then the message's fields; arrays
+    /// spread as name_0, name_1…; nested structs flattened with dots), and DIR/channels.csv listing them
+    Export {
+        /// An LCM event log
+        file: PathBuf,
+        /// The folder to write (created if missing; files of the same name are overwritten)
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Only channels matching this regular expression (whole name)
+        #[arg(long, value_name = "REGEX")]
+        channels: Option<String>,
     },
 }
 
@@ -57,7 +74,16 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
             let url = url.unwrap_or_else(parsurg::bus::default_url);
             record(&url, &out, &channels, ack_as.as_deref())
         }
-        LogCommand::Dump { file } => dump(&file),
+        LogCommand::Dump {
+            file,
+            channels,
+            frames,
+        } => super::log_dump::dump(&file, channels.as_deref(), frames),
+        LogCommand::Export {
+            file,
+            out,
+            channels,
+        } => super::log_export::export(&file, &out, channels.as_deref()),
     }
 }
 
@@ -152,80 +178,4 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
     outcome?;
     eprintln!("parsurg log record: {count} events in {}", out.display());
     Ok(ExitCode::SUCCESS)
-}
-
-fn dump(file: &Path) -> anyhow::Result<ExitCode> {
-    let reader = EventLogReader::open(file)?;
-    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-    let (mut total, mut undecoded) = (0_u64, 0_u64);
-    for event in reader {
-        let (line, decoded) = event_line(&event?);
-        total += 1;
-        undecoded += u64::from(!decoded);
-        match writeln!(out, "{line}") {
-            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(ExitCode::SUCCESS),
-            other => other.with_context(|| "writing to stdout")?,
-        }
-    }
-    match out.flush() {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(ExitCode::SUCCESS),
-        other => other.context("writing to stdout")?,
-    }
-    if undecoded > 0 {
-        eprintln!(
-            "parsurg log dump: {undecoded} of {total} events in {} not decoded",
-            file.display()
-        );
-        return Ok(ExitCode::FAILURE);
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
-/// One event as a JSON line, and whether it decoded.
-pub fn event_line(event: &LogEvent) -> (String, bool) {
-    let mut pairs = vec![
-        ("utime", Value::from(event.utime)),
-        ("channel", Value::from(event.channel.as_str())),
-    ];
-    let Some(fingerprint) = registry::fingerprint_of(&event.data) else {
-        pairs.push(("type", Value::Null));
-        pairs.push((
-            "error",
-            format!(
-                "{} bytes: too short to hold an LCM fingerprint",
-                event.data.len()
-            )
-            .into(),
-        ));
-        return (object(&pairs), false);
-    };
-    let Some(info) = registry::by_fingerprint(fingerprint) else {
-        pairs.push(("type", Value::Null));
-        pairs.push(("fingerprint", format!("{fingerprint:#018x}").into()));
-        pairs.push((
-            "error",
-            format!("unknown fingerprint {fingerprint:#018x}: no parsurg type has it").into(),
-        ));
-        return (object(&pairs), false);
-    };
-    pairs.push(("type", info.type_name.into()));
-    match (info.decode_json)(&event.data) {
-        Ok(fields) => {
-            pairs.push(("fields", fields));
-            (object(&pairs), true)
-        }
-        Err(e) => {
-            pairs.push(("error", e.to_string().into()));
-            (object(&pairs), false)
-        }
-    }
-}
-
-/// A JSON object with its keys in the given order (the documented line shape starts with utime).
-fn object(pairs: &[(&str, Value)]) -> String {
-    let body: Vec<String> = pairs
-        .iter()
-        .map(|(k, v)| format!("{}:{v}", Value::from(*k)))
-        .collect();
-    format!("{{{}}}", body.join(","))
 }
