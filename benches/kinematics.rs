@@ -1,4 +1,5 @@
-//! Criterion benchmarks of the PSM kinematics over KDL: FK, IK warm-started near the answer, IK cold.
+//! Criterion benchmarks of the PSM kinematics over KDL: FK, IK warm-started near the answer, IK cold
+//! (from the CLI's default start), and IK seeded with another random pose's joints (far).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use parsurg::kinematics::{JointPositions, Psm};
@@ -54,6 +55,18 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             i = (i + 1) % samples.len();
             black_box(psm.ik(&goals[i], &cold).ok())
+        })
+    });
+    // Each goal seeded with the joints of an unrelated random pose: what `parsurg kin ik` meets
+    // when each line starts from the previous line's answer.
+    let far_seeds: Vec<JointPositions> = (0..samples.len())
+        .map(|k| samples[(k + samples.len() / 2) % samples.len()])
+        .collect();
+    let mut i = 0;
+    c.bench_function("ik_far", |b| {
+        b.iter(|| {
+            i = (i + 1) % samples.len();
+            black_box(psm.ik(&goals[i], &far_seeds[i]).ok())
         })
     });
 }
