@@ -1,5 +1,7 @@
-//! PSM kinematics: the dVRK JSON model loader and FK/IK/Jacobian over orocos KDL (through a cxx bridge).
+//! PSM kinematics: the dVRK JSON model loader and FK/IK/Jacobian over orocos KDL (through a cxx bridge),
+//! with a closed-form IK that seeds KDL's solver.
 
+mod closed_form;
 mod kdl_ffi;
 pub mod model;
 pub mod psm;

@@ -3,6 +3,7 @@
 
 use nalgebra::{Isometry3, Matrix4, Matrix6, Rotation3, Translation3, UnitQuaternion, Vector3};
 
+use super::closed_form::ClosedForm;
 use super::kdl_ffi::ffi;
 use super::model::{JointType, PsmModel};
 
@@ -20,6 +21,9 @@ pub const MIN_DISTANCE_FROM_RCM_M: f64 = 0.001;
 /// An IK answer must reproduce the goal this well.
 pub const IK_POSITION_TOLERANCE_M: f64 = 1e-6;
 pub const IK_ORIENTATION_TOLERANCE_RAD: f64 = 1e-6;
+/// KDL NR_JL's iteration cap and convergence threshold (on each twist component).
+const NR_JL_ITERATIONS: u32 = 500;
+const NR_JL_EPS: f64 = 1e-10;
 
 /// Why a kinematics request could not be met.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -53,6 +57,8 @@ pub enum KinematicsError {
 pub struct Psm {
     model: PsmModel,
     chain: cxx::UniquePtr<ffi::KdlChain>,
+    /// The closed-form IK seed, when the arm has the shape it solves.
+    closed_form: Option<ClosedForm>,
 }
 
 impl std::fmt::Debug for Psm {
@@ -114,7 +120,18 @@ impl Psm {
         let tip = to_pose(&isometry_from_matrix(&model.tooltip_offset));
         let chain =
             ffi::new_kdl_chain(&rows, &tip).map_err(|e| KinematicsError::Chain(e.to_string()))?;
-        Ok(Self { model, chain })
+        let closed_form = match ClosedForm::new(&model) {
+            Ok(c) => Some(c),
+            Err(why) => {
+                tracing::debug!(arm = %model.source.display(), "{why}; IK is iterative");
+                None
+            }
+        };
+        Ok(Self {
+            model,
+            chain,
+            closed_form,
+        })
     }
 
     /// Loads an arm file and builds its chain.
@@ -164,13 +181,44 @@ impl Psm {
     }
 
     /// Joints that put the tool tip at `goal` (base frame), starting from `seed` (usually the current
-    /// joints). KDL's joint-limited Newton–Raphson first; then Levenberg–Marquardt from the seed and from
-    /// a few fixed starts, each refined by NR_JL. The answer is checked against the goal and the limits.
+    /// joints). When the arm has the RCM + pitch/yaw wrist shape, the closed form's answer inside the
+    /// limits nearest the seed (roll on the 2π turn nearest the seed's, as the dVRK does) seeds KDL's
+    /// joint-limited Newton–Raphson, which checks and refines it; otherwise, or when that fails, the
+    /// iterative path of [`Self::ik_iterative`]. The answer is checked against the goal and the limits.
     pub fn ik(
         &self,
         goal: &Isometry3<f64>,
         seed: &JointPositions,
     ) -> Result<JointPositions, KinematicsError> {
+        self.validate_goal(goal)?;
+        let seed = self.clamped(seed);
+        if let Some(start) = self.closed_form_seed(goal, &seed) {
+            if let Some(q) = self.refine(goal, &start) {
+                return self.checked(q);
+            }
+        }
+        self.iterative(goal, &seed)
+    }
+
+    /// IK by KDL's solvers alone: joint-limited Newton–Raphson from the seed; then Levenberg–Marquardt
+    /// from the seed and from a few fixed starts, each refined by NR_JL. What [`Self::ik`] falls back
+    /// to, kept callable to compare with.
+    pub fn ik_iterative(
+        &self,
+        goal: &Isometry3<f64>,
+        seed: &JointPositions,
+    ) -> Result<JointPositions, KinematicsError> {
+        self.validate_goal(goal)?;
+        self.iterative(goal, &self.clamped(seed))
+    }
+
+    /// Whether this arm's IK starts from the closed form (the arm has the RCM + pitch/yaw wrist shape).
+    pub fn has_closed_form_ik(&self) -> bool {
+        self.closed_form.is_some()
+    }
+
+    /// Finite, and not closer to the RCM than the dVRK accepts.
+    fn validate_goal(&self, goal: &Isometry3<f64>) -> Result<(), KinematicsError> {
         let p = goal.translation.vector;
         if !p.iter().all(|v| v.is_finite()) || !goal.rotation.coords.iter().all(|v| v.is_finite()) {
             return Err(KinematicsError::InvalidGoal("non-finite value".into()));
@@ -181,16 +229,47 @@ impl Psm {
                 min_m: MIN_DISTANCE_FROM_RCM_M,
             });
         }
-        let target = to_pose(goal);
-        let (lo, hi) = self.limits();
-        let clamp = |q: &[f64]| -> JointPositions {
-            let mut out = [0.0; NUM_JOINTS];
-            for i in 0..NUM_JOINTS {
-                out[i] = q[i].clamp(lo[i], hi[i]);
-            }
-            out
-        };
+        Ok(())
+    }
 
+    fn clamped(&self, q: &[f64]) -> JointPositions {
+        let (lo, hi) = self.limits();
+        std::array::from_fn(|i| q[i].clamp(lo[i], hi[i]))
+    }
+
+    /// The closed form's answer inside the limits nearest `seed`, if the arm has one and the goal too.
+    fn closed_form_seed(
+        &self,
+        goal: &Isometry3<f64>,
+        seed: &JointPositions,
+    ) -> Option<JointPositions> {
+        self.closed_form.as_ref()?.solve(goal, seed)
+    }
+
+    /// KDL's NR_JL from `start`; its answer if it reaches the goal.
+    fn refine(&self, goal: &Isometry3<f64>, start: &JointPositions) -> Option<JointPositions> {
+        let out = self
+            .chain
+            .ik_nr_jl(&to_pose(goal), start, NR_JL_ITERATIONS, NR_JL_EPS)
+            .ok()?;
+        let q = self.clamped(&out.q);
+        self.reaches(&q, goal).then_some(q)
+    }
+
+    /// Whether FK(q) is on `goal` within the IK tolerances.
+    fn reaches(&self, q: &JointPositions, goal: &Isometry3<f64>) -> bool {
+        let (pe, oe) = self.pose_error(q, goal);
+        pe <= IK_POSITION_TOLERANCE_M && oe <= IK_ORIENTATION_TOLERANCE_RAD
+    }
+
+    /// KDL's solvers from the (clamped) seed and from fixed starts; the first answer that reaches the
+    /// goal, else the error that explains the best miss.
+    fn iterative(
+        &self,
+        goal: &Isometry3<f64>,
+        seed: &JointPositions,
+    ) -> Result<JointPositions, KinematicsError> {
+        let target = to_pose(goal);
         let mut best: Option<(f64, f64, JointPositions)> = None;
         let consider = |q: JointPositions, best: &mut Option<(f64, f64, JointPositions)>| {
             let (pe, oe) = self.pose_error(&q, goal);
@@ -201,60 +280,74 @@ impl Psm {
             }
             ok
         };
-
-        let mut starts = vec![clamp(seed)];
-        // Fixed restarts: the tool straight down at mid insertion, and the goal's own direction.
-        let mid_insertion = 0.5 * (lo[2] + hi[2]);
-        starts.push(clamp(&[0.0, 0.0, mid_insertion, 0.0, 0.0, 0.0]));
-        let dir = p.normalize();
-        let guess_yaw = (-dir.x).atan2(-dir.z);
-        let guess_pitch = dir.y.asin();
-        starts.push(clamp(&[
-            guess_yaw,
-            guess_pitch,
-            p.norm().min(hi[2]),
-            0.0,
-            0.0,
-            0.0,
-        ]));
-
-        for start in &starts {
-            if let Ok(out) = self.chain.ik_nr_jl(&target, start, 500, 1e-10) {
-                if consider(clamp(&out.q), &mut best) {
+        for start in &self.iterative_starts(goal, seed) {
+            if let Ok(out) = self
+                .chain
+                .ik_nr_jl(&target, start, NR_JL_ITERATIONS, NR_JL_EPS)
+            {
+                if consider(self.clamped(&out.q), &mut best) {
                     return self.checked(best.expect("just set").2);
                 }
             }
             if let Ok(out) = self.chain.ik_lma(&target, start, 500, 1e-10) {
-                let q = clamp(&out.q);
+                let q = self.clamped(&out.q);
                 if consider(q, &mut best) {
                     return self.checked(q);
                 }
-                if let Ok(refined) = self.chain.ik_nr_jl(&target, &q, 500, 1e-10) {
-                    if consider(clamp(&refined.q), &mut best) {
+                if let Ok(refined) = self
+                    .chain
+                    .ik_nr_jl(&target, &q, NR_JL_ITERATIONS, NR_JL_EPS)
+                {
+                    if consider(self.clamped(&refined.q), &mut best) {
                         return self.checked(best.expect("just set").2);
                     }
                 }
             }
         }
         let (pe, oe, q) = best.expect("at least one start was tried");
-        // No start converged: say whether a joint limit is what stops it.
+        Err(self.miss_error(&q, pe, oe))
+    }
+
+    /// The seed, then fixed restarts: the tool straight down at mid insertion, and the goal's own
+    /// direction.
+    fn iterative_starts(
+        &self,
+        goal: &Isometry3<f64>,
+        seed: &JointPositions,
+    ) -> [JointPositions; 3] {
+        let (lo, hi) = self.limits();
+        let p = goal.translation.vector;
+        let mid_insertion = 0.5 * (lo[2] + hi[2]);
+        let dir = p.normalize();
+        let guess_yaw = (-dir.x).atan2(-dir.z);
+        let guess_pitch = dir.y.asin();
+        [
+            *seed,
+            self.clamped(&[0.0, 0.0, mid_insertion, 0.0, 0.0, 0.0]),
+            self.clamped(&[guess_yaw, guess_pitch, p.norm().min(hi[2]), 0.0, 0.0, 0.0]),
+        ]
+    }
+
+    /// No start converged: say whether a joint limit is what stops the best try `q`.
+    fn miss_error(&self, q: &JointPositions, pe: f64, oe: f64) -> KinematicsError {
+        let (lo, hi) = self.limits();
         for i in 0..NUM_JOINTS {
             let span = (hi[i] - lo[i]).max(1e-12);
             if (q[i] - lo[i]).abs() < 1e-6 * span || (q[i] - hi[i]).abs() < 1e-6 * span {
                 let j = &self.model.joints[i];
-                return Err(KinematicsError::JointLimit {
+                return KinematicsError::JointLimit {
                     joint: i + 1,
                     name: j.name.clone(),
                     value: q[i],
                     min: lo[i],
                     max: hi[i],
-                });
+                };
             }
         }
-        Err(KinematicsError::Unreachable {
+        KinematicsError::Unreachable {
             position_error_m: pe,
             orientation_error_rad: oe,
-        })
+        }
     }
 
     fn checked(&self, q: JointPositions) -> Result<JointPositions, KinematicsError> {
