@@ -10,5 +10,6 @@ pub mod exec;
 pub mod experiment;
 pub mod kinematics;
 pub mod models;
+pub mod skills;
 pub mod trial;
 pub mod world;

@@ -1,0 +1,323 @@
+//! Swept-volume prediction: what an arm's instrument will occupy while a commanded motion runs,
+//! computed with the very functions the sim's arm controller runs (`world::arm`'s KDL IK seeded
+//! from the start joints and time-synchronised dVRK trapezoid, `world::geometry`'s body poses).
+
+use nalgebra::{Isometry3, Point3};
+
+use super::capsule::Capsule;
+use crate::kinematics::{JointPositions, Psm};
+use crate::world::arm::{
+    cartesian_goal_joints, check_joint_limits, jaw_move_trajectory, joint_move_trajectory,
+};
+use crate::world::geometry::{
+    body_poses, CLEVIS_LENGTH_M, CLEVIS_RADIUS_M, JAW_HALF_THICKNESS_M, JAW_HALF_WIDTH_M,
+    JAW_LENGTH_M, SHAFT_LENGTH_M, SHAFT_RADIUS_M,
+};
+use crate::world::sim::{CONTROL_PERIOD_UTIME, PHYSICS_DT_S, TICKS_PER_PERIOD};
+
+/// Capsules per instrument: the shaft in two halves (its far end, outside the patient, moves fastest
+/// and would fatten a single capsule along its whole length), the clevis, the two jaws.
+pub const CAPSULES: usize = 5;
+/// Which of the sim's bodies ([`crate::world::geometry::InstrumentBody`]) each capsule contains.
+pub const CAPSULE_NAMES: [&str; CAPSULES] = [
+    "shaft (proximal half)",
+    "shaft (distal half)",
+    "clevis",
+    "jaw_left",
+    "jaw_right",
+];
+
+/// One time sample of an instrument: capsules that contain the sim's shaft, clevis and jaw bodies, plus
+/// a bounding sphere per capsule for the quick test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InstrumentVolume {
+    pub capsules: [Capsule; CAPSULES],
+    spheres: [(Point3<f64>, f64); CAPSULES],
+}
+
+/// The jaw openings (rad) the jaws may be at: one value when known, a range while a jaw move runs
+/// (the jaws may stop on a grasped piece anywhere between the setpoint and where they started).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JawRange {
+    pub lo_rad: f64,
+    pub hi_rad: f64,
+}
+
+impl JawRange {
+    pub fn exact(jaw_rad: f64) -> Self {
+        Self {
+            lo_rad: jaw_rad,
+            hi_rad: jaw_rad,
+        }
+    }
+
+    pub fn between(a_rad: f64, b_rad: f64) -> Self {
+        Self {
+            lo_rad: a_rad.min(b_rad),
+            hi_rad: a_rad.max(b_rad),
+        }
+    }
+}
+
+impl InstrumentVolume {
+    /// The capsules around the bodies posed by `world::geometry::body_poses` for world-frame link
+    /// frames `world_from_links` and jaws anywhere in `jaw`.
+    pub fn from_links(world_from_links: &[Isometry3<f64>], jaw: JawRange) -> Self {
+        let mid = (jaw.lo_rad + jaw.hi_rad) / 2.0;
+        let [shaft, clevis, jaw_l, jaw_r] = body_poses(world_from_links, mid);
+        let along = |pose: &Isometry3<f64>, z: f64| pose * Point3::new(0.0, 0.0, z);
+        let h = SHAFT_LENGTH_M / 2.0;
+        let c = CLEVIS_LENGTH_M / 2.0;
+        let l = JAW_LENGTH_M / 2.0;
+        // A box of half extents (w, t, l) lies within √(w² + t²) of its long axis.
+        let jaw_radius = JAW_HALF_WIDTH_M.hypot(JAW_HALF_THICKNESS_M);
+        // Each jaw turns by half the opening about the pivot: over the range it turns ±(hi−lo)/4
+        // about the mid angle, moving a point ρ from the pivot axis by at most 2ρ·sin((hi−lo)/8); no
+        // point of the jaw box is farther than √((2t)² + L²) from that axis.
+        let rho = (2.0 * JAW_HALF_THICKNESS_M).hypot(JAW_LENGTH_M);
+        let jaw_sweep = 2.0 * rho * ((jaw.hi_rad - jaw.lo_rad) / 8.0).sin();
+        let capsules = [
+            Capsule::new(along(&shaft, -h), along(&shaft, 0.0), SHAFT_RADIUS_M),
+            Capsule::new(along(&shaft, 0.0), along(&shaft, h), SHAFT_RADIUS_M),
+            Capsule::new(along(&clevis, -c), along(&clevis, c), CLEVIS_RADIUS_M),
+            Capsule::new(along(&jaw_l, -l), along(&jaw_l, l), jaw_radius + jaw_sweep),
+            Capsule::new(along(&jaw_r, -l), along(&jaw_r, l), jaw_radius + jaw_sweep),
+        ];
+        Self::from_capsules(capsules)
+    }
+
+    pub fn from_capsules(capsules: [Capsule; CAPSULES]) -> Self {
+        Self {
+            capsules,
+            spheres: capsules.map(|c| c.bounding_sphere()),
+        }
+    }
+
+    /// Each capsule fattened by its own amount.
+    fn inflated(&self, by_m: &[f64; CAPSULES]) -> Self {
+        let mut capsules = self.capsules;
+        for (c, by) in capsules.iter_mut().zip(by_m) {
+            *c = c.inflated(*by);
+        }
+        Self::from_capsules(capsules)
+    }
+
+    /// Whether every capsule of `self` is at least `margin_m` from every capsule of `other`.
+    pub fn clear_of(&self, other: &InstrumentVolume, margin_m: f64) -> bool {
+        for (ca, (sa, ra)) in self.capsules.iter().zip(&self.spheres) {
+            for (cb, (sb, rb)) in other.capsules.iter().zip(&other.spheres) {
+                let reach = ra + rb + margin_m;
+                if (sa - sb).norm_squared() >= reach * reach {
+                    continue;
+                }
+                if ca.distance_m(cb) < margin_m {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// The smallest surface distance between any capsule of `self` and any of `other`.
+    pub fn distance_m(&self, other: &InstrumentVolume) -> f64 {
+        let mut best = f64::INFINITY;
+        for ca in &self.capsules {
+            for cb in &other.capsules {
+                best = best.min(ca.distance_m(cb));
+            }
+        }
+        best
+    }
+}
+
+/// Where an arm is when a motion would start: joints (the controller's seed for IK), the jaw setpoint
+/// (where a jaw move starts) and the measured jaw (above the setpoint while the jaws grip a piece).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmStart {
+    pub joints: JointPositions,
+    pub jaw_setpoint_rad: f64,
+    pub jaw_measured_rad: f64,
+}
+
+/// A motion command as the executive sends it (CRTK names; poses are world-frame tool-tip goals).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MotionGoal {
+    MoveCp(Isometry3<f64>),
+    MoveJp(JointPositions),
+    JawMoveJp(f64),
+}
+
+/// Why a motion cannot be predicted: the arm would refuse the command (and fault).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("arm {arm}, motion `{label}`: {reason}")]
+pub struct PredictError {
+    pub arm: String,
+    pub label: String,
+    pub reason: String,
+}
+
+/// A predicted motion, relative to its start: the instrument's volume at every control period from
+/// the start (sample k at k · [`CONTROL_PERIOD_UTIME`]), each fattened to contain the bodies over
+/// the half-period on either side, and where the arm then stands.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PredictedMotion {
+    pub arm: String,
+    pub label: String,
+    /// Sample 0 is the start; the last sample is at the goal.
+    pub samples: Vec<InstrumentVolume>,
+    /// The arm standing where it started (while it waits to start).
+    pub start_hold: InstrumentVolume,
+    /// The arm standing at the goal once the motion ended.
+    pub end_hold: InstrumentVolume,
+    pub end: ArmStart,
+    pub duration_s: f64,
+}
+
+impl PredictedMotion {
+    /// Length of the window the samples cover (µs): the last sample is at the goal.
+    pub fn window_utime(&self) -> i64 {
+        (self.samples.len() as i64 - 1) * CONTROL_PERIOD_UTIME
+    }
+}
+
+/// One arm as the coordination sees it: its dVRK model (for the same FK/IK as the sim) and where
+/// its RCM stands in the world.
+#[derive(Debug)]
+pub struct ArmKinematics {
+    pub name: String,
+    psm: Psm,
+    world_from_rcm: Isometry3<f64>,
+}
+
+impl ArmKinematics {
+    pub fn new(name: impl Into<String>, psm: Psm, world_from_rcm: Isometry3<f64>) -> Self {
+        Self {
+            name: name.into(),
+            psm,
+            world_from_rcm,
+        }
+    }
+
+    pub fn psm(&self) -> &Psm {
+        &self.psm
+    }
+
+    /// The instrument's volume at joints `q`, jaws within `jaw`.
+    pub fn volume_at(&self, q: &JointPositions, jaw: JawRange) -> InstrumentVolume {
+        let links = self
+            .psm
+            .link_frames_array(q)
+            .map(|l| self.world_from_rcm * l);
+        InstrumentVolume::from_links(&links, jaw)
+    }
+
+    /// The arm standing still at `at` (its measured jaw).
+    pub fn hold(&self, at: &ArmStart) -> InstrumentVolume {
+        self.volume_at(&at.joints, JawRange::exact(at.jaw_measured_rad))
+    }
+
+    /// Predicts `goal` started from `from`, sampled once per control period, as the sim's controller
+    /// runs it: the joint goal by the same warm-started IK, the same trapezoids, evaluated at the
+    /// same tick counts (a command applied at a period's start is `k` ticks in after `k` ticks).
+    pub fn predict(
+        &self,
+        from: &ArmStart,
+        goal: &MotionGoal,
+        label: &str,
+    ) -> Result<PredictedMotion, PredictError> {
+        let error = |reason: String| PredictError {
+            arm: self.name.clone(),
+            label: label.to_owned(),
+            reason,
+        };
+        let (arm, jaw) = match goal {
+            MotionGoal::MoveCp(world_from_goal) => {
+                let q = cartesian_goal_joints(
+                    &self.psm,
+                    &self.world_from_rcm,
+                    &from.joints,
+                    world_from_goal,
+                )
+                .map_err(error)?;
+                let trajectory = joint_move_trajectory(&self.psm, &from.joints, &q);
+                (Some(trajectory.map_err(error)?), None)
+            }
+            MotionGoal::MoveJp(q) => {
+                check_joint_limits(&self.psm, q).map_err(error)?;
+                let trajectory = joint_move_trajectory(&self.psm, &from.joints, q);
+                (Some(trajectory.map_err(error)?), None)
+            }
+            MotionGoal::JawMoveJp(rad) => {
+                let trajectory = jaw_move_trajectory(&self.psm, from.jaw_setpoint_rad, *rad);
+                (None, Some(trajectory.map_err(error)?))
+            }
+        };
+        let duration_s = arm
+            .as_ref()
+            .or(jaw.as_ref())
+            .map_or(0.0, |t| t.duration_s());
+        let period_s = TICKS_PER_PERIOD as f64 * PHYSICS_DT_S;
+        let periods = (duration_s / period_s).ceil().max(0.0) as u64;
+        let mut q = from.joints;
+        let mut jaw_sp = [from.jaw_setpoint_rad];
+        let jaw_at = |sp: f64| match &jaw {
+            // While a jaw move runs the jaws are between the setpoint and where they were measured.
+            Some(_) => JawRange::between(sp, from.jaw_measured_rad),
+            None => JawRange::exact(from.jaw_measured_rad),
+        };
+        let mut raw = Vec::with_capacity(periods as usize + 1);
+        let mut tips = Vec::with_capacity(periods as usize + 1);
+        for k in 0..=periods {
+            let t_s = (k * TICKS_PER_PERIOD) as f64 * PHYSICS_DT_S;
+            if let Some(tr) = &arm {
+                tr.position_at(t_s, &mut q);
+            }
+            if let Some(tr) = &jaw {
+                tr.position_at(t_s, &mut jaw_sp);
+            }
+            let v = self.volume_at(&q, jaw_at(jaw_sp[0]));
+            tips.push(v.capsules.map(|c| (c.a, c.b)));
+            raw.push(v);
+        }
+        // Sample k stands for the half-period on either side: a body is rigid, so every point of a
+        // capsule's segment moves by at most what its two ends move, and over half a period an end
+        // moves half its chord to the neighbouring sample (plus a second-order term a·Δ²/8, below
+        // 0.02 mm under the move limits, inside the margin).
+        let samples = (0..raw.len())
+            .map(|k| {
+                let mut by = [0.0_f64; CAPSULES];
+                for (i, b) in by.iter_mut().enumerate() {
+                    for n in [k.wrapping_sub(1), k + 1] {
+                        if let Some(e) = tips.get(n) {
+                            let (a0, b0) = tips[k][i];
+                            let chord = (e[i].0 - a0).norm().max((e[i].1 - b0).norm());
+                            *b = (*b).max(chord / 2.0);
+                        }
+                    }
+                }
+                raw[k].inflated(&by)
+            })
+            .collect();
+        let end_jaw = jaw_sp[0];
+        let end = ArmStart {
+            joints: q,
+            jaw_setpoint_rad: end_jaw,
+            // After a closing jaw move the jaws are somewhere between the goal and where they were
+            // (a grasped piece stops them): the hold keeps the range until the jaws are measured.
+            jaw_measured_rad: if jaw.is_some() {
+                end_jaw
+            } else {
+                from.jaw_measured_rad
+            },
+        };
+        Ok(PredictedMotion {
+            arm: self.name.clone(),
+            label: label.to_owned(),
+            start_hold: self.hold(from),
+            end_hold: self.volume_at(&q, jaw_at(end_jaw)),
+            samples,
+            end,
+            duration_s,
+        })
+    }
+}

@@ -1,0 +1,406 @@
+//! The coordination core against the real sim: predicted swept volumes contain the sim's own
+//! instrument bodies along a motion; crossing motions that collide in the sim are separated by the
+//! reservations and then do not collide; reservations that can never be granted are a deadlock.
+
+use nalgebra::{Isometry3, Point3, Translation3};
+use parsurg::kinematics::{tool_down_rotation, Psm};
+use parsurg::skills::coordination::{
+    ArmKinematics, ArmStart, Decision, Grant, InstrumentVolume, MotionGoal, PredictedMotion,
+    Reservations, MARGIN_M,
+};
+use parsurg::world::arm::{ArmCommand, ArmController, OperatingState};
+use parsurg::world::geometry::{body_poses, InstrumentBody};
+use parsurg::world::sim::{CONTROL_PERIOD_UTIME, PHYSICS_DT_S, TICKS_PER_PERIOD};
+use parsurg::world::{Layout, SceneConfig, Shape, Sim, SimOptions};
+
+fn layout() -> Layout {
+    let models = parsurg::models::models_dir(None);
+    SceneConfig::load(&models.join("scenes/debridement.toml"))
+        .unwrap()
+        .layout(3)
+        .unwrap()
+}
+
+fn kinematics(layout: &Layout) -> Vec<ArmKinematics> {
+    layout
+        .arms
+        .iter()
+        .map(|a| ArmKinematics::new(&a.name, Psm::load(&a.arm_file).unwrap(), a.world_from_rcm))
+        .collect()
+}
+
+fn down_at(x: f64, y: f64, z: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::new(x, y, z), tool_down_rotation())
+}
+
+/// What the executive knows of arm `i` now (the sim's servo is ideal: measured = setpoint).
+fn start_of(sim: &Sim, i: usize) -> ArmStart {
+    let arm = sim.arm(i);
+    ArmStart {
+        joints: *arm.joints(),
+        jaw_setpoint_rad: arm.jaw_setpoint_rad(),
+        jaw_measured_rad: arm.jaw_rad(),
+    }
+}
+
+/// Points whose convex hull is the body: both rims of a cylinder, the corners of a box.
+fn hull_points(shape: &Shape, pose: &Isometry3<f64>) -> Vec<Point3<f64>> {
+    match shape {
+        Shape::Cylinder {
+            radius_m,
+            half_height_m,
+        } => (0..64)
+            .flat_map(|k| {
+                let a = k as f64 / 64.0 * std::f64::consts::TAU;
+                [-1.0, 1.0].map(|s| {
+                    pose * Point3::new(radius_m * a.cos(), radius_m * a.sin(), s * half_height_m)
+                })
+            })
+            .collect(),
+        Shape::Box { half_extents_m: h } => (0..8)
+            .map(|k| {
+                let s = |bit: usize| if k & bit == 0 { -1.0 } else { 1.0 };
+                pose * Point3::new(s(1) * h.x, s(2) * h.y, s(4) * h.z)
+            })
+            .collect(),
+        other => panic!("not an instrument shape: {other:?}"),
+    }
+}
+
+/// How far `p` is outside every capsule of `v` (≤ 0: inside one).
+fn outside_m(v: &InstrumentVolume, p: &Point3<f64>) -> f64 {
+    v.capsules
+        .iter()
+        .map(|c| c.point_distance_m(p))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The sim's own bodies of arm `name` as it shows them (`Sim::visual_shapes` poses the collision
+/// bodies).
+fn sim_bodies(sim: &Sim, name: &str) -> Vec<(Shape, Isometry3<f64>)> {
+    sim.visual_shapes()
+        .into_iter()
+        .filter(|v| v.name.starts_with(&format!("{name}/")))
+        .map(|v| (v.shape, v.world_from_shape))
+        .collect()
+}
+
+#[test]
+fn predicted_volumes_contain_the_sims_bodies_at_every_control_period() {
+    let layout = layout();
+    let arms = kinematics(&layout);
+    let mut sim = Sim::new(&layout, SimOptions::default()).unwrap();
+    let goals = [
+        MotionGoal::MoveCp(down_at(0.01, -0.02, 0.015)),
+        MotionGoal::JawMoveJp(0.9),
+        MotionGoal::MoveCp(down_at(-0.01, 0.02, 0.04)),
+        MotionGoal::MoveJp([0.3, -0.2, 0.1, 0.5, 0.2, -0.1]),
+    ];
+    let mut periods = 0;
+    for goal in goals {
+        let predicted = arms[0].predict(&start_of(&sim, 0), &goal, "m").unwrap();
+        let start = sim.utime();
+        sim.command(
+            "PSM1",
+            match goal {
+                MotionGoal::MoveCp(g) => ArmCommand::MoveCp(g),
+                MotionGoal::MoveJp(q) => ArmCommand::MoveJp(q),
+                MotionGoal::JawMoveJp(j) => ArmCommand::JawMoveJp(j),
+            },
+        )
+        .unwrap();
+        loop {
+            sim.step().unwrap();
+            periods += 1;
+            let k = ((sim.utime() - start) / CONTROL_PERIOD_UTIME) as usize;
+            let v = predicted.samples.get(k).unwrap_or(&predicted.end_hold);
+            for (shape, pose) in sim_bodies(&sim, "PSM1") {
+                for p in hull_points(&shape, &pose) {
+                    let out = outside_m(v, &p);
+                    assert!(out <= 1e-9, "t {} µs: {p} {out} m outside", sim.utime());
+                }
+            }
+            // Not a loose bound: the capsules are the bodies' own axes (the same poses) and no
+            // fatter than a few mm.
+            let links = sim.arm(0).world_from_links();
+            let exact = InstrumentVolume::from_links(
+                links,
+                parsurg::skills::coordination::JawRange::exact(sim.arm(0).jaw_rad()),
+            );
+            for (i, (c, e)) in v.capsules.iter().zip(&exact.capsules).enumerate() {
+                let off = (c.a - e.a).norm().max((c.b - e.b).norm());
+                // The jaws' capsules stand at the middle of the openings a jaw move may be at.
+                let jaw_move = matches!(goal, MotionGoal::JawMoveJp(_)) && i >= 3;
+                assert!(
+                    off < 1e-9 || jaw_move,
+                    "t {} µs capsule {i}: {off} m off",
+                    sim.utime()
+                );
+                assert!(c.radius_m - e.radius_m < 0.004, "{c:?}");
+            }
+            if sim.arm_state(0).operating_state != OperatingState::Busy {
+                break;
+            }
+        }
+        assert_eq!(sim.arm_state(0).fault, None);
+        assert_eq!(
+            (sim.utime() - start) as f64 * 1e-6,
+            predicted.window_utime() as f64 * 1e-6,
+            "the motion lasts the predicted periods"
+        );
+        assert_eq!(*sim.arm(0).joints(), predicted.end.joints);
+    }
+    assert!(periods > 100, "{periods}");
+}
+
+#[test]
+fn each_sample_covers_the_half_period_around_it_tick_by_tick() {
+    // The sim's own controller, ticked at its 1 ms physics rate: every tick's bodies lie inside the
+    // sample nearest in time.
+    let layout = layout();
+    let arms = kinematics(&layout);
+    let placement = &layout.arms[0];
+    let q0 = [0.0, 0.0, 0.08, 0.0, 0.0, 0.0];
+    let mut arm = ArmController::new(
+        "PSM1",
+        Psm::load(&placement.arm_file).unwrap(),
+        placement.world_from_rcm,
+        q0,
+        0.0,
+        TICKS_PER_PERIOD,
+    );
+    let from = ArmStart {
+        joints: q0,
+        jaw_setpoint_rad: 0.0,
+        jaw_measured_rad: 0.0,
+    };
+    let goal = down_at(-0.02, 0.03, 0.01);
+    let predicted = arms[0]
+        .predict(&from, &MotionGoal::MoveCp(goal), "m")
+        .unwrap();
+    arm.command(&ArmCommand::MoveCp(goal));
+    let mut worst: f64 = f64::NEG_INFINITY;
+    for tick in 1..=(predicted.samples.len() as u64 * TICKS_PER_PERIOD) {
+        arm.tick(PHYSICS_DT_S, false);
+        let k = ((tick + TICKS_PER_PERIOD / 2) / TICKS_PER_PERIOD) as usize;
+        let v = predicted.samples.get(k).unwrap_or(&predicted.end_hold);
+        let jaw = arm.jaw_rad();
+        let poses = body_poses(arm.update_link_frames(), jaw);
+        for (body, pose) in InstrumentBody::ALL.iter().zip(&poses) {
+            for p in hull_points(&body.visual_shape(), pose) {
+                worst = worst.max(outside_m(v, &p));
+            }
+        }
+    }
+    assert!(worst <= 1e-9, "a body is {worst} m outside its sample");
+}
+
+/// Runs both arms' motions in the sim, each applied at its start (µs), until all have ended.
+fn run(sim: &mut Sim, schedule: &[(&str, i64, ArmCommand)]) {
+    let last = schedule.iter().map(|s| s.1).max().unwrap();
+    loop {
+        for (arm, start, command) in schedule {
+            if sim.utime() == *start {
+                sim.command(arm, command.clone()).unwrap();
+            }
+        }
+        sim.step().unwrap();
+        let busy = (0..2).any(|i| sim.arm_state(i).operating_state == OperatingState::Busy);
+        if sim.utime() > last && !busy {
+            break;
+        }
+        assert!(sim.time_s() < 20.0);
+    }
+    for i in 0..2 {
+        assert_eq!(sim.arm_state(i).fault, None);
+    }
+}
+
+fn granted(d: Decision) -> Grant {
+    match d {
+        Decision::Granted(g) => g,
+        Decision::Blocked(b) => panic!("blocked: {b:?}"),
+    }
+}
+
+/// PSM1 goes to the middle and back to its side; PSM2 goes to the middle.
+fn crossing() -> (Vec<ArmKinematics>, [Isometry3<f64>; 3]) {
+    let layout = layout();
+    (
+        kinematics(&layout),
+        [
+            down_at(0.0, -0.01, 0.02),
+            down_at(0.035, -0.01, 0.03),
+            down_at(0.0, -0.01, 0.02),
+        ],
+    )
+}
+
+#[test]
+fn crossing_motions_that_collide_in_the_sim_are_delayed_apart() {
+    let (arms, [p1_in, p1_out, p2_in]) = crossing();
+    let sim_new = || Sim::new(&layout(), SimOptions::default()).unwrap();
+
+    // Predicted from the arms' start, as the executive would before sending anything.
+    let sim = sim_new();
+    let s1 = start_of(&sim, 0);
+    let s2 = start_of(&sim, 1);
+    let a1 = arms[0]
+        .predict(&s1, &MotionGoal::MoveCp(p1_in), "to middle")
+        .unwrap();
+    let a2 = arms[0]
+        .predict(&a1.end, &MotionGoal::MoveCp(p1_out), "back out")
+        .unwrap();
+    let b1 = arms[1]
+        .predict(&s2, &MotionGoal::MoveCp(p2_in), "to middle")
+        .unwrap();
+
+    // Uncoordinated: PSM2 starts with PSM1 and the sim reports a collision.
+    let mut naive = sim_new();
+    let a2_at = a1.window_utime();
+    run(
+        &mut naive,
+        &[
+            ("PSM1", 0, ArmCommand::MoveCp(p1_in)),
+            ("PSM1", a2_at, ArmCommand::MoveCp(p1_out)),
+            ("PSM2", 0, ArmCommand::MoveCp(p2_in)),
+        ],
+    );
+    assert!(!naive.collisions().is_empty(), "the crossing must collide");
+
+    let mut r = Reservations::new(MARGIN_M);
+    r.add_arm("PSM1", arms[0].hold(&s1), "home").unwrap();
+    r.add_arm("PSM2", arms[1].hold(&s2), "home").unwrap();
+    let g1 = granted(r.request(&a1, 0).unwrap());
+    let g2 = granted(r.request(&a2, g1.end_utime).unwrap());
+    let g3 = granted(r.request(&b1, 0).unwrap());
+    assert_eq!((g1.delay_utime, g2.delay_utime), (0, 0));
+    assert!(g3.delay_utime > 0, "PSM2 must wait: {g3:?}");
+    assert!(
+        g3.start_utime < g2.end_utime,
+        "but not for PSM1's whole motion: {g3:?} {g2:?}"
+    );
+
+    let mut coordinated = sim_new();
+    run(
+        &mut coordinated,
+        &[
+            ("PSM1", g1.start_utime, ArmCommand::MoveCp(p1_in)),
+            ("PSM1", g2.start_utime, ArmCommand::MoveCp(p1_out)),
+            ("PSM2", g3.start_utime, ArmCommand::MoveCp(p2_in)),
+        ],
+    );
+    assert!(
+        coordinated.collisions().is_empty(),
+        "{:?}",
+        coordinated.collisions()
+    );
+    // Both got where they were sent.
+    let tip = |sim: &Sim, i: usize| sim.arm_state(i).measured_cp.translation.vector;
+    assert!((tip(&coordinated, 0) - p1_out.translation.vector).norm() < 1e-6);
+    assert!((tip(&coordinated, 1) - p2_in.translation.vector).norm() < 1e-6);
+    // The schedule is also clear in the prediction's own terms, with room: a delay one period
+    // shorter is not granted.
+    let closest = min_distance(
+        &[(&a1, g1.start_utime), (&a2, g2.start_utime)],
+        &[(&b1, g3.start_utime)],
+    );
+    assert!(closest >= MARGIN_M, "{closest}");
+    let early = min_distance(
+        &[(&a1, g1.start_utime), (&a2, g2.start_utime)],
+        &[(&b1, g3.start_utime - CONTROL_PERIOD_UTIME)],
+    );
+    assert!(early < MARGIN_M, "{early}");
+}
+
+/// Least distance between the two arms' predicted volumes over a schedule of motions (each arm's
+/// motions in order, holding between and after).
+fn min_distance(one: &[(&PredictedMotion, i64)], two: &[(&PredictedMotion, i64)]) -> f64 {
+    let at = |plan: &[(&PredictedMotion, i64)], t: i64| -> InstrumentVolume {
+        let mut v = plan[0].0.start_hold;
+        for (m, s) in plan {
+            if t >= *s {
+                let k = ((t - s) / CONTROL_PERIOD_UTIME) as usize;
+                v = *m.samples.get(k).unwrap_or(&m.end_hold);
+            }
+        }
+        v
+    };
+    let end = one
+        .iter()
+        .chain(two)
+        .map(|(m, s)| s + m.window_utime())
+        .max()
+        .unwrap();
+    (0..=end / CONTROL_PERIOD_UTIME + 1)
+        .map(|k| k * CONTROL_PERIOD_UTIME)
+        .map(|t| at(one, t).distance_m(&at(two, t)))
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn reservations_that_can_never_be_granted_are_a_deadlock_naming_arms_and_motions() {
+    let (arms, [middle, _, _]) = crossing();
+    let sim = Sim::new(&layout(), SimOptions::default()).unwrap();
+    let (s1, s2) = (start_of(&sim, 0), start_of(&sim, 1));
+    let mut r = Reservations::new(MARGIN_M);
+    r.add_arm("PSM1", arms[0].hold(&s1), "home").unwrap();
+    r.add_arm("PSM2", arms[1].hold(&s2), "home").unwrap();
+    // PSM1 parks in the middle and is done; PSM2 is sent to the same place.
+    let park = arms[0]
+        .predict(&s1, &MotionGoal::MoveCp(middle), "park in middle")
+        .unwrap();
+    granted(r.request(&park, 0).unwrap());
+    r.finish("PSM1").unwrap();
+    let b = arms[1]
+        .predict(&s2, &MotionGoal::MoveCp(middle), "to middle")
+        .unwrap();
+    let Decision::Blocked(blocked) = r.request(&b, 0).unwrap() else {
+        panic!("PSM2 cannot end inside PSM1's instrument")
+    };
+    assert_eq!(blocked.by.len(), 1);
+    assert_eq!(blocked.by[0].arm, "PSM1");
+    let d = r.deadlock().expect("a deadlock");
+    assert_eq!(
+        d.to_string(),
+        "deadlock: PSM2's `to middle` waits for PSM1 (holding after `park in middle`)"
+    );
+
+    // A waits-for cycle: each arm is sent where the other stands.
+    let mut r = Reservations::new(MARGIN_M);
+    r.add_arm("PSM1", arms[0].hold(&s1), "home").unwrap();
+    r.add_arm("PSM2", arms[1].hold(&s2), "home").unwrap();
+    let (left, right) = (down_at(-0.025, 0.0, 0.02), down_at(0.025, 0.0, 0.02));
+    let p1 = arms[0]
+        .predict(&s1, &MotionGoal::MoveCp(right), "to right")
+        .unwrap();
+    let p2 = arms[1]
+        .predict(&s2, &MotionGoal::MoveCp(left), "to left")
+        .unwrap();
+    granted(r.request(&p1, 0).unwrap());
+    granted(r.request(&p2, 0).unwrap());
+    let swap1 = arms[0]
+        .predict(&p1.end, &MotionGoal::MoveCp(left), "swap to left")
+        .unwrap();
+    let swap2 = arms[1]
+        .predict(&p2.end, &MotionGoal::MoveCp(right), "swap to right")
+        .unwrap();
+    assert!(matches!(
+        r.request(&swap1, 0).unwrap(),
+        Decision::Blocked(_)
+    ));
+    assert!(matches!(
+        r.request(&swap2, 0).unwrap(),
+        Decision::Blocked(_)
+    ));
+    let d = r.deadlock().expect("a waits-for cycle");
+    let text = d.to_string();
+    assert!(
+        text.contains("PSM1's `swap to left` waits for PSM2 (holding after `to left`)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("PSM2's `swap to right` waits for PSM1 (holding after `to right`)"),
+        "{text}"
+    );
+}
