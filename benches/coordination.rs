@@ -1,0 +1,102 @@
+//! Criterion benchmarks of the coordination check per motion command: predicting a `move_cp`'s swept
+//! volume (IK, trapezoid, FK and capsules per control period) and granting it against the other
+//! arm's reservations — clear at once, or after a search for the start delay of a crossing.
+
+use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
+use nalgebra::{Isometry3, Translation3};
+use parsurg::kinematics::{tool_down_rotation, Psm};
+use parsurg::skills::coordination::{
+    ArmKinematics, ArmStart, Decision, MotionGoal, Reservations, MARGIN_M,
+};
+use parsurg::world::SceneConfig;
+
+fn down_at(x: f64, y: f64, z: f64) -> MotionGoal {
+    MotionGoal::MoveCp(Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        tool_down_rotation(),
+    ))
+}
+
+fn benches(c: &mut Criterion) {
+    let models = parsurg::models::models_dir(None);
+    let layout = SceneConfig::load(&models.join("scenes/debridement.toml"))
+        .expect("models/scenes/debridement.toml loads")
+        .layout(3)
+        .expect("a layout");
+    let arms: Vec<ArmKinematics> = layout
+        .arms
+        .iter()
+        .map(|a| {
+            let psm = Psm::load(&a.arm_file).expect("arm file loads");
+            ArmKinematics::new(&a.name, psm, a.world_from_rcm)
+        })
+        .collect();
+    let home = ArmStart {
+        joints: [0.0, 0.0, 0.08, 0.0, 0.0, 0.0],
+        jaw_setpoint_rad: 0.0,
+        jaw_measured_rad: 0.0,
+    };
+    let mut base = Reservations::new(MARGIN_M);
+    base.add_arm("PSM1", arms[0].hold(&home), "home").unwrap();
+    base.add_arm("PSM2", arms[1].hold(&home), "home").unwrap();
+    // PSM1 goes to the middle and back out to its side.
+    let in1 = arms[0]
+        .predict(&home, &down_at(0.0, -0.01, 0.02), "in")
+        .unwrap();
+    let out1 = arms[0]
+        .predict(&in1.end, &down_at(0.035, -0.01, 0.03), "out")
+        .unwrap();
+    let Decision::Granted(g) = base.request(&in1, 0).unwrap() else {
+        panic!("free")
+    };
+    base.request(&out1, g.end_utime).unwrap();
+
+    let far = down_at(-0.04, 0.02, 0.03);
+    let crossing = down_at(0.0, -0.01, 0.02);
+    let predicted_far = arms[1].predict(&home, &far, "far").unwrap();
+    let predicted_crossing = arms[1].predict(&home, &crossing, "crossing").unwrap();
+    eprintln!(
+        "samples: far {} ({:.2} s), crossing {} ({:.2} s); PSM1 reserved {} + {}",
+        predicted_far.samples.len(),
+        predicted_far.duration_s,
+        predicted_crossing.samples.len(),
+        predicted_crossing.duration_s,
+        in1.samples.len(),
+        out1.samples.len()
+    );
+
+    c.bench_function("coordination/predict_move_cp", |b| {
+        b.iter(|| black_box(arms[1].predict(&home, black_box(&crossing), "m").unwrap()))
+    });
+    c.bench_function("coordination/request_clear", |b| {
+        b.iter_batched(
+            || base.clone(),
+            |mut r| black_box(r.request(&predicted_far, 0).unwrap()),
+            BatchSize::SmallInput,
+        )
+    });
+    c.bench_function("coordination/request_delayed", |b| {
+        b.iter_batched(
+            || base.clone(),
+            |mut r| {
+                let d = r.request(&predicted_crossing, 0).unwrap();
+                assert!(matches!(&d, Decision::Granted(g) if g.delay_utime > 0));
+                black_box(d)
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    c.bench_function("coordination/check_per_command", |b| {
+        b.iter_batched(
+            || base.clone(),
+            |mut r| {
+                let m = arms[1].predict(&home, black_box(&crossing), "m").unwrap();
+                black_box(r.request(&m, 0).unwrap())
+            },
+            BatchSize::SmallInput,
+        )
+    });
+}
+
+criterion_group!(coordination, benches);
+criterion_main!(coordination);
