@@ -4,6 +4,7 @@
 //! turns their values into messages.
 
 pub mod arc_stream;
+pub mod coordination;
 pub mod drop_spots;
 pub mod sim_skills;
 pub mod suture_params;
