@@ -7,9 +7,19 @@ use std::time::{Duration, Instant};
 
 use parsurg::bus::{EventLogReader, Lcm, TransportError};
 
-/// A udpm URL on a port private to this test process (never LCM's default 7667), this host only.
-fn private_udpm(offset: u16, options: &str) -> String {
-    let port = 20000 + (std::process::id() % 10000) as u16 * 4 + offset;
+/// A port the OS says is free now (never LCM's default 7667): tests that share a test binary each get
+/// their own, so they never hear one another.
+fn free_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .map(|a| a.port())
+        .expect("a free UDP port")
+}
+
+/// A udpm URL on a free port (never LCM's default 7667), this host only. `_offset` is kept so each
+/// call site stays readable as "the test's first/second bus".
+fn private_udpm(_offset: u16, options: &str) -> String {
+    let port = free_port();
     format!("udpm://239.255.76.67:{port}?ttl=0{options}")
 }
 
@@ -268,7 +278,7 @@ impl Drop for TcpHub {
 
 #[test]
 fn tcpq_through_lcm_jars_hub() {
-    let port = 20000 + (std::process::id() % 10000) as u16 * 4 + 2;
+    let port = free_port();
     let hub = TcpHub::start(port);
     let url = format!("tcpq://127.0.0.1:{port}");
     let (a, b) = (Lcm::new(&url).unwrap(), Lcm::new(&url).unwrap());
@@ -339,7 +349,7 @@ fn failed_creates_say_why_and_how_to_fix() {
     let m = message("udpm://239.255.76.67:7667?ttl=0&colour=blue"); // refused before liblcm opens 7667
     assert!(m.contains("no option `colour`"), "{m}");
     // Nothing listens on this private port: the fix names lcm.jar's TCP hub.
-    let port = 20000 + (std::process::id() % 10000) as u16 * 4 + 3;
+    let port = free_port();
     let m = message(&format!("tcpq://127.0.0.1:{port}"));
     assert!(
         m.contains("lcm.lcm.TCPService") && m.contains(&port.to_string()),

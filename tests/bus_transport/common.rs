@@ -19,10 +19,14 @@ pub fn repo_file(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
 }
 
-/// A udpm URL on a port private to this test process and `offset` (never LCM's default 7667), with
-/// ttl=0 (this host only) and a receive buffer raised for large messages.
-pub fn private_udpm(offset: u16) -> String {
-    let port = 20000 + (std::process::id() % 10000) as u16 * 4 + offset;
+/// A udpm URL on a port the OS says is free now (never LCM's default 7667; tests sharing a test binary
+/// each get their own), with ttl=0 (this host only) and a receive buffer raised for large messages.
+/// `_offset` keeps each call site readable as "the test's first/second bus".
+pub fn private_udpm(_offset: u16) -> String {
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .map(|a| a.port())
+        .expect("a free UDP port");
     format!("udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304")
 }
 
