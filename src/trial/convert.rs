@@ -4,7 +4,7 @@
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 
 use super::channels::{ArmMessage, ArmVerb};
-use super::summary::TrialSummary;
+use super::summary::{RunEnd, TrialSummary};
 use crate::arm_api::{ArmCommand, OperatingState, CONTROL_PERIOD_UTIME};
 use crate::bus::msg;
 use crate::camera::Detection as Found;
@@ -313,6 +313,18 @@ pub fn exec_event(plan: &str, entry: &TraceEntry) -> msg::ExecEvent {
         | TraceStep::LockReleased { arm: a, .. } => a.to_string(),
         _ => String::new(),
     };
+    let code = match &entry.step {
+        TraceStep::Transition { .. } => msg::ExecEvent::TRANSITION,
+        TraceStep::Enter { .. } => msg::ExecEvent::ENTER,
+        TraceStep::Exit { .. } => msg::ExecEvent::EXIT,
+        TraceStep::ActionStarted { .. } => msg::ExecEvent::ACTION_STARTED,
+        TraceStep::ActionCompleted { .. } => msg::ExecEvent::ACTION_COMPLETED,
+        TraceStep::LockGranted { .. } => msg::ExecEvent::LOCK_GRANTED,
+        TraceStep::LockQueued { .. } => msg::ExecEvent::LOCK_QUEUED,
+        TraceStep::LockReleased { .. } => msg::ExecEvent::LOCK_RELEASED,
+        TraceStep::Finished { .. } => msg::ExecEvent::FINISHED,
+        TraceStep::Deadlock { .. } => msg::ExecEvent::DEADLOCK,
+    };
     msg::ExecEvent {
         utime: entry.utime,
         plan: plan.to_owned(),
@@ -324,6 +336,64 @@ pub fn exec_event(plan: &str, entry: &TraceEntry) -> msg::ExecEvent {
             format!("{kind}:{event}")
         },
         arm,
+        kind: code,
+        reason: String::new(),
+    }
+}
+
+/// The executive's last `exec/event`: how its run ended.
+pub fn run_end_event(
+    utime: i64,
+    plan: &str,
+    end: RunEnd,
+    final_state: String,
+    reason: String,
+) -> msg::ExecEvent {
+    let (kind, event) = match end {
+        RunEnd::Finished => (msg::ExecEvent::RUN_FINISHED, "run.finished"),
+        RunEnd::Failed => (msg::ExecEvent::RUN_FAILED, "run.failed"),
+        RunEnd::Deadlock => (msg::ExecEvent::RUN_DEADLOCK, "run.deadlock"),
+        RunEnd::Stopped => (msg::ExecEvent::RUN_STOPPED, "run.stopped"),
+    };
+    msg::ExecEvent {
+        utime,
+        plan: plan.to_owned(),
+        source_state: String::new(),
+        target_state: final_state,
+        event: event.into(),
+        arm: String::new(),
+        kind,
+        reason,
+    }
+}
+
+/// What an `exec/event` tells the sim.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExecEventKind {
+    /// A state entered (`target_state`).
+    Enter,
+    /// A state left (`source_state`).
+    Exit,
+    /// The run ended (`reason`).
+    RunEnd(RunEnd),
+    /// Any other trace entry.
+    Other,
+    /// A kind this build does not know.
+    Unknown(i8),
+}
+
+pub fn exec_event_kind(m: &msg::ExecEvent) -> ExecEventKind {
+    match m.kind {
+        msg::ExecEvent::ENTER => ExecEventKind::Enter,
+        msg::ExecEvent::EXIT => ExecEventKind::Exit,
+        msg::ExecEvent::RUN_FINISHED => ExecEventKind::RunEnd(RunEnd::Finished),
+        msg::ExecEvent::RUN_FAILED => ExecEventKind::RunEnd(RunEnd::Failed),
+        msg::ExecEvent::RUN_DEADLOCK => ExecEventKind::RunEnd(RunEnd::Deadlock),
+        msg::ExecEvent::RUN_STOPPED => ExecEventKind::RunEnd(RunEnd::Stopped),
+        k if (msg::ExecEvent::TRANSITION..=msg::ExecEvent::DEADLOCK).contains(&k) => {
+            ExecEventKind::Other
+        }
+        k => ExecEventKind::Unknown(k),
     }
 }
 
@@ -346,5 +416,40 @@ pub fn trial_summary(summary: &TrialSummary, utime: i64) -> msg::TrialSummary {
         items_total: items_total as i32,
         items_done: items_done as i32,
         failure_reason: summary.failure.clone().unwrap_or_default(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bus::LcmMessage;
+
+    #[test]
+    fn the_run_end_travels_as_a_kind_and_a_reason_not_in_the_trace_strings() {
+        for end in [
+            RunEnd::Finished,
+            RunEnd::Failed,
+            RunEnd::Deadlock,
+            RunEnd::Stopped,
+        ] {
+            let m = run_end_event(7, "hcsm", end, "done".into(), "why".into());
+            let back = msg::ExecEvent::decode(&m.encode()).unwrap();
+            assert_eq!(exec_event_kind(&back), ExecEventKind::RunEnd(end));
+            assert_eq!(
+                (back.target_state.as_str(), back.reason.as_str()),
+                ("done", "why")
+            );
+        }
+        let entry = |step| TraceEntry { utime: 1, step };
+        let enter = exec_event("p", &entry(TraceStep::Enter { state: "s".into() }));
+        assert_eq!(exec_event_kind(&enter), ExecEventKind::Enter);
+        let exit = exec_event("p", &entry(TraceStep::Exit { state: "s".into() }));
+        assert_eq!(exec_event_kind(&exit), ExecEventKind::Exit);
+        // A trace entry whose strings look like a run's end is still only a trace entry.
+        let mut lookalike = exec_event("p", &entry(TraceStep::Finished { state: "x".into() }));
+        lookalike.event = "run.finished".into();
+        assert_eq!(exec_event_kind(&lookalike), ExecEventKind::Other);
+        lookalike.kind = 99;
+        assert_eq!(exec_event_kind(&lookalike), ExecEventKind::Unknown(99));
     }
 }

@@ -7,6 +7,7 @@ use std::sync::Arc;
 
 use super::channels::{ArmMessage, Message, ACK, CAPTURE, EXEC_EVENT};
 use super::convert;
+use super::summary::RunEnd;
 use crate::bus::{msg, LcmMessage};
 use crate::exec::{ActionId, Document, ExecError, Interpreter, Outcome, Status};
 use crate::skills::sim_skills::SimSkills;
@@ -171,31 +172,9 @@ impl ExecNode {
         for entry in self.interpreter.drain_trace() {
             publish(EXEC_EVENT, convert::exec_event(&self.plan, &entry).encode());
         }
-        let end = match (result, self.interpreter.status()) {
-            (Err(e), _) => Some(("run.stopped", e.to_string())),
-            (Ok(()), Status::Running) => None,
-            (Ok(()), Status::Finished { state }) if state == "done" => {
-                Some(("run.finished", state.clone()))
-            }
-            (Ok(()), Status::Finished { state }) => {
-                Some(("run.failed", format!("the plan ended in `{state}`")))
-            }
-            (Ok(()), Status::Deadlock { active }) => Some((
-                "run.deadlock",
-                format!("deadlock: active states {}", active.join(", ")),
-            )),
-            (Ok(()), other) => Some(("run.stopped", format!("{other:?}"))),
-        };
-        if let Some((event, reason)) = end {
+        if let Some((end, final_state, reason)) = run_end(result, self.interpreter.status()) {
             self.ended = true;
-            let m = msg::ExecEvent {
-                utime,
-                plan: self.plan.clone(),
-                source_state: String::new(),
-                target_state: reason,
-                event: event.into(),
-                arm: String::new(),
-            };
+            let m = convert::run_end_event(utime, &self.plan, end, final_state, reason);
             publish(EXEC_EVENT, m.encode());
         }
     }
@@ -235,4 +214,26 @@ impl ExecNode {
             }
         }
     }
+}
+
+/// How the run ended, if it did: (end, final state, reason).
+fn run_end(result: Result<(), ExecError>, status: &Status) -> Option<(RunEnd, String, String)> {
+    Some(match (result, status) {
+        (Err(e), _) => (RunEnd::Stopped, String::new(), e.to_string()),
+        (Ok(()), Status::Running) => return None,
+        (Ok(()), Status::Finished { state }) if state == "done" => {
+            (RunEnd::Finished, state.clone(), String::new())
+        }
+        (Ok(()), Status::Finished { state }) => (
+            RunEnd::Failed,
+            state.clone(),
+            format!("the plan ended in `{state}`"),
+        ),
+        (Ok(()), Status::Deadlock { active }) => (
+            RunEnd::Deadlock,
+            String::new(),
+            format!("deadlock: active states {}", active.join(", ")),
+        ),
+        (Ok(()), other) => (RunEnd::Stopped, String::new(), format!("{other:?}")),
+    })
 }

@@ -109,9 +109,12 @@ pub fn run_lockstep<E: Endoscope>(
                     {
                         acked.insert(peer);
                     }
-                    Input::RunEnded { event, reason } => {
+                    Input::RunEnded {
+                        end: run_end,
+                        reason,
+                    } => {
                         end.get_or_insert(Ending::Plan {
-                            event,
+                            end: run_end,
                             reason,
                             utime,
                         });

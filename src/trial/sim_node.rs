@@ -5,7 +5,8 @@
 use std::collections::BTreeMap;
 
 use super::channels::{ArmVerb, Message, CLOCK, COLLISION, GROUND_TRUTH, STEREO};
-use super::convert;
+use super::convert::{self, ExecEventKind};
+use super::summary::RunEnd;
 use crate::arm_api::OperatingState;
 use crate::bus::LcmMessage;
 use crate::world::sim::{Sim, CONTROL_PERIOD_UTIME};
@@ -23,7 +24,7 @@ pub trait Endoscope {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Input {
     Ack { tick: i64, peer: String },
-    RunEnded { event: String, reason: String },
+    RunEnded { end: RunEnd, reason: String },
     None,
 }
 
@@ -143,18 +144,25 @@ impl<E: Endoscope> SimNode<E> {
                 if self.plan_heard.is_none() && !ev.plan.is_empty() {
                     self.plan_heard = Some(ev.plan.clone());
                 }
-                match ev.event.as_str() {
-                    "enter" if !self.exec_active_states.contains(&ev.target_state) => {
-                        self.exec_active_states.push(ev.target_state.clone());
+                match convert::exec_event_kind(ev) {
+                    ExecEventKind::Enter => {
+                        if !self.exec_active_states.contains(&ev.target_state) {
+                            self.exec_active_states.push(ev.target_state.clone());
+                        }
                     }
-                    "exit" => self.exec_active_states.retain(|s| *s != ev.source_state),
-                    _ => {}
-                }
-                if ev.event.starts_with("run.") {
-                    return Ok(Input::RunEnded {
-                        event: ev.event.clone(),
-                        reason: ev.target_state.clone(),
-                    });
+                    ExecEventKind::Exit => {
+                        self.exec_active_states.retain(|s| *s != ev.source_state)
+                    }
+                    ExecEventKind::RunEnd(end) => {
+                        return Ok(Input::RunEnded {
+                            end,
+                            reason: ev.reason.clone(),
+                        })
+                    }
+                    ExecEventKind::Other => {}
+                    ExecEventKind::Unknown(kind) => {
+                        return Err(format!("exec/event of unknown kind {kind}"))
+                    }
                 }
                 Ok(Input::None)
             }

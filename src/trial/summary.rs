@@ -9,12 +9,26 @@ use crate::world::scene::Task;
 use crate::world::sim::Sim;
 use crate::world::Layout;
 
+/// How the executive's run of the plan ended (its last `exec/event`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunEnd {
+    /// The plan reached its `done` final state.
+    Finished,
+    /// The plan reached another final state.
+    Failed,
+    /// Nothing could happen any more.
+    Deadlock,
+    /// A skill or the engine stopped the run with an error.
+    Stopped,
+}
+
 /// How the lockstep loop ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Ending {
-    /// The executive published a `run.*` event at sim time `utime`.
+    /// The executive's run ended (its `RUN_*` event) at sim time `utime`; `reason` is empty when it
+    /// finished.
     Plan {
-        event: String,
+        end: RunEnd,
         reason: String,
         utime: i64,
     },
@@ -73,8 +87,16 @@ pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialSummary {
         Task::Mts => throws_completed == throws_total,
     };
     let (completion_utime, failure) = match inputs.ending {
-        Ending::Plan { event, utime, .. } if event == "run.finished" && work_done => (*utime, None),
-        Ending::Plan { event, utime, .. } if event == "run.finished" => (
+        Ending::Plan {
+            end: RunEnd::Finished,
+            utime,
+            ..
+        } if work_done => (*utime, None),
+        Ending::Plan {
+            end: RunEnd::Finished,
+            utime,
+            ..
+        } => (
             *utime,
             Some(match layout.task {
                 Task::Debridement => format!(
