@@ -141,15 +141,16 @@ fn in_process(seed: &str, log: Option<&Path>) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
-/// A log's messages by channel (acks by channel and peer), in order, without liblcm's self test, the
-/// join handshake and the logger's own acks (which a one-process run has no logger to send).
-fn messages(path: &Path) -> BTreeMap<String, Vec<Vec<u8>>> {
-    let mut by_channel: BTreeMap<String, Vec<Vec<u8>>> = BTreeMap::new();
+/// A log's messages by channel (acks by channel and peer), in order, each with its event time (sim
+/// time), without the join handshake and the logger's own acks (which a one-process run has no logger
+/// to send). liblcm's self-test traffic must not be in the log at all.
+fn messages(path: &Path) -> BTreeMap<String, Vec<(i64, Vec<u8>)>> {
+    let mut by_channel: BTreeMap<String, Vec<(i64, Vec<u8>)>> = BTreeMap::new();
     for event in EventLogReader::open(path).unwrap() {
         let event = event.unwrap();
         let mut key = event.channel.clone();
         match event.channel.as_str() {
-            "LCM_SELF_TEST" => continue,
+            "LCM_SELF_TEST" => panic!("{}: liblcm's self test was logged", path.display()),
             "sim/clock" if msg::ClockTick::decode(&event.data).unwrap().tick < 0 => continue,
             "sim/ack" => {
                 let ack = msg::ClockAck::decode(&event.data).unwrap();
@@ -160,7 +161,10 @@ fn messages(path: &Path) -> BTreeMap<String, Vec<Vec<u8>>> {
             }
             _ => {}
         }
-        by_channel.entry(key).or_default().push(event.data);
+        by_channel
+            .entry(key)
+            .or_default()
+            .push((event.utime, event.data));
     }
     by_channel
 }
@@ -199,13 +203,22 @@ fn four_processes_give_the_in_process_summary_and_messages() {
     let (a, b) = (messages(&one), messages(&four));
     assert!(a["ECM/stereo"].len() > 3, "frames were sent");
     assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
-    for (channel, sent) in &a {
-        assert!(
-            sent == &b[channel],
-            "channel {channel}: {} vs {} messages",
-            sent.len(),
-            b[channel].len()
-        );
+    assert_same_messages(&a, &b);
+}
+
+/// The same messages, with the same sim-time stamps, on every channel.
+fn assert_same_messages(
+    a: &BTreeMap<String, Vec<(i64, Vec<u8>)>>,
+    b: &BTreeMap<String, Vec<(i64, Vec<u8>)>>,
+) {
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    for (channel, sent) in a {
+        let got = &b[channel];
+        assert_eq!(sent.len(), got.len(), "channel {channel}: message counts");
+        for (k, ((ta, da), (tb, db))) in sent.iter().zip(got).enumerate() {
+            assert!(da == db, "channel {channel}: message {k} differs");
+            assert_eq!(ta, tb, "channel {channel}: event time of message {k}");
+        }
     }
 }
 
@@ -232,6 +245,44 @@ fn run_processes_prints_the_in_process_json() {
         assert!(four.status.success(), "{}", stderr(&four));
         assert_eq!(stdout(&four), stdout(&one), "{args:?}");
     }
+}
+
+#[test]
+fn the_log_of_a_processes_run_dumps_cleanly_and_matches_the_in_process_log_in_sim_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let (one, four) = (
+        dir.path().join("one.lcmlog"),
+        dir.path().join("four.lcmlog"),
+    );
+    let args = [
+        "run",
+        "debridement",
+        "--plan",
+        "hcsm",
+        "--seed",
+        "4",
+        "--json",
+    ];
+    for (log, extra) in [(&one, &[][..]), (&four, &["--processes"][..])] {
+        let out = parsurg()
+            .args(args)
+            .args(extra)
+            .arg("--log")
+            .arg(log)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+    let dump = parsurg()
+        .arg("log")
+        .arg("dump")
+        .arg(&four)
+        .output()
+        .unwrap();
+    assert!(dump.status.success(), "log dump: {}", stderr(&dump));
+    let (a, b) = (messages(&one), messages(&four));
+    assert!(a["sim/clock"].len() > 100, "a whole trial");
+    assert_same_messages(&a, &b);
 }
 
 /// Waits until the bus carries `sim/clock` of tick `tick` or later.

@@ -15,6 +15,7 @@ use parsurg::bus::{
     registry, EventLogError, EventLogReader, EventLogWriter, Lcm, LogEvent, TransportError,
 };
 use parsurg::trial::channels::{ACK, CLOCK};
+use parsurg::trial::logger::Stamping;
 use serde_json::Value;
 
 /// How often the recorder pushes events to disk (as `lcm-logger --flush-interval`'s default).
@@ -34,7 +35,9 @@ pub enum LogCommand {
         #[arg(long, value_name = "REGEX", default_value = ".*")]
         channels: String,
         /// Join a lockstep trial as this peer (e.g. `logger`, listed in `parsurg sim --peers`): acknowledge
-        /// each `sim/clock` once everything before it is written, so the sim never outruns the log
+        /// each `sim/clock` once everything before it is written, so the sim never outruns the log, and
+        /// stamp events with sim time as the sim's own log does (else: receive time, as lcm-logger).
+        /// liblcm's self-test traffic (LCM_SELF_TEST) is never recorded
         #[arg(long, value_name = "NAME")]
         ack_as: Option<String>,
     },
@@ -75,7 +78,15 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
     let clock: Arc<Mutex<Option<(i64, i64)>>> = Arc::default();
     let heard_clock = Arc::clone(&clock);
     let acking = ack_as.is_some();
+    let mut stamping = if acking {
+        Stamping::sim_time()
+    } else {
+        Stamping::Received
+    };
     let subscription = bus.subscribe(channels, move |m| {
+        let Some(stamp) = stamping.stamp(m.channel, m.data, m.recv_utime) else {
+            return;
+        };
         if acking && m.channel == CLOCK {
             if let Ok(tick) = msg::ClockTick::decode(m.data) {
                 *heard_clock.lock().unwrap_or_else(PoisonError::into_inner) =
@@ -83,7 +94,7 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
             }
         }
         let mut w = sink.lock().unwrap_or_else(PoisonError::into_inner);
-        if let Err(e) = w.write(m.recv_utime, m.channel, m.data) {
+        if let Err(e) = w.write(stamp, m.channel, m.data) {
             failed
                 .lock()
                 .unwrap_or_else(PoisonError::into_inner)

@@ -28,7 +28,7 @@ pub fn finish_trial<E: Endoscope>(
 ) -> Result<TrialSummary, TrialError> {
     if let Some(log) = log.as_mut() {
         lcm.handle_pending()?;
-        log.drain(sim_node.sim.utime())?;
+        log.drain()?;
     }
     // The plan is over; what it dropped is still falling. Pieces count once they rest in the bowl, so
     // let the world settle (no commands) before counting.
@@ -50,7 +50,7 @@ pub fn finish_trial<E: Endoscope>(
         // Over udpm the summary comes back through the network: wait for it (a second at most).
         let until = Instant::now() + Duration::from_secs(1);
         lcm.handle_pending()?;
-        while !log.drain(utime)? && Instant::now() < until {
+        while !log.drain()? && Instant::now() < until {
             lcm.handle_timeout(Duration::from_millis(10))?;
         }
         log.close()?;

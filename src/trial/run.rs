@@ -51,11 +51,11 @@ struct InProcess<'a, P: Perceive> {
 impl<P: Perceive> LocalComponents for InProcess<'_, P> {
     fn poll(
         &mut self,
-        utime: i64,
+        _utime: i64,
         publish: &mut dyn FnMut(&str, Vec<u8>),
     ) -> Result<bool, TrialError> {
         if let Some(log) = self.log.as_mut() {
-            log.drain(utime)?;
+            log.drain()?;
         }
         for d in self.perception_inbox.drain() {
             self.perception.handle(&d.message, publish);
