@@ -13,6 +13,7 @@ use clap::Subcommand;
 use parsurg::bus::{msg, LcmMessage};
 use parsurg::bus::{EventLogError, EventLogWriter, Lcm, TransportError};
 use parsurg::trial::channels::{ACK, CLOCK, TRIAL};
+use parsurg::trial::logger::Stamping;
 
 /// How often the recorder pushes events to disk (as `lcm-logger --flush-interval`'s default).
 const FLUSH_INTERVAL: Duration = Duration::from_millis(100);
@@ -31,8 +32,10 @@ pub enum LogCommand {
         #[arg(long, value_name = "REGEX", default_value = ".*")]
         channels: String,
         /// Join a lockstep trial as this peer (e.g. `logger`, listed in `parsurg sim --peers`): acknowledge
-        /// each `sim/clock` once everything before it is written, so the sim never outruns the log; the
-        /// recording ends with the trial (`sim/trial`)
+        /// each `sim/clock` once everything before it is written, so the sim never outruns the log, and
+        /// stamp events with sim time as the sim's own log does (else: receive time, as lcm-logger); the
+        /// recording ends with the trial (`sim/trial`). liblcm's self-test traffic (LCM_SELF_TEST) is
+        /// never recorded
         #[arg(long, value_name = "NAME")]
         ack_as: Option<String>,
     },
@@ -102,10 +105,18 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
     let clock: Arc<Mutex<Option<(i64, i64)>>> = Arc::default();
     let heard_clock = Arc::clone(&clock);
     let acking = ack_as.is_some();
+    let mut stamping = if acking {
+        Stamping::sim_time()
+    } else {
+        Stamping::Received
+    };
     // A lockstep peer leaves when it hears the trial's end, as the other peers do.
     let trial_over = Arc::new(AtomicBool::new(false));
     let heard_end = Arc::clone(&trial_over);
     let subscription = bus.subscribe(channels, move |m| {
+        let Some(stamp) = stamping.stamp(m.channel, m.data, m.recv_utime) else {
+            return;
+        };
         if acking && m.channel == TRIAL {
             heard_end.store(true, Ordering::SeqCst);
         }
@@ -116,7 +127,7 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
             }
         }
         let mut w = sink.lock().unwrap_or_else(PoisonError::into_inner);
-        if let Err(e) = w.write(m.recv_utime, m.channel, m.data) {
+        if let Err(e) = w.write(stamp, m.channel, m.data) {
             failed
                 .lock()
                 .unwrap_or_else(PoisonError::into_inner)
