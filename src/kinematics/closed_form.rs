@@ -177,7 +177,8 @@ impl ClosedForm {
         best.map(|b| b.1)
     }
 
-    /// Every exact answer, limits not checked, revolute joints in (−π, π] around their DH zero.
+    /// Every exact answer whose insertion and wrist joints can lie inside their limits (the rest is
+    /// for [`Self::inside_limits`]), revolute joints in (−π, π] around their DH zero.
     pub(crate) fn for_each_solution(
         &self,
         goal: &Isometry3<f64>,
@@ -190,11 +191,17 @@ impl ClosedForm {
             -(r06.transpose() * base_from_six.translation.vector) + Vector3::new(0.0, 0.0, self.d6);
         for d in self.insertion_roots(&v) {
             let (theta5, theta6) = self.wrist(&v, d);
+            let t = &self.theta_of_q;
+            if !self.may_fit(2, d - self.d_of_q3)
+                || !self.may_fit(4, theta5 - t[4])
+                || !self.may_fit(5, theta6 - t[5])
+            {
+                continue;
+            }
             let r46 = self.rot_x5 * rot_z(theta5) * self.rot_x6 * rot_z(theta6);
             let r04 = r06 * r46.transpose();
             let n = self.rot_x1.transpose() * r04 * self.rot_x23.transpose();
             for (theta1, theta2, theta4) in self.yaw_pitch_roll(&n) {
-                let t = &self.theta_of_q;
                 found([
                     theta1 - t[0],
                     theta2 - t[1],
@@ -289,6 +296,16 @@ impl ClosedForm {
                 let theta4 = angle_about(&r, &across, &(rest * across));
                 (wrap(theta1), wrap(theta2), theta4)
             })
+    }
+
+    /// Whether joint `i` at `v` (any 2π turn of it, if revolute) is within rounding of its limits.
+    fn may_fit(&self, i: usize, v: f64) -> bool {
+        let (lo, hi) = (self.lo[i] - LIMIT_SLACK, self.hi[i] + LIMIT_SLACK);
+        if i == 2 {
+            return v >= lo && v <= hi;
+        }
+        let lowest_turn = v - ((v - lo) / std::f64::consts::TAU).floor() * std::f64::consts::TAU;
+        lowest_turn <= hi
     }
 
     /// `q` with each revolute joint on the 2π turn inside its limits nearest `current`, and values
