@@ -47,5 +47,21 @@ fn bench_trials(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_trials);
+#[path = "../tests/plan_gen/mod.rs"]
+mod plan_gen;
+
+/// `plan check`'s work (parse, check, resolve) on generated flat plans; near-linear in the states.
+fn bench_plan_sizes(c: &mut Criterion) {
+    let mut group = c.benchmark_group("plan_check");
+    group.sample_size(10);
+    for n in [10_000, 50_000, 100_000] {
+        let text = plan_gen::flat_chain(n);
+        group.bench_function(format!("flat_{n}_states"), |b| {
+            b.iter(|| parsurg::exec::load_plan_str(&text, Path::new("flat.scxml")).expect("loads"))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_trials, bench_plan_sizes);
 criterion_main!(benches);

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Subcommand, ValueEnum};
-use parsurg::exec::{export, load_plan, StateKind};
+use parsurg::exec::{check_arms, export, load_plan, StateKind};
 
 #[derive(Subcommand)]
 pub enum PlanCommand {
@@ -14,6 +14,10 @@ pub enum PlanCommand {
         /// Plan files (e.g. models/plans/hcsm.scxml)
         #[arg(required = true, value_name = "FILE")]
         files: Vec<PathBuf>,
+        /// Also check the plans against this scene (a name under models/scenes/, e.g. debridement, or
+        /// a .toml file): every arm a plan names must be one of the scene's
+        #[arg(long, value_name = "NAME|FILE")]
+        scene: Option<String>,
     },
     /// Draw a plan on stdout (e.g. `| dot -Tpng -o hcsm.png`)
     Export {
@@ -30,12 +34,27 @@ pub enum Format {
     Mermaid,
 }
 
-pub fn run(_ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
+/// The scene's name and its arms, for `--scene`.
+fn scene_arms(ctx: &super::Context, scene: &str) -> anyhow::Result<(String, Vec<String>)> {
+    let path = super::scene::scene_file(&ctx.models, scene);
+    let config = parsurg::world::scene::SceneConfig::load(&path)?;
+    let name = path
+        .file_stem()
+        .map_or_else(|| scene.to_owned(), |s| s.to_string_lossy().into_owned());
+    Ok((name, config.arms.keys().cloned().collect()))
+}
+
+pub fn run(ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
     match cmd {
-        PlanCommand::Check { files } => {
+        PlanCommand::Check { files, scene } => {
+            let scene = scene.map(|s| scene_arms(ctx, &s)).transpose()?;
             let mut failed = false;
             for file in files {
-                match load_plan(&file) {
+                let checked = load_plan(&file).and_then(|doc| match &scene {
+                    Some((name, arms)) => check_arms(&doc, name, arms).map(|()| doc),
+                    None => Ok(doc),
+                });
+                match checked {
                     Ok(doc) => {
                         let count =
                             |k: StateKind| doc.states.iter().filter(|s| s.kind == k).count();

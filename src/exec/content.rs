@@ -178,7 +178,7 @@ impl Loader<'_, '_> {
         }
         for t in &doc.transitions {
             for d in &t.events {
-                if is_valid_descriptor(d) && !known.iter().any(|e| descriptor_matches(d, e)) {
+                if is_valid_descriptor(d) && !any_known_matches(&known, d) {
                     let msg = format!(
                         "no action, raise, lock or state of this plan raises an event matching `{d}`"
                     );
@@ -187,4 +187,23 @@ impl Loader<'_, '_> {
             }
         }
     }
+}
+
+/// Whether a descriptor matches one of the events: the event itself, or one under it (`d.` prefix),
+/// found in O(log n) in the sorted set (a scan of every event made checking large plans quadratic).
+fn any_known_matches(known: &BTreeSet<String>, descriptor: &str) -> bool {
+    let d = descriptor.strip_suffix(".*").unwrap_or(descriptor);
+    let d = d.strip_suffix('.').unwrap_or(d);
+    if d == "*" {
+        return !known.is_empty();
+    }
+    let under = format!("{d}.");
+    known.contains(d)
+        || known
+            .range::<str, _>((
+                std::ops::Bound::Included(under.as_str()),
+                std::ops::Bound::Unbounded,
+            ))
+            .next()
+            .is_some_and(|e| e.starts_with(&under) && descriptor_matches(descriptor, e))
 }

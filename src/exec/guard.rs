@@ -93,6 +93,7 @@ pub fn parse_guard(text: &str, state: &dyn Fn(&str) -> Option<StateIdx>) -> Resu
         tokens,
         pos: 0,
         state,
+        depth: 0,
     };
     let guard = parser.or()?;
     match parser.tokens.get(parser.pos) {
@@ -162,10 +163,16 @@ fn tokenize(text: &str) -> Result<Vec<Token>, String> {
     Ok(tokens)
 }
 
+/// How deep `not` and parentheses may nest in one guard (the parser, evaluation and printing recurse
+/// that deep, so no file can exhaust the stack).
+pub const MAX_GUARD_NESTING: usize = 64;
+
 struct Parser<'a> {
     tokens: Vec<Token>,
     pos: usize,
     state: &'a dyn Fn(&str) -> Option<StateIdx>,
+    /// `not`s and `(`s open around the current token.
+    depth: usize,
 }
 
 impl Parser<'_> {
@@ -205,9 +212,23 @@ impl Parser<'_> {
         })
     }
 
+    /// Counts one more level of nesting, refusing past [`MAX_GUARD_NESTING`].
+    fn deeper(&mut self) -> Result<(), String> {
+        self.depth += 1;
+        if self.depth > MAX_GUARD_NESTING {
+            return Err(format!(
+                "the guard nests `not` and parentheses more than {MAX_GUARD_NESTING} deep"
+            ));
+        }
+        Ok(())
+    }
+
     fn not(&mut self) -> Result<Guard, String> {
         if self.eat(&Token::Not) {
-            return Ok(Guard::Not(Box::new(self.not()?)));
+            self.deeper()?;
+            let inner = self.not()?;
+            self.depth -= 1;
+            return Ok(Guard::Not(Box::new(inner)));
         }
         self.atom()
     }
@@ -217,10 +238,12 @@ impl Parser<'_> {
         self.pos += 1;
         match token {
             Some(Token::Open) => {
+                self.deeper()?;
                 let inner = self.or()?;
                 if !self.eat(&Token::Close) {
                     return Err("missing `)`".into());
                 }
+                self.depth -= 1;
                 Ok(inner)
             }
             Some(Token::Ident(name)) if name == "true" => Ok(Guard::Const(true)),

@@ -1,6 +1,7 @@
 //! Reads an SCXML plan with roxmltree into a [`Document`], rejecting anything outside the documented
 //! subset (unknown element, attribute, state id, guard or event) with `file:line:column` errors.
 
+use std::collections::HashMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -15,6 +16,10 @@ use super::guard::parse_guard;
 pub const SCXML_NS: &str = "http://www.w3.org/2005/07/scxml";
 /// The parsurg namespace for actions and the `ps:task` attribute.
 pub const PS_NS: &str = "https://parsurg.dev/scxml";
+/// How deep elements may nest in a plan (`<scxml>` is level 1). Every walk over a plan (loading,
+/// drawing, the interpreter's entry and exit sets) recurses at most this deep, so no file can
+/// exhaust the stack; a plan of any number of states fits, nested up to this depth.
+pub const MAX_NESTING: usize = 256;
 
 /// One problem in a plan file, at a position.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -72,13 +77,28 @@ pub fn load_plan_str(text: &str, file: &Path) -> Result<Document, PlanErrors> {
             message: format!("not well-formed XML: {e}"),
         }])
     })?;
+    let lines = LineIndex::new(text);
+    if let Some(too_deep) = nested_too_deep(&xml) {
+        let pos = lines.pos(text, too_deep.range().start);
+        return Err(PlanErrors(vec![PlanError {
+            file: file.to_owned(),
+            pos,
+            message: format!(
+                "<{}> is nested {} elements deep: plans nest at most {MAX_NESTING} deep",
+                qname(too_deep),
+                MAX_NESTING + 1
+            ),
+        }]));
+    }
     let mut loader = Loader {
         xml: &xml,
+        lines,
         file: file.to_owned(),
         errors: Vec::new(),
         states: Vec::new(),
         transitions: Vec::new(),
         raw: Vec::new(),
+        ids: HashMap::new(),
     };
     let doc = loader.run();
     if loader.errors.is_empty() {
@@ -86,6 +106,55 @@ pub fn load_plan_str(text: &str, file: &Path) -> Result<Document, PlanErrors> {
     } else {
         loader.errors.sort_by_key(|e| (e.pos.line, e.pos.column));
         Err(PlanErrors(loader.errors))
+    }
+}
+
+/// The first element nested deeper than [`MAX_NESTING`], found without recursion.
+fn nested_too_deep<'a, 'i>(xml: &'a roxmltree::Document<'i>) -> Option<Node<'a, 'i>> {
+    // Node ids number the nodes in document order, parents before children.
+    let mut depth: Vec<u32> = Vec::new();
+    for node in xml.root().descendants() {
+        let at = node.id().get_usize();
+        if depth.len() <= at {
+            depth.resize(at + 1, 0);
+        }
+        let parent = node.parent().map_or(0, |p| depth[p.id().get_usize()]);
+        depth[at] = parent + u32::from(node.is_element());
+        if depth[at] as usize > MAX_NESTING {
+            return Some(node);
+        }
+    }
+    None
+}
+
+/// Line starts of the text, for `line:column` of an offset in O(log n) (roxmltree's `text_pos_at`
+/// scans from the start of the text, which made checking a large plan quadratic).
+pub(super) struct LineIndex {
+    starts: Vec<usize>,
+}
+
+impl LineIndex {
+    fn new(text: &str) -> Self {
+        let mut starts = vec![0];
+        starts.extend(
+            text.bytes()
+                .enumerate()
+                .filter(|(_, b)| *b == b'\n')
+                .map(|(i, _)| i + 1),
+        );
+        Self { starts }
+    }
+
+    /// As roxmltree's `text_pos_at`: 1-based line, and column in characters.
+    fn pos(&self, text: &str, offset: usize) -> SourcePos {
+        let offset = offset.min(text.len());
+        let line = self.starts.partition_point(|&s| s <= offset);
+        let start = self.starts[line - 1];
+        let column = text.get(start..offset).map_or(0, |t| t.chars().count()) + 1;
+        SourcePos {
+            line: line as u32,
+            column: column as u32,
+        }
     }
 }
 
@@ -100,11 +169,14 @@ struct Raw {
 
 pub(super) struct Loader<'x, 'i> {
     xml: &'x roxmltree::Document<'i>,
+    lines: LineIndex,
     file: PathBuf,
     errors: Vec<PlanError>,
     states: Vec<StateNode>,
     transitions: Vec<Transition>,
     raw: Vec<Raw>,
+    /// Each state id (the first state that has it).
+    ids: HashMap<String, StateIdx>,
 }
 
 const STATE_CHILDREN: &[&str] = &[
@@ -119,11 +191,7 @@ const STATE_CHILDREN: &[&str] = &[
 
 impl Loader<'_, '_> {
     fn pos(&self, offset: usize) -> SourcePos {
-        let p = self.xml.text_pos_at(offset);
-        SourcePos {
-            line: p.row,
-            column: p.col,
-        }
+        self.lines.pos(self.xml.input_text(), offset)
     }
 
     pub(super) fn error(&mut self, offset: usize, message: String) {
@@ -293,8 +361,8 @@ impl Loader<'_, '_> {
                         "state id `{id}`: use letters, digits and `_` (not starting with a digit)"
                     ),
                 );
-            } else if let Some(prev) = self.states.iter().skip(1).find(|s| s.id == id) {
-                let p = prev.pos;
+            } else if let Some(&prev) = self.ids.get(&id) {
+                let p = self.states[prev].pos;
                 self.attr_error(
                     &attr,
                     format!("state id `{id}` is already used at {}:{}", p.line, p.column),
@@ -302,6 +370,7 @@ impl Loader<'_, '_> {
             }
         }
         let idx = self.states.len();
+        self.ids.entry(id.clone()).or_insert(idx);
         self.states.push(StateNode {
             id,
             kind,
@@ -491,7 +560,8 @@ impl Loader<'_, '_> {
     fn resolve(&mut self) {
         let raws = std::mem::take(&mut self.raw);
         let ids: Vec<String> = self.states.iter().map(|s| s.id.clone()).collect();
-        let find = |id: &str| ids.iter().skip(1).position(|s| s == id).map(|i| i + 1);
+        let index = std::mem::take(&mut self.ids);
+        let find = |id: &str| index.get(id).copied();
         for raw in raws {
             let t = raw.transition;
             if let Some((text, pos)) = raw.targets {

@@ -2,6 +2,7 @@
 //! action vocabulary, resource locks, the run trace, and plan export (DOT, Mermaid).
 
 pub mod action;
+pub mod arms;
 mod content;
 pub mod document;
 pub mod event;
@@ -15,6 +16,7 @@ pub mod skills;
 pub mod trace;
 
 pub use action::{Action, Arm, ExtractUntil, JawTarget, MoveTarget, Outcome, SkillAction};
+pub use arms::{check_arms, plan_arms};
 pub use document::{Document, SourcePos, StateIdx, StateKind};
 pub use guard::{Guard, NamedGuard};
 pub use interpreter::{ExecError, Interpreter, Status};
