@@ -143,6 +143,11 @@ impl TrialSetup {
                         });
                     }
                 }
+                // A plan naming an arm the scene lacks is refused here, before the first tick.
+                let scene_name = scene.file_stem().unwrap_or_default().to_string_lossy();
+                let arms: Vec<&String> = config.arms.keys().collect();
+                crate::exec::check_arms(&document, &scene_name, &arms)
+                    .map_err(|e| TrialError::Plan(e.to_string()))?;
                 Some((name, Arc::new(document)))
             }
             None => None,
