@@ -87,31 +87,31 @@ pub fn run(ctx: &super::Context, args: ExperimentArgs) -> anyhow::Result<ExitCod
         );
     };
     let outcome = run_experiment(runner.as_ref(), &config, &args.out)?;
-    print_outcome(&outcome, &args.out);
+    print_outcome(&outcome, &args.out)?;
     Ok(ExitCode::SUCCESS)
 }
 
 /// Prints the per plan and comparison tables, where the files are, and the timing.
-pub fn print_outcome(outcome: &ExperimentOutcome, out: &std::path::Path) {
+pub fn print_outcome(outcome: &ExperimentOutcome, out: &std::path::Path) -> anyhow::Result<()> {
     match &outcome.summary {
         Some(summary) => {
             for t in &summary.tasks {
-                println!("## {}\n", t.task);
-                println!("{}", plan_table(t));
+                outln!("## {}\n", t.task)?;
+                outln!("{}", plan_table(t))?;
                 if !t.comparisons.is_empty() {
-                    println!("{}", comparison_table(t));
+                    outln!("{}", comparison_table(t))?;
                 }
             }
-            println!("Report: {}", out.join(parsurg::experiment::REPORT_MD).display());
+            outln!("Report: {}", out.join(parsurg::experiment::REPORT_MD).display())?;
         }
-        None => println!(
+        None => outln!(
             "{} trials of one shard written to {}; combine the shard folders with `parsurg report merge`.",
             outcome.records.len(),
             out.display()
-        ),
+        )?,
     }
     let t = &outcome.timing;
-    println!(
+    outln!(
         "Wall time {:.1} s for {} trials ({} jobs{}); sim time {:.1} s; real-time factor {:.1}×",
         t.wall_time_s,
         t.trials,
@@ -123,5 +123,6 @@ pub fn print_outcome(outcome: &ExperimentOutcome, out: &std::path::Path) {
         },
         t.sim_time_s,
         t.real_time_factor
-    );
+    )?;
+    Ok(())
 }

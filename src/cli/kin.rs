@@ -56,9 +56,7 @@ pub fn run(ctx: &super::Context, cmd: KinCommand) -> anyhow::Result<ExitCode> {
         KinCommand::Ik { arm, seed } => {
             let psm = arm.load(ctx)?;
             let mut current: JointPositions = match seed {
-                Some(s) => s
-                    .try_into()
-                    .map_err(|_| anyhow::anyhow!("--seed takes 6 values"))?,
+                Some(s) => checked_seed(&s)?,
                 None => [0.0, 0.0, 0.12, 0.0, 0.0, 0.0],
             };
             batch(stdin, stdout, |line| {
@@ -72,6 +70,22 @@ pub fn run(ctx: &super::Context, cmd: KinCommand) -> anyhow::Result<ExitCode> {
         ExitCode::FAILURE
     } else {
         ExitCode::SUCCESS
+    })
+}
+
+/// `--seed`'s joints: six finite values, each one named when it is not.
+fn checked_seed(values: &[f64]) -> anyhow::Result<JointPositions> {
+    if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        anyhow::bail!(
+            "--seed value {} is `{v}`: joints must be finite numbers",
+            i + 1
+        );
+    }
+    values.try_into().map_err(|_| {
+        anyhow::anyhow!(
+            "--seed takes {NUM_JOINTS} comma-separated joint values, got {}",
+            values.len()
+        )
     })
 }
 
@@ -91,9 +105,9 @@ fn batch(
             failed = true;
             json!({ "error": format!("line {}: {e}", n + 1) })
         });
-        writeln!(output, "{value}").context("writing stdout")?;
+        writeln!(output, "{value}").map_err(super::output::stdout_error)?;
     }
-    output.flush()?;
+    output.flush().map_err(super::output::stdout_error)?;
     Ok(failed)
 }
 

@@ -48,7 +48,7 @@ pub fn run(cmd: LcmCommand) -> anyhow::Result<ExitCode> {
             let types = types.unwrap_or_else(lcm_tools::lcm_types_dir);
             let headers = lcm_tools::cpp_headers(&types, &out)?;
             for h in &headers {
-                println!("{}", h.display());
+                outln!("{}", h.display())?;
             }
             eprintln!(
                 "parsurg lcm cpp-headers: {} headers; compile with -I {} -llcm",

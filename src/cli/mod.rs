@@ -5,6 +5,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+#[macro_use]
+mod output;
+
 mod exec;
 mod experiment;
 mod kin;
@@ -12,7 +15,6 @@ mod lcm;
 mod log;
 mod log_dump;
 mod log_export;
-mod output;
 mod perceive;
 mod plan;
 mod processes;
@@ -27,7 +29,9 @@ mod spy;
 #[command(
     name = "parsurg",
     version,
-    about = "Parallel execution models for autonomous robotic surgery on simulated dVRK PSMs"
+    about = "Parallel execution models for autonomous robotic surgery on simulated dVRK PSMs",
+    after_help = "Output: a command whose standard output is closed (`| head`) stops quietly with \
+                  exit status 0; any other write error (a full disk) is an error, exit status 1."
 )]
 pub struct Cli {
     /// The models folder (default: $PARSURG_MODELS, else the source tree's models/)
@@ -107,6 +111,8 @@ pub fn main() -> ExitCode {
     };
     match result {
         Ok(code) => code,
+        // A closed pipe (`| head`) is the reader's choice, not a failure: quiet, exit 0.
+        Err(e) if e.is::<output::StdoutClosed>() => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("parsurg: error: {e:#}");
             ExitCode::FAILURE

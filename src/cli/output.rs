@@ -1,8 +1,45 @@
-//! Standard output for every command: a closed pipe (`| head`) ends the output quietly, any other
-//! write error (a full disk: `> /dev/full`) is an error naming the output. Never a panic — which
-//! `println!` gives on both.
+//! Standard output for every command: a closed pipe (`| head`) ends the command quietly with exit
+//! status 0, any other write error (a full disk: `> /dev/full`) is an error naming standard output
+//! (exit 1). Never a panic — which `println!` gives on both. Commands print with [`outln!`] (one
+//! flushed line, `?` on the result) or, for many lines, through [`Out`].
 
 use std::io::{BufWriter, ErrorKind, Stdout, Write};
+
+/// The reader of standard output went away (EPIPE): the command stops and exits 0, saying nothing.
+#[derive(Debug, thiserror::Error)]
+#[error("standard output was closed")]
+pub struct StdoutClosed;
+
+/// A write error on standard output as the command's error: [`StdoutClosed`] for a closed pipe.
+pub fn stdout_error(e: std::io::Error) -> anyhow::Error {
+    if e.kind() == ErrorKind::BrokenPipe {
+        StdoutClosed.into()
+    } else {
+        anyhow::anyhow!("cannot write to standard output: {e}")
+    }
+}
+
+/// Writes formatted text to standard output and flushes it.
+pub fn write_stdout(args: std::fmt::Arguments<'_>) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_fmt(args)
+        .and_then(|()| out.flush())
+        .map_err(stdout_error)
+}
+
+/// `println!` that returns `anyhow::Result<()>` instead of panicking (see the module docs).
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::output::write_stdout(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// `print!` that returns `anyhow::Result<()>` instead of panicking.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cli::output::write_stdout(format_args!($($arg)*))
+    };
+}
 
 /// Whether the reader is still there.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -16,10 +53,6 @@ pub enum Written {
 pub struct Out {
     inner: BufWriter<Stdout>,
     closed: bool,
-}
-
-fn failed(e: std::io::Error) -> anyhow::Error {
-    anyhow::anyhow!("cannot write to standard output: {e}")
 }
 
 impl Out {
@@ -37,7 +70,7 @@ impl Out {
                 self.closed = true;
                 Ok(Written::Closed)
             }
-            Err(e) => Err(failed(e)),
+            Err(e) => Err(stdout_error(e)),
         }
     }
 

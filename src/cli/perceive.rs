@@ -113,7 +113,7 @@ pub fn run(ctx: &super::Context, args: PerceiveArgs) -> anyhow::Result<ExitCode>
         .collect();
     // JSON is the only format; --json is accepted for the command line the issue spells out.
     let _ = args.json;
-    println!("{}", serde_json::to_string(&json)?);
+    outln!("{}", serde_json::to_string(&json)?)?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -58,7 +58,7 @@ pub fn run(ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
                     Ok(doc) => {
                         let count =
                             |k: StateKind| doc.states.iter().filter(|s| s.kind == k).count();
-                        println!(
+                        outln!(
                             "{}: ok ({} states: {} compound, {} parallel, {} final; {} transitions; {} actions)",
                             file.display(),
                             doc.states.len() - 1,
@@ -67,7 +67,7 @@ pub fn run(ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
                             count(StateKind::Final),
                             doc.transitions.len(),
                             doc.all_actions().count()
-                        );
+                        )?;
                     }
                     Err(errors) => {
                         failed = true;
@@ -89,7 +89,7 @@ pub fn run(ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
                     Format::Dot => export::to_dot(&doc),
                     Format::Mermaid => export::to_mermaid(&doc),
                 };
-                print!("{text}");
+                out!("{text}")?;
                 Ok(ExitCode::SUCCESS)
             }
             Err(errors) => {

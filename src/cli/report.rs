@@ -24,7 +24,7 @@ pub fn run(_ctx: &super::Context, cmd: ReportCommand) -> anyhow::Result<ExitCode
     match cmd {
         ReportCommand::Merge { dirs, out } => {
             let outcome = merge_results(&dirs, &out)?;
-            super::experiment::print_outcome(&outcome, &out);
+            super::experiment::print_outcome(&outcome, &out)?;
             Ok(ExitCode::SUCCESS)
         }
     }

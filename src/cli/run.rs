@@ -103,9 +103,9 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
 
 fn print_summary(summary: &trial::TrialSummary, json: bool) -> anyhow::Result<()> {
     if json {
-        println!("{}", serde_json::to_string(&summary)?);
+        outln!("{}", serde_json::to_string(&summary)?)?;
     } else {
-        println!(
+        outln!(
             "{} {} seed {}: {} in {:.2} s sim time, {} collisions, pieces {}/{}, throws {}/{}{}",
             summary.task,
             summary.plan,
@@ -122,7 +122,7 @@ fn print_summary(summary: &trial::TrialSummary, json: bool) -> anyhow::Result<()
                 .as_ref()
                 .map(|f| format!(" ({f})"))
                 .unwrap_or_default()
-        );
+        )?;
     }
     Ok(())
 }

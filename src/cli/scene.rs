@@ -168,6 +168,6 @@ pub fn run(ctx: &super::Context, args: SceneArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("laying out seed {}", args.seed))?;
     // JSON is the only format; --json is accepted for the command line the issue spells out.
     let _ = args.json;
-    println!("{}", serde_json::to_string(&to_json(&layout))?);
+    outln!("{}", serde_json::to_string(&to_json(&layout))?)?;
     Ok(ExitCode::SUCCESS)
 }

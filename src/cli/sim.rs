@@ -88,7 +88,7 @@ pub fn run(ctx: &super::Context, args: SimArgs) -> anyhow::Result<ExitCode> {
     let summary = run_script(&mut sim, &script, duration_s)?;
     // JSON is the only format; --json is accepted for the command line the issue spells out.
     let _ = args.json;
-    println!("{}", serde_json::to_string(&summary)?);
+    outln!("{}", serde_json::to_string(&summary)?)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -123,7 +123,7 @@ fn serve_trial(ctx: &super::Context, scene: PathBuf, args: &SimArgs) -> anyhow::
         },
     };
     let summary = serve(&config).context("serving the trial")?;
-    println!("{}", serde_json::to_string(&summary)?);
+    outln!("{}", serde_json::to_string(&summary)?)?;
     if parsurg::trial::interrupt::requested() {
         return Ok(ExitCode::from(130));
     }

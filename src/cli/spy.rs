@@ -27,7 +27,7 @@ pub fn run(args: SpyArgs) -> anyhow::Result<ExitCode> {
     let jar = lcm_tools::java_types_jar(&types, &lcm_tools::cache_root())
         .context("building the Java types jar for lcm-spy")?;
     if args.print_jar {
-        println!("{}", jar.display());
+        outln!("{}", jar.display())?;
         return Ok(ExitCode::SUCCESS);
     }
     let url = args.url.unwrap_or_else(parsurg::bus::default_url);
