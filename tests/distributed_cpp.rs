@@ -135,6 +135,24 @@ fn the_cpp_lab_executive_clears_the_tissue_through_parsurg_sim() {
     let lab_out = String::from_utf8_lossy(&lab.stdout);
     assert!(lab.status.success(), "{lab_out}");
     assert!(lab_out.starts_with("success=1"), "{lab_out}");
+    // What README.md shows it printing ("Driving parsurg from C++").
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let (line, shown) = readme
+        .lines()
+        .enumerate()
+        .find_map(|(i, l)| {
+            l.starts_with("target/lab_executive \"$URL\"")
+                .then(|| l.split_once("# ").map(|(_, s)| (i + 1, s)))
+                .flatten()
+        })
+        .expect("README.md shows the lab executive's output");
+    let shown = shown.trim_end_matches(" ...");
+    assert!(
+        lab_out.starts_with(shown),
+        "README.md:{line}: update this line: it shows `{shown}`, the lab executive printed `{}`",
+        lab_out.trim_end()
+    );
     let summary: serde_json::Value = serde_json::from_slice(&sim.stdout)
         .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&sim.stderr)));
     assert_eq!(

@@ -1,5 +1,6 @@
-//! `parsurg lcm samples|cpp-headers|echo`: a log with one sample of every type, lcm-gen's C++ headers for
-//! lab code, and a stand-in arm that answers `move_jp` with `measured_js` (to check lab code's wiring).
+//! `parsurg lcm samples|cpp-headers|python|echo`: a log with one sample of every type, lcm-gen's C++
+//! headers for lab code, lcm-gen's Python modules (to read logs with PyPI `lcm`), and a stand-in arm that
+//! answers `move_jp` with `measured_js` (to check lab code's wiring).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -23,6 +24,15 @@ pub enum LcmCommand {
     /// Writes lcm-gen's C++ headers for every parsurg type into DIR/parsurg/ (compile lab code with
     /// `-I DIR -llcm`)
     CppHeaders {
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// The .lcm files (default: $PARSURG_LCM_TYPES, else the source tree's lcm_types/)
+        #[arg(long, value_name = "DIR")]
+        types: Option<PathBuf>,
+    },
+    /// Writes lcm-gen's Python modules for every parsurg type into DIR/parsurg/ (a package: put DIR on
+    /// sys.path, then `from parsurg import trial_summary_t`; needs PyPI `lcm` to run)
+    Python {
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// The .lcm files (default: $PARSURG_LCM_TYPES, else the source tree's lcm_types/)
@@ -53,6 +63,30 @@ pub fn run(cmd: LcmCommand) -> anyhow::Result<ExitCode> {
             eprintln!(
                 "parsurg lcm cpp-headers: {} headers; compile with -I {} -llcm",
                 headers.len(),
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        LcmCommand::Python { out, types } => {
+            let types = types.unwrap_or_else(lcm_tools::lcm_types_dir);
+            lcm_tools::python_modules(&types, &out)?;
+            let package = out.join("parsurg");
+            let mut modules: Vec<PathBuf> = std::fs::read_dir(&package)
+                .with_context(|| format!("reading {}", package.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "py"))
+                .collect();
+            modules.sort();
+            for m in &modules {
+                println!("{}", m.display());
+            }
+            eprintln!(
+                "parsurg lcm python: {} type modules in {}; put {} on sys.path (PyPI `lcm` needed)",
+                modules
+                    .iter()
+                    .filter(|m| !m.ends_with("__init__.py"))
+                    .count(),
+                package.display(),
                 out.display()
             );
             Ok(ExitCode::SUCCESS)

@@ -65,7 +65,7 @@ enum Command {
     /// LCM event logs: record a live bus (like lcm-logger), dump a log as JSON lines
     #[command(subcommand)]
     Log(log::LogCommand),
-    /// LCM helpers: a sample of every message type, C++ headers for lab code, a stand-in echo arm
+    /// LCM helpers: a sample of every message type, C++ headers and Python modules, a stand-in echo arm
     #[command(subcommand)]
     Lcm(lcm::LcmCommand),
     /// lcm-spy with every parsurg message type known
