@@ -26,6 +26,7 @@ TEST_PKGS=(
   python3-venv                                       # the venv for PyPI `lcm` (Debian's python3 refuses pip: PEP 668)
   liblcm-java libjchart2d-java default-jdk-headless  # lcm-spy and the Java interop test
   graphviz xvfb x11-utils                            # plan export rendering, headless lcm-spy check (Xvfb, xwininfo)
+  parallel slurm-wlm munge                           # the README's GNU parallel and Slurm recipes (tests/cluster.rs)
 )
 if [ "$with_tests" -eq 1 ]; then
   PKGS+=("${TEST_PKGS[@]}")
