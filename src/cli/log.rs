@@ -44,6 +44,15 @@ pub enum LogCommand {
         /// An LCM event log (parsurg's, lcm-logger's, or any other)
         file: PathBuf,
     },
+    /// Draws a trial's log as one lane per arm over sim time: its states, motions and other actions,
+    /// waits for and holds of resources, collisions (SVG or PNG, by the extension of --out)
+    Timeline {
+        /// A trial's event log (`parsurg run ... --log FILE`)
+        file: PathBuf,
+        /// The figure to write: FILE.svg or FILE.png
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
 }
 
 pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
@@ -58,6 +67,7 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
             record(&url, &out, &channels, ack_as.as_deref())
         }
         LogCommand::Dump { file } => dump(&file),
+        LogCommand::Timeline { file, out } => super::log_timeline::run(&file, &out),
     }
 }
 

@@ -10,6 +10,7 @@ mod experiment;
 mod kin;
 mod lcm;
 mod log;
+mod log_timeline;
 mod perceive;
 mod plan;
 mod processes;

@@ -14,6 +14,8 @@ mod runner;
 mod spec;
 pub mod stats;
 pub mod summary;
+pub mod timeline;
+pub mod timeline_plot;
 pub mod trials;
 pub mod wilcoxon;
 

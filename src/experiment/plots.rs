@@ -76,7 +76,8 @@ fn colour(plan: &str) -> RGBColor {
     }
 }
 
-fn register_font() -> Result<(), String> {
+/// Registers the font text is drawn with (once per process).
+pub fn register_font() -> Result<(), String> {
     static FONT: OnceLock<Result<(), String>> = OnceLock::new();
     FONT.get_or_init(|| {
         let path = std::env::var("PARSURG_FONT").unwrap_or_else(|_| DEFAULT_FONT.to_owned());

@@ -1,0 +1,237 @@
+//! Draws a [`Timeline`] (plotters, SVG or PNG by the file's extension): one lane per arm, sim time
+//! on the x axis; in each lane a row of states, a row of actions (motions in blue, others in grey;
+//! the gaps are where the arm idles), a row of waits (orange) and holds (green) of resources, and
+//! every collision as a red line through the lanes of the arms it involved.
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::plots::register_font;
+use super::timeline::{SpanKind, Timeline};
+
+const WIDTH_PX: u32 = 1600;
+const LANE_PX: u32 = 120;
+const FRAME_PX: u32 = 150;
+
+const MOTION: RGBColor = RGBColor(0, 114, 178);
+const ACTION: RGBColor = RGBColor(150, 150, 150);
+const WAIT: RGBColor = RGBColor(230, 159, 0);
+const HOLD: RGBColor = RGBColor(0, 158, 115);
+const COLLISION: RGBColor = RGBColor(213, 0, 0);
+const STATES: [RGBColor; 4] = [
+    RGBColor(204, 224, 245),
+    RGBColor(230, 230, 205),
+    RGBColor(215, 235, 215),
+    RGBColor(240, 215, 225),
+];
+
+/// Why a timeline could not be drawn.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {message}")]
+pub struct PlotError {
+    pub path: std::path::PathBuf,
+    pub message: String,
+}
+
+/// Draws `timeline` into `path` (`.svg` or `.png`).
+pub fn draw_timeline(timeline: &Timeline, path: &Path) -> Result<(), PlotError> {
+    let error = |message: String| PlotError {
+        path: path.to_owned(),
+        message,
+    };
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    register_font().map_err(error)?;
+    let size = (
+        WIDTH_PX,
+        FRAME_PX + LANE_PX * timeline.lanes.len().max(1) as u32,
+    );
+    match ext.as_deref() {
+        Some("png") => {
+            let root = BitMapBackend::new(path, size).into_drawing_area();
+            draw(&root, timeline)
+                .and_then(|()| root.present().map_err(|e| e.to_string()))
+                .map_err(error)
+        }
+        Some("svg") => {
+            let root = SVGBackend::new(path, size).into_drawing_area();
+            draw(&root, timeline)
+                .and_then(|()| root.present().map_err(|e| e.to_string()))
+                .map_err(error)
+        }
+        _ => Err(error(
+            "the output must end in .svg or .png (the format is taken from it)".into(),
+        )),
+    }
+}
+
+/// Rows inside a lane (fractions of its height, from its bottom).
+fn row(kind: SpanKind) -> (f64, f64) {
+    match kind {
+        SpanKind::State => (0.68, 0.94),
+        SpanKind::Motion | SpanKind::Action => (0.38, 0.64),
+        SpanKind::Wait | SpanKind::Hold => (0.08, 0.34),
+    }
+}
+
+fn colour(kind: SpanKind, label: &str) -> RGBColor {
+    match kind {
+        SpanKind::Motion => MOTION,
+        SpanKind::Action => ACTION,
+        SpanKind::Wait => WAIT,
+        SpanKind::Hold => HOLD,
+        SpanKind::State => {
+            let h = label
+                .bytes()
+                .fold(0usize, |h, b| h.wrapping_mul(31) + b as usize);
+            STATES[h % STATES.len()]
+        }
+    }
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let n = t.lanes.len().max(1);
+    let end_s = t.end_s().max(0.01);
+    let title = format!(
+        "plan {} — {} — {:.2} s of sim time, {} collision{}",
+        if t.plan.is_empty() { "?" } else { &t.plan },
+        t.outcome.as_deref().unwrap_or("no run.* event"),
+        t.end_s(),
+        t.collisions.len(),
+        if t.collisions.len() == 1 { "" } else { "s" }
+    );
+    let (body, legend) = root.split_vertically(root.dim_in_pixel().1 - 40);
+    let mut chart = ChartBuilder::on(&body)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(170)
+        .build_cartesian_2d(0.0..end_s, 0.0..n as f64)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .y_labels(0)
+        .x_desc("sim time (s)")
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(e)?;
+    let small = ("sans-serif", 12).into_font();
+    for (i, lane) in t.lanes.iter().enumerate() {
+        let base = (n - 1 - i) as f64;
+        // Lane background and name.
+        chart
+            .draw_series([Rectangle::new(
+                [(0.0, base + 0.02), (end_s, base + 0.98)],
+                RGBColor(248, 248, 248).filled(),
+            )])
+            .map_err(e)?;
+        for s in &lane.spans {
+            let (lo, hi) = row(s.kind);
+            let (x0, x1) = (s.start_utime as f64 * 1e-6, s.end_utime as f64 * 1e-6);
+            let c = colour(s.kind, &s.label);
+            let corners = [(x0, base + lo), (x1.max(x0 + end_s * 1e-4), base + hi)];
+            chart
+                .draw_series([
+                    Rectangle::new(corners, c.filled()),
+                    // A white edge shows where one span ends and the next begins.
+                    Rectangle::new(corners, WHITE.stroke_width(1)),
+                ])
+                .map_err(e)?;
+            let (px0, _) = chart.backend_coord(&(x0, base));
+            let (px1, _) = chart.backend_coord(&(x1, base));
+            // A state's lane prefix is not repeated in its label.
+            let label = match s.kind {
+                SpanKind::State => s
+                    .label
+                    .strip_prefix(&format!("{}_", lane.arm))
+                    .unwrap_or(&s.label)
+                    .to_owned(),
+                SpanKind::Motion => s.label.strip_prefix("move ").unwrap_or(&s.label).to_owned(),
+                _ => s.label.clone(),
+            };
+            let fits = (px1 - px0) as usize > 7 * label.chars().count() + 6;
+            if fits {
+                let text_colour = if matches!(s.kind, SpanKind::State) {
+                    BLACK
+                } else {
+                    WHITE
+                };
+                chart
+                    .draw_series([Text::new(
+                        label,
+                        (x0 + end_s * 0.002, base + hi - 0.04),
+                        small.clone().color(&text_colour),
+                    )])
+                    .map_err(e)?;
+            }
+        }
+        let busy = lane.total_of(&[SpanKind::Motion, SpanKind::Action]);
+        let wait = lane.total_of(&[SpanKind::Wait]);
+        let (_, py) = chart.backend_coord(&(0.0, base + 0.75));
+        let (_, py2) = chart.backend_coord(&(0.0, base + 0.45));
+        root.draw(&Text::new(
+            lane.arm.clone(),
+            (14, py),
+            ("sans-serif", 20).into_font(),
+        ))
+        .map_err(e)?;
+        root.draw(&Text::new(
+            format!(
+                "idle {:.0} %, waits {:.1} s",
+                100.0 * (1.0 - busy / end_s).max(0.0),
+                wait
+            ),
+            (14, py2),
+            ("sans-serif", 13).into_font(),
+        ))
+        .map_err(e)?;
+    }
+    for c in &t.collisions {
+        let x = c.utime as f64 * 1e-6;
+        for (i, lane) in t.lanes.iter().enumerate() {
+            if !c.arms.contains(&lane.arm) {
+                continue;
+            }
+            let base = (n - 1 - i) as f64;
+            chart
+                .draw_series([PathElement::new(
+                    vec![(x, base + 0.02), (x, base + 0.98)],
+                    COLLISION.stroke_width(3),
+                )])
+                .map_err(e)?;
+            chart
+                .draw_series([TriangleMarker::new((x, base + 0.96), 7, COLLISION.filled())])
+                .map_err(e)?;
+        }
+    }
+    let items: [(&str, RGBColor); 6] = [
+        ("state", STATES[0]),
+        ("motion", MOTION),
+        ("other action", ACTION),
+        ("waiting for a resource", WAIT),
+        ("holding a resource", HOLD),
+        ("collision", COLLISION),
+    ];
+    let mut x = 190;
+    for (label, c) in items {
+        legend
+            .draw(&Rectangle::new([(x, 10), (x + 22, 26)], c.filled()))
+            .map_err(e)?;
+        legend
+            .draw(&Text::new(
+                label,
+                (x + 28, 11),
+                ("sans-serif", 15).into_font(),
+            ))
+            .map_err(e)?;
+        x += 40 + 9 * label.len() as i32;
+    }
+    Ok(())
+}
