@@ -65,6 +65,15 @@ pub enum LogCommand {
         #[arg(long, value_name = "REGEX")]
         channels: Option<String>,
     },
+    /// Draws a trial's log as one lane per arm over sim time: its states, motions and other actions,
+    /// waits for and holds of resources, collisions (SVG or PNG, by the extension of --out)
+    Timeline {
+        /// A trial's event log (`parsurg run ... --log FILE`)
+        file: PathBuf,
+        /// The figure to write: FILE.svg or FILE.png
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
 }
 
 pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
@@ -88,6 +97,7 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
             out,
             channels,
         } => super::log_export::export(&file, &out, channels.as_deref()),
+        LogCommand::Timeline { file, out } => super::log_timeline::run(&file, &out),
     }
 }
 

@@ -15,6 +15,7 @@ mod lcm;
 mod log;
 mod log_dump;
 mod log_export;
+mod log_timeline;
 mod named;
 mod output;
 mod perceive;

@@ -16,3 +16,5 @@ mod bus_transport_interop;
 mod bus_transport_spy;
 #[path = "../log_cli.rs"]
 mod log_cli;
+#[path = "../log_timeline.rs"]
+mod log_timeline;

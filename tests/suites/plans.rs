@@ -4,8 +4,14 @@
 
 #[path = "../cli_kin.rs"]
 mod cli_kin;
+#[path = "../cli_output.rs"]
+mod cli_output;
 #[path = "../cli_usability.rs"]
 mod cli_usability;
+#[path = "../cluster.rs"]
+mod cluster;
+#[path = "../exec_plan_sizes.rs"]
+mod exec_plan_sizes;
 #[path = "../exec_plans.rs"]
 mod exec_plans;
 #[path = "../exec_semantics.rs"]
@@ -16,5 +22,7 @@ mod experiment_csv;
 mod experiment_e2e;
 #[path = "../experiment_stats.rs"]
 mod experiment_stats;
+#[path = "../readme.rs"]
+mod readme;
 #[path = "../suite_layout.rs"]
 mod suite_layout;
