@@ -32,6 +32,11 @@ pub enum OperatingState {
 /// Control (commands, published state) runs at 100 Hz, as the dVRK's PSM controllers do: one command
 /// and one published state per 10 ms period.
 pub const CONTROL_PERIOD_UTIME: i64 = 10_000;
+/// Physics, contacts and the arm controllers' trajectories are evaluated at 1 kHz (parsurg's design:
+/// ten physics ticks per control period), so a prediction samples motions where the sim does.
+pub const PHYSICS_DT_S: f64 = 0.001;
+/// Physics ticks per control period.
+pub const TICKS_PER_PERIOD: u64 = 10;
 
 /// Joints of an arm that holds nothing at the start, unless the scene gives the arm a home
 /// (`home_tip_m`; these are then the IK's seed). Chosen: all zero but 8 cm of insertion, which puts the

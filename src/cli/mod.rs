@@ -17,7 +17,6 @@ mod log_dump;
 mod log_export;
 mod log_timeline;
 mod named;
-mod output;
 mod perceive;
 mod plan;
 mod processes;

@@ -36,7 +36,7 @@ pub enum Format {
 
 /// The scene's name and its arms, for `--scene`.
 fn scene_arms(ctx: &super::Context, scene: &str) -> anyhow::Result<(String, Vec<String>)> {
-    let path = super::scene::scene_file(&ctx.models, scene);
+    let path = super::scene::scene_file(&ctx.models, scene)?;
     let config = parsurg::world::scene::SceneConfig::load(&path)?;
     let name = path
         .file_stem()

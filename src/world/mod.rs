@@ -7,6 +7,7 @@ pub mod collision;
 pub mod geometry;
 pub mod layout;
 pub mod layout_visual;
+pub mod motion;
 pub mod needle;
 pub mod needles;
 pub mod pieces;

@@ -14,12 +14,10 @@ use super::pieces::{PieceTruth, Pieces, TISSUE_MATERIAL};
 use super::visual::VisualShape;
 use crate::kinematics::{JointPositions, Psm};
 
-/// Physics and contacts run at 1 kHz (DESIGN.md, "Time: the sim is the clock").
-pub const PHYSICS_DT_S: f64 = 0.001;
+/// Physics and contacts run at 1 kHz, control (commands, published state) at 100 Hz: ten physics
+/// ticks per period (the values are shared with the skills through `arm_api`).
+pub use crate::arm_api::{CONTROL_PERIOD_UTIME, PHYSICS_DT_S, TICKS_PER_PERIOD};
 pub const PHYSICS_DT_UTIME: i64 = 1_000;
-/// Control (commands, published state) runs at 100 Hz: ten physics ticks per period.
-pub const TICKS_PER_PERIOD: u64 = 10;
-pub use crate::arm_api::CONTROL_PERIOD_UTIME;
 const _: () = assert!(PHYSICS_DT_UTIME * TICKS_PER_PERIOD as i64 == CONTROL_PERIOD_UTIME);
 /// Standard gravity, world −z.
 pub const GRAVITY_M_S2: f64 = 9.80665;

@@ -2,8 +2,6 @@
 //! Generated layout: one binary per area, each file in `tests/` one module of it, so a build
 //! links OpenCV, Bullet and KDL once per area instead of once per file (see tests/suite_layout.rs).
 
-#[path = "../cli_kin.rs"]
-mod cli_kin;
 #[path = "../cli_output.rs"]
 mod cli_output;
 #[path = "../cli_usability.rs"]

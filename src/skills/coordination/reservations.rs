@@ -3,7 +3,7 @@
 //! at every common instant (the arm holds at its start until then).
 
 use super::predict::{InstrumentVolume, PredictedMotion};
-use crate::world::sim::CONTROL_PERIOD_UTIME;
+use crate::arm_api::CONTROL_PERIOD_UTIME;
 
 /// A granted motion on an arm's timeline.
 #[derive(Debug, Clone)]
