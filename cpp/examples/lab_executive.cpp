@@ -242,12 +242,16 @@ class LabExecutive {
         parsurg::exec_event_t e;
         e.utime = utime_;
         e.plan = "lab_executive";
+        const bool finished = event == std::string("run.finished");
         e.source_state = "";
-        e.target_state = reason;
+        e.target_state = finished ? "done" : "failed";
         e.event = event;
         e.arm = "";
+        // The sim learns the run's end from the kind (the event string is for people reading a log).
+        e.kind = finished ? parsurg::exec_event_t::RUN_FINISHED : parsurg::exec_event_t::RUN_FAILED;
+        e.reason = reason;
         bus_->publish("exec/event", &e);
-        step_ = event == std::string("run.finished") ? Step::Done : Step::Failed;
+        step_ = finished ? Step::Done : Step::Failed;
     }
 
     lcm::LCM* bus_;
