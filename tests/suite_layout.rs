@@ -14,7 +14,10 @@ fn inclusions() -> BTreeMap<String, Vec<String>> {
     for entry in std::fs::read_dir(repo().join("tests")).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "rs") {
-            found.insert(path.file_stem().unwrap().to_string_lossy().into(), Vec::new());
+            found.insert(
+                path.file_stem().unwrap().to_string_lossy().into(),
+                Vec::new(),
+            );
         }
     }
     for entry in std::fs::read_dir(repo().join("tests/suites")).unwrap() {
@@ -52,6 +55,9 @@ fn every_suite_is_a_test_binary_in_cargo_toml() {
             "path = \"tests/suites/{}\"",
             path.file_name().unwrap().to_string_lossy()
         );
-        assert!(manifest.contains(&rel), "Cargo.toml has no [[test]] with {rel}");
+        assert!(
+            manifest.contains(&rel),
+            "Cargo.toml has no [[test]] with {rel}"
+        );
     }
 }

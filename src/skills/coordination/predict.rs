@@ -5,15 +5,15 @@
 use nalgebra::{Isometry3, Point3};
 
 use super::capsule::Capsule;
+use crate::arm_api::{CONTROL_PERIOD_UTIME, PHYSICS_DT_S, TICKS_PER_PERIOD};
 use crate::kinematics::{JointPositions, Psm};
-use crate::world::motion::{
-    cartesian_goal_joints, check_joint_limits, jaw_move_trajectory, joint_move_trajectory,
-};
 use crate::world::geometry::{
     body_poses, CLEVIS_LENGTH_M, CLEVIS_RADIUS_M, JAW_HALF_THICKNESS_M, JAW_HALF_WIDTH_M,
     JAW_LENGTH_M, SHAFT_LENGTH_M, SHAFT_RADIUS_M,
 };
-use crate::arm_api::{CONTROL_PERIOD_UTIME, PHYSICS_DT_S, TICKS_PER_PERIOD};
+use crate::world::motion::{
+    cartesian_goal_joints, check_joint_limits, jaw_move_trajectory, joint_move_trajectory,
+};
 
 /// Capsules per instrument: the shaft in two halves (its far end, outside the patient, moves fastest
 /// and would fatten a single capsule along its whole length), the clevis, the two jaws.
