@@ -35,13 +35,7 @@ pub fn run(ctx: &super::Context, args: ExecArgs) -> anyhow::Result<ExitCode> {
         anyhow::bail!("unknown task `{}`: expected debridement or mts", args.task);
     }
     parsurg::trial::interrupt::install().map_err(anyhow::Error::msg)?;
-    let scene = super::scene::scene_file(
-        &ctx.models,
-        &args
-            .scene
-            .as_deref()
-            .map_or(args.task.clone(), |s| s.to_string_lossy().into_owned()),
-    )?;
+    let scene = super::scene::trial_scene_file(&ctx.models, &args.task, args.scene.as_deref())?;
     let plan = super::run::plan_file(&ctx.models, &args.plan)?;
     let setup = TrialSetup::load(&scene, args.seed, Some(&plan))?;
     let sim_timeout = super::sim::seconds("--sim-timeout-s", args.sim_timeout_s)?;

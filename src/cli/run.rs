@@ -70,13 +70,7 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
     if args.task != "debridement" && args.task != "mts" {
         anyhow::bail!("unknown task `{}`: expected debridement or mts", args.task);
     }
-    let scene = super::scene::scene_file(
-        &ctx.models,
-        &args
-            .scene
-            .as_deref()
-            .map_or(args.task.clone(), |s| s.to_string_lossy().into_owned()),
-    )?;
+    let scene = super::scene::trial_scene_file(&ctx.models, &args.task, args.scene.as_deref())?;
     let config = TrialConfig {
         scene,
         plan: plan_file(&ctx.models, &args.plan)?,

@@ -30,6 +30,16 @@ pub fn scene_file(models: &Path, scene: &str) -> anyhow::Result<PathBuf> {
     super::named::named_file(models, "scenes", "toml", "scene", scene, as_path)
 }
 
+/// A trial's scene: `--scene` (a name or a path) when given, else the scene named after the task.
+pub fn trial_scene_file(
+    models: &Path,
+    task: &str,
+    scene: Option<&Path>,
+) -> anyhow::Result<PathBuf> {
+    let name = scene.map_or(task.to_owned(), |s| s.to_string_lossy().into_owned());
+    scene_file(models, &name)
+}
+
 fn matrix(iso: &Isometry3<f64>) -> [f64; 16] {
     let m = iso.to_homogeneous();
     std::array::from_fn(|i| m[(i / 4, i % 4)])
