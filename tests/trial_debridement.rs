@@ -4,7 +4,11 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
+use parsurg::bus::Incoming;
 use parsurg::bus::{msg, EventLogReader, LcmMessage};
+use parsurg::trial::channels::{self, Component, Message};
+use parsurg::trial::exec_node::{self, ExecNode};
+use parsurg::trial::setup::TrialSetup;
 use parsurg::trial::{run_in_process, TrialConfig, TrialSummary};
 use parsurg::world::collision::CollisionResponse;
 use parsurg::world::scene::SceneConfig;
@@ -325,24 +329,55 @@ fn the_hcsm_succeeds_on_20_seeds_moving_both_arms_with_one_at_the_bowl() {
 }
 
 #[test]
-fn a_logged_run_replays_to_the_same_exec_event_trace() {
+fn a_logged_run_replayed_through_a_fresh_executive_gives_its_messages_again() {
+    // The executive is a function of what it hears: fed the logged messages on its channels, in log
+    // order, a new executive of the same plan and seed publishes exactly what the logged one did.
     let plan = root().join("models/plans/hcsm.scxml");
     let dir = tempfile::tempdir().expect("a temp dir");
-    let traces: Vec<Vec<msg::ExecEvent>> = ["a", "b"]
-        .iter()
-        .map(|name| {
-            let log = dir.path().join(format!("{name}.lcmlog"));
-            run_in_process(&config(&plan, 3, Some(log.clone()))).expect("the trial runs");
-            read_log(&log).events
-        })
-        .collect();
-    assert!(traces[0].len() > 100, "{} events", traces[0].len());
-    assert_eq!(traces[0].len(), traces[1].len());
-    for (a, b) in traces[0].iter().zip(&traces[1]) {
-        assert_eq!(a, b);
+    let log = dir.path().join("run.lcmlog");
+    run_in_process(&config(&plan, 3, Some(log.clone()))).expect("the trial runs");
+    let setup = TrialSetup::load(&scene_file(), 3, Some(&plan)).expect("the setup loads");
+    let (name, document) = setup.plan.clone().expect("a plan");
+    let mut exec = ExecNode::new(name, document, setup.skills(3).expect("skills"));
+    let (mut logged, mut replayed) = (Vec::new(), Vec::new());
+    for event in EventLogReader::open(&log).expect("the log opens") {
+        let event = event.expect("the log reads");
+        let Some((row, _)) = channels::lookup(&event.channel) else {
+            continue;
+        };
+        let message = Message::decode_from(&event.channel, &event.data).expect("decodes");
+        let from_exec = match &message {
+            Message::Ack(ack) => ack.peer == exec_node::PEER,
+            _ => row.publishers == [Component::Executive],
+        };
+        if from_exec {
+            logged.push((event.channel.clone(), event.data.clone()));
+        }
+        if row.listeners.contains(&Component::Executive) && event.channel != channels::TRIAL {
+            exec.handle(&message);
+            exec.step(&mut |channel, bytes| replayed.push((channel.to_owned(), bytes)));
+        }
     }
-    let last = traces[0].last().unwrap();
-    assert_eq!(last.event, "run.finished", "{last:?}");
+    assert!(logged.len() > 100, "{} messages", logged.len());
+    assert_eq!(logged.len(), replayed.len());
+    for (k, (a, b)) in logged.iter().zip(&replayed).enumerate() {
+        assert!(
+            a == b,
+            "message {k}: logged on {}, replayed on {}",
+            a.0,
+            b.0
+        );
+    }
+    let last = msg::ExecEvent::decode(
+        &logged
+            .iter()
+            .rev()
+            .find(|(c, _)| c == "exec/event")
+            .unwrap()
+            .1,
+    )
+    .unwrap();
+    assert_eq!(last.kind, msg::ExecEvent::RUN_FINISHED, "{last:?}");
 }
 
 #[test]

@@ -60,7 +60,15 @@ fn a_sequential_trial_prints_the_contract_fields_and_moves_one_arm_at_a_time() {
     );
     let t = s["completion_time_s"].as_f64().unwrap();
     assert!(t > 5.0 && t < 120.0, "{s}");
-    assert_eq!(s["success"], s["failure"].is_null());
+    // Success is the work done (every piece in the bowl), and a failure says how much was left.
+    assert_eq!(s["success"], in_bowl == 8, "{s}");
+    if in_bowl < 8 {
+        assert_eq!(
+            s["failure"],
+            format!("the plan finished with {in_bowl} of 8 pieces in the bowl"),
+            "{s}"
+        );
+    }
 }
 
 #[test]
