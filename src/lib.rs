@@ -1,8 +1,10 @@
 //! parsurg: a co-simulation harness in which simulated dVRK PSMs carry out autonomous surgical
 //! subtasks under interchangeable execution models (sequential FSMs, parallel FSMs, HCSMs).
 //!
-//! Layers, bottom up (see `ARCHITECTURE.md`): [`kinematics`] (KDL), [`bus`] (LCM), [`world`] (the sim,
-//! Bullet), [`camera`] (renderer and OpenCV perception), [`exec`] (statecharts), [`experiment`].
+//! Layers, bottom up (see `ARCHITECTURE.md`): [`kinematics`] (KDL), [`bus`] (LCM), [`arm_api`] (what the
+//! skills and the sim agree on), [`world`] (the sim, Bullet), [`camera`] (renderer and OpenCV
+//! perception), [`exec`] (statecharts), [`skills`] (the executive's robot skills), [`experiment`],
+//! [`trial`] (the wiring).
 
 pub mod arm_api;
 pub mod bus;

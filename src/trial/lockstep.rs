@@ -90,76 +90,21 @@ pub fn run_lockstep<E: Endoscope>(
         sim_node
             .publish_tick(&mut |channel, bytes| tick_messages.push((channel.to_owned(), bytes)));
         publish_all(lcm, &tick_messages, &mut publish_error);
-        let (first_sent, mut last_sent) = (Instant::now(), Instant::now());
-        let mut acked = BTreeSet::new();
-        while acked != lockstep.peers {
-            let handled = lcm.handle_pending()?;
-            let mut publish = |channel: &str, bytes: Vec<u8>| {
-                if let Err(e) = lcm.publish(channel, &bytes) {
-                    publish_error.get_or_insert(e.to_string());
-                }
-            };
-            let stepped = local.poll(utime, &mut publish)?;
-            let mut heard = false;
-            for d in sim_inbox.drain() {
-                heard = true;
-                match sim_node.handle(&d.message) {
-                    Input::Ack { tick, peer }
-                        if tick == sim_node.tick && lockstep.peers.contains(&peer) =>
-                    {
-                        acked.insert(peer);
-                    }
-                    Input::RunEnded {
-                        end: run_end,
-                        reason,
-                    } => {
-                        end.get_or_insert(Ending::Plan {
-                            end: run_end,
-                            reason,
-                            utime,
-                        });
-                    }
-                    _ => {}
-                }
-            }
-            if interrupt::requested() {
-                return Ok(Ending::Interrupted {
-                    tick: sim_node.tick,
-                    utime,
-                });
-            }
-            if handled > 0 || heard || stepped {
-                continue;
-            }
-            let missing = || {
-                lockstep
-                    .peers
-                    .difference(&acked)
-                    .cloned()
-                    .collect::<Vec<_>>()
-            };
-            let Some(remote) = &lockstep.remote else {
-                return Err(TrialError::Setup(format!(
-                    "lockstep stalled at tick {}: no ack from {}",
-                    sim_node.tick,
-                    missing().join(", ")
-                )));
-            };
-            if first_sent.elapsed() >= remote.peer_timeout {
-                return Ok(Ending::PeerLost {
-                    peers: missing(),
-                    tick: sim_node.tick,
-                    utime,
-                    waited: remote.peer_timeout,
-                });
-            }
-            if last_sent.elapsed() >= remote.retry {
-                tracing::warn!(tick = sim_node.tick, missing = ?missing(), "no ack: publishing the tick again");
-                publish_all(lcm, &tick_messages, &mut publish_error);
-                sim_node.republished_ticks += 1;
-                last_sent = Instant::now();
-            }
-            lcm.handle_timeout(Duration::from_millis(20))?;
+        let out = TickOut {
+            utime,
+            messages: &tick_messages,
+        };
+        if let Some(over) = await_acks(
+            lcm,
+            sim_node,
+            sim_inbox,
+            local,
+            lockstep,
+            &out,
+            &mut end,
+            &mut publish_error,
+        )? {
+            return Ok(over);
         }
         if let Some(e) = publish_error.take() {
             return Err(TrialError::Setup(format!("publishing failed: {e}")));
@@ -173,6 +118,100 @@ pub fn run_lockstep<E: Endoscope>(
         sim_node.sim.step()?;
         sim_node.tick += 1;
     }
+}
+
+/// One published tick: its sim time and messages (published again on silence).
+struct TickOut<'a> {
+    utime: i64,
+    messages: &'a [(String, Vec<u8>)],
+}
+
+/// Waits until every peer has acknowledged the tick `out`, running the local components and taking the sim's
+/// messages (a run's end goes into `end`). `Some`: the trial is over now (Ctrl-C, a lost peer).
+#[allow(clippy::too_many_arguments)]
+fn await_acks<E: Endoscope>(
+    lcm: &Lcm,
+    sim_node: &mut SimNode<E>,
+    sim_inbox: &Inbox<Message>,
+    local: &mut dyn LocalComponents,
+    lockstep: &Lockstep,
+    out: &TickOut<'_>,
+    end: &mut Option<Ending>,
+    publish_error: &mut Option<String>,
+) -> Result<Option<Ending>, TrialError> {
+    let utime = out.utime;
+    let (first_sent, mut last_sent) = (Instant::now(), Instant::now());
+    let mut acked = BTreeSet::new();
+    while acked != lockstep.peers {
+        let handled = lcm.handle_pending()?;
+        let mut publish = |channel: &str, bytes: Vec<u8>| {
+            if let Err(e) = lcm.publish(channel, &bytes) {
+                publish_error.get_or_insert(e.to_string());
+            }
+        };
+        let stepped = local.poll(utime, &mut publish)?;
+        let mut heard = false;
+        for d in sim_inbox.drain() {
+            heard = true;
+            match sim_node.handle(&d.message) {
+                Input::Ack { tick, peer }
+                    if tick == sim_node.tick && lockstep.peers.contains(&peer) =>
+                {
+                    acked.insert(peer);
+                }
+                Input::RunEnded {
+                    end: run_end,
+                    reason,
+                } => {
+                    end.get_or_insert(Ending::Plan {
+                        end: run_end,
+                        reason,
+                        utime,
+                    });
+                }
+                _ => {}
+            }
+        }
+        if interrupt::requested() {
+            return Ok(Some(Ending::Interrupted {
+                tick: sim_node.tick,
+                utime,
+            }));
+        }
+        if handled > 0 || heard || stepped {
+            continue;
+        }
+        let missing = || {
+            lockstep
+                .peers
+                .difference(&acked)
+                .cloned()
+                .collect::<Vec<_>>()
+        };
+        let Some(remote) = &lockstep.remote else {
+            return Err(TrialError::Setup(format!(
+                "lockstep stalled at tick {}: no ack from {}",
+                sim_node.tick,
+                missing().join(", ")
+            )));
+        };
+        if first_sent.elapsed() >= remote.peer_timeout {
+            return Ok(Some(Ending::PeerLost {
+                peers: missing(),
+                tick: sim_node.tick,
+                utime,
+                waited: remote.peer_timeout,
+            }));
+        }
+        if last_sent.elapsed() >= remote.retry {
+            tracing::warn!(tick = sim_node.tick, missing = ?missing(), "no ack: publishing the tick again");
+            publish_all(lcm, out.messages, publish_error);
+            sim_node.republished_ticks += 1;
+            last_sent = Instant::now();
+        }
+        lcm.handle_timeout(Duration::from_millis(20))?;
+    }
+    Ok(None)
 }
 
 /// Publishes the join tick until every peer has acknowledged it.

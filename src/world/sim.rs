@@ -7,7 +7,7 @@ use super::arm::{ArmCommand, ArmController, ArmState};
 use super::bullet::{BodyId, BulletError, CollisionWorld, ConvexShape, DynamicsWorld};
 use super::collision::{ArmBody, CollisionEpisode, CollisionResponse, CollisionTracker};
 use super::geometry::{body_poses, InstrumentBody};
-use super::layout::Layout;
+use super::layout::{ArmPlacement, Layout};
 use super::needle::ThrowEvent;
 use super::needles::{NeedleTruth, Needles};
 use super::pieces::{PieceTruth, Pieces, TISSUE_MATERIAL};
@@ -122,60 +122,14 @@ impl Sim {
         let mut arms = Vec::with_capacity(layout.arms.len());
         let mut objects = Vec::new();
         for (index, placement) in layout.arms.iter().enumerate() {
-            let arm_error = |message: String| SimError::Arm {
-                arm: placement.name.clone(),
-                message,
-            };
-            let psm = Psm::load(&placement.arm_file).map_err(|e| arm_error(format!("{e:#}")))?;
-            let mut q0 = crate::arm_api::start_joints(
-                &psm,
-                &placement.world_from_rcm,
-                placement.world_from_home.as_ref(),
-                &options.home_joints,
-            )
-            .map_err(|e| arm_error(format!("cannot reach the scene's home_tip_m: {e}")))?;
-            let mut jaw_stop = None;
-            if let Some(start) = needles.start_grasp(index) {
-                let base_goal = placement.world_from_rcm.inverse() * start.world_from_tip;
-                q0 = psm.ik(&base_goal, &q0).map_err(|e| {
-                    arm_error(format!(
-                        "cannot hold needle {} where the scene puts it: {e}",
-                        start.needle
-                    ))
-                })?;
-                jaw_stop = Some(start.grip_jaw_rad);
-            }
-            let mut controller = ArmController::new(
-                placement.name.clone(),
-                psm,
-                placement.world_from_rcm,
-                q0,
-                0.0,
-                TICKS_PER_PERIOD,
-            );
-            controller.set_jaw_stop(jaw_stop);
-            let group = u16::try_from(index).map_err(|_| arm_error("too many arms".into()))?;
-            let mut ids = [BodyId(0); 4];
-            for (k, body) in InstrumentBody::ALL.iter().enumerate() {
-                ids[k] = collision_world.add(
-                    &body.collision_shape(),
-                    &Isometry3::identity(),
-                    Some(group),
-                )?;
-                objects.push(ArmBody {
-                    arm: index,
-                    body: *body,
-                });
-            }
-            let jaw = controller.jaw_rad();
-            arms.push(ArmSlot {
-                controller,
-                objects: ids,
-                halted_until_utime: 0,
-                body_poses: [Isometry3::identity(); 4],
-                posed_for: None,
-                jaw_before_rad: jaw,
-            });
+            arms.push(Self::new_arm(
+                index,
+                placement,
+                &options,
+                &needles,
+                &mut collision_world,
+                &mut objects,
+            )?);
         }
         let mut static_visuals = layout.visual_shapes();
         static_visuals
@@ -196,6 +150,72 @@ impl Sim {
             sim.pose_arm(i)?;
         }
         Ok(sim)
+    }
+
+    /// Arm `index` of the layout: its model and controller at its start joints (holding its needle if
+    /// the layout gives it one), and its instrument's bodies in the collision world.
+    fn new_arm(
+        index: usize,
+        placement: &ArmPlacement,
+        options: &SimOptions,
+        needles: &Needles,
+        collision_world: &mut CollisionWorld,
+        objects: &mut Vec<ArmBody>,
+    ) -> Result<ArmSlot, SimError> {
+        let arm_error = |message: String| SimError::Arm {
+            arm: placement.name.clone(),
+            message,
+        };
+        let psm = Psm::load(&placement.arm_file).map_err(|e| arm_error(format!("{e:#}")))?;
+        let mut q0 = crate::arm_api::start_joints(
+            &psm,
+            &placement.world_from_rcm,
+            placement.world_from_home.as_ref(),
+            &options.home_joints,
+        )
+        .map_err(|e| arm_error(format!("cannot reach the scene's home_tip_m: {e}")))?;
+        let mut jaw_stop = None;
+        if let Some(start) = needles.start_grasp(index) {
+            let base_goal = placement.world_from_rcm.inverse() * start.world_from_tip;
+            q0 = psm.ik(&base_goal, &q0).map_err(|e| {
+                arm_error(format!(
+                    "cannot hold needle {} where the scene puts it: {e}",
+                    start.needle
+                ))
+            })?;
+            jaw_stop = Some(start.grip_jaw_rad);
+        }
+        let mut controller = ArmController::new(
+            placement.name.clone(),
+            psm,
+            placement.world_from_rcm,
+            q0,
+            0.0,
+            TICKS_PER_PERIOD,
+        );
+        controller.set_jaw_stop(jaw_stop);
+        let group = u16::try_from(index).map_err(|_| arm_error("too many arms".into()))?;
+        let mut ids = [BodyId(0); 4];
+        for (k, body) in InstrumentBody::ALL.iter().enumerate() {
+            ids[k] = collision_world.add(
+                &body.collision_shape(),
+                &Isometry3::identity(),
+                Some(group),
+            )?;
+            objects.push(ArmBody {
+                arm: index,
+                body: *body,
+            });
+        }
+        let jaw = controller.jaw_rad();
+        Ok(ArmSlot {
+            controller,
+            objects: ids,
+            halted_until_utime: 0,
+            body_poses: [Isometry3::identity(); 4],
+            posed_for: None,
+            jaw_before_rad: jaw,
+        })
     }
 
     pub fn arm_names(&self) -> Vec<&str> {
