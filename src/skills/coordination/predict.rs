@@ -33,7 +33,13 @@ pub const CAPSULE_NAMES: [&str; CAPSULES] = [
 pub struct InstrumentVolume {
     pub capsules: [Capsule; CAPSULES],
     spheres: [(Point3<f64>, f64); CAPSULES],
+    /// A sphere around the wrist and jaws (capsules 2–4), tested first against the other arm.
+    distal: (Point3<f64>, f64),
 }
+
+/// The shaft's capsules; the rest are the wrist and jaws.
+const SHAFT: std::ops::Range<usize> = 0..2;
+const DISTAL: std::ops::Range<usize> = 2..CAPSULES;
 
 /// The jaw openings (rad) the jaws may be at: one value when known, a range while a jaw move runs
 /// (the jaws may stop on a grasped piece anywhere between the setpoint and where they started).
@@ -87,9 +93,20 @@ impl InstrumentVolume {
     }
 
     pub fn from_capsules(capsules: [Capsule; CAPSULES]) -> Self {
+        let spheres = capsules.map(|c| c.bounding_sphere());
+        let centre = Point3::from(
+            DISTAL
+                .map(|i| spheres[i].0.coords)
+                .sum::<nalgebra::Vector3<f64>>()
+                / DISTAL.len() as f64,
+        );
+        let radius = DISTAL
+            .map(|i| (spheres[i].0 - centre).norm() + spheres[i].1)
+            .fold(0.0, f64::max);
         Self {
             capsules,
-            spheres: capsules.map(|c| c.bounding_sphere()),
+            spheres,
+            distal: (centre, radius),
         }
     }
 
@@ -102,20 +119,48 @@ impl InstrumentVolume {
         Self::from_capsules(capsules)
     }
 
-    /// Whether every capsule of `self` is at least `margin_m` from every capsule of `other`.
+    /// Whether every capsule of `self` is at least `margin_m` from every capsule of `other`. Exact;
+    /// bounding spheres only skip pairs that are certainly clear (the wrist-and-jaws sphere first, so
+    /// that two instruments far apart at the tips cost the shaft pairs and a few point tests).
     pub fn clear_of(&self, other: &InstrumentVolume, margin_m: f64) -> bool {
-        for (ca, (sa, ra)) in self.capsules.iter().zip(&self.spheres) {
-            for (cb, (sb, rb)) in other.capsules.iter().zip(&other.spheres) {
-                let reach = ra + rb + margin_m;
-                if (sa - sb).norm_squared() >= reach * reach {
-                    continue;
-                }
-                if ca.distance_m(cb) < margin_m {
+        let pair_clear = |i: usize, j: usize| {
+            let ((sa, ra), (sb, rb)) = (self.spheres[i], other.spheres[j]);
+            let reach = ra + rb + margin_m;
+            (sa - sb).norm_squared() >= reach * reach
+                || self.capsules[i].distance_m(&other.capsules[j]) >= margin_m
+        };
+        // A sphere clear of a capsule by the margin: nothing inside it can touch.
+        let sphere_clear = |(c, r): (Point3<f64>, f64), capsule: &Capsule| {
+            capsule.point_distance_m(&c) - r >= margin_m
+        };
+        for i in SHAFT {
+            for j in SHAFT {
+                if !pair_clear(i, j) {
                     return false;
                 }
             }
         }
-        true
+        for j in SHAFT {
+            if !sphere_clear(self.distal, &other.capsules[j])
+                && !DISTAL.clone().all(|i| pair_clear(i, j))
+            {
+                return false;
+            }
+        }
+        for i in SHAFT {
+            if !sphere_clear(other.distal, &self.capsules[i])
+                && !DISTAL.clone().all(|j| pair_clear(i, j))
+            {
+                return false;
+            }
+        }
+        let (ca, ra) = self.distal;
+        let (cb, rb) = other.distal;
+        let reach = ra + rb + margin_m;
+        (ca - cb).norm_squared() >= reach * reach
+            || DISTAL
+                .clone()
+                .all(|i| DISTAL.clone().all(|j| pair_clear(i, j)))
     }
 
     /// The smallest surface distance between any capsule of `self` and any of `other`.
@@ -319,5 +364,110 @@ impl ArmKinematics {
             end,
             duration_s,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+    use rand::{Rng, SeedableRng};
+
+    fn arm(x: f64, yaw: f64) -> ArmKinematics {
+        let file = crate::models::arm_file(&crate::models::models_dir(None), "PSM1");
+        let rcm = Isometry3::from_parts(
+            Translation3::new(x, 0.0, 0.12),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
+        );
+        ArmKinematics::new("PSM", Psm::load(&file).unwrap(), rcm)
+    }
+
+    #[test]
+    fn the_quick_test_agrees_with_the_exact_distance() {
+        // Two arms facing each other, random joints near the workspace: the sphere shortcuts must
+        // never change the answer.
+        let (a, b) = (arm(0.06, std::f64::consts::PI), arm(-0.06, 0.0));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut q = || {
+            [
+                rng.gen_range(-0.9..0.9),
+                rng.gen_range(-0.9..0.9),
+                rng.gen_range(0.06..0.2),
+                rng.gen_range(-1.5..1.5),
+                rng.gen_range(-1.2..1.2),
+                rng.gen_range(-1.2..1.2),
+            ]
+        };
+        let (mut near, mut far) = (0, 0);
+        for _ in 0..3000 {
+            let (va, vb) = (
+                a.volume_at(&q(), JawRange::exact(0.5)),
+                b.volume_at(&q(), JawRange::between(0.0, 1.0)),
+            );
+            let d = va.distance_m(&vb);
+            for margin in [0.0, 0.001, 0.01] {
+                assert_eq!(
+                    va.clear_of(&vb, margin),
+                    d >= margin,
+                    "d {d} margin {margin}"
+                );
+            }
+            if d < 0.01 {
+                near += 1;
+            } else {
+                far += 1;
+            }
+        }
+        assert!(
+            near > 100 && far > 100,
+            "both cases tried: {near} near, {far} far"
+        );
+    }
+
+    #[test]
+    fn a_jaw_range_contains_the_jaws_at_every_opening_in_it() {
+        let a = arm(0.09, 0.0);
+        let q = [0.2, -0.1, 0.12, 0.3, 0.4, -0.2];
+        let range = a.volume_at(&q, JawRange::between(0.1, 1.3));
+        let links = a.psm.link_frames_array(&q).map(|l| a.world_from_rcm * l);
+        for k in 0..=24 {
+            let jaw = 0.1 + 1.2 * k as f64 / 24.0;
+            let poses = body_poses(&links, jaw);
+            for (pose, capsule) in poses[2..].iter().zip(&range.capsules[3..]) {
+                for corner in 0..8 {
+                    let s = |bit: usize| if corner & bit == 0 { -1.0 } else { 1.0 };
+                    let p = pose
+                        * Point3::new(
+                            s(1) * JAW_HALF_WIDTH_M,
+                            s(2) * JAW_HALF_THICKNESS_M,
+                            s(4) * JAW_LENGTH_M / 2.0,
+                        );
+                    assert!(capsule.point_distance_m(&p) <= 1e-12, "jaw {jaw}: {p}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn an_unreachable_goal_is_an_error_naming_arm_and_motion() {
+        let a = arm(0.09, 0.0);
+        let from = ArmStart {
+            joints: [0.0, 0.0, 0.1, 0.0, 0.0, 0.0],
+            jaw_setpoint_rad: 0.0,
+            jaw_measured_rad: 0.0,
+        };
+        let far = Isometry3::translation(2.0, 0.0, 0.0);
+        let e = a
+            .predict(&from, &MotionGoal::MoveCp(far), "to the moon")
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("arm PSM, motion `to the moon`: unreachable goal"),
+            "{e}"
+        );
+        let e = a
+            .predict(&from, &MotionGoal::JawMoveJp(9.0), "jaw")
+            .unwrap_err();
+        assert!(e.to_string().contains("jaw goal"), "{e}");
     }
 }
