@@ -275,6 +275,14 @@ fn crossing_motions_that_collide_in_the_sim_are_delayed_apart() {
     let g2 = granted(r.request(&a2, g1.end_utime).unwrap());
     let g3 = granted(r.request(&b1, 0).unwrap());
     assert_eq!((g1.delay_utime, g2.delay_utime), (0, 0));
+    eprintln!(
+        "PSM1 in {:?}..{}, out ..{}; PSM2 delayed {} ms; naive collisions {}",
+        g1.start_utime,
+        g1.end_utime,
+        g2.end_utime,
+        g3.delay_utime / 1000,
+        naive.collisions().len()
+    );
     assert!(g3.delay_utime > 0, "PSM2 must wait: {g3:?}");
     assert!(
         g3.start_utime < g2.end_utime,
@@ -305,6 +313,7 @@ fn crossing_motions_that_collide_in_the_sim_are_delayed_apart() {
         &[(&a1, g1.start_utime), (&a2, g2.start_utime)],
         &[(&b1, g3.start_utime)],
     );
+    eprintln!("closest predicted approach {:.2} mm", closest * 1e3);
     assert!(closest >= MARGIN_M, "{closest}");
     let early = min_distance(
         &[(&a1, g1.start_utime), (&a2, g2.start_utime)],
