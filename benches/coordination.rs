@@ -8,7 +8,7 @@ use parsurg::kinematics::{tool_down_rotation, Psm};
 use parsurg::skills::coordination::{
     ArmKinematics, ArmStart, Decision, MotionGoal, Reservations, MARGIN_M,
 };
-use parsurg::world::SceneConfig;
+use parsurg::world::{SceneConfig, Sim, SimOptions};
 
 fn down_at(x: f64, y: f64, z: f64) -> MotionGoal {
     MotionGoal::MoveCp(Isometry3::from_parts(
@@ -31,17 +31,20 @@ fn benches(c: &mut Criterion) {
             ArmKinematics::new(&a.name, psm, a.world_from_rcm)
         })
         .collect();
-    let home = ArmStart {
-        joints: [0.0, 0.0, 0.08, 0.0, 0.0, 0.0],
-        jaw_setpoint_rad: 0.0,
-        jaw_measured_rad: 0.0,
+    // Where the sim starts each arm (the scene's home).
+    let sim = Sim::new(&layout, SimOptions::default()).expect("the sim builds");
+    let start = |i: usize| ArmStart {
+        joints: *sim.arm(i).joints(),
+        jaw_setpoint_rad: sim.arm(i).jaw_setpoint_rad(),
+        jaw_measured_rad: sim.arm(i).jaw_rad(),
     };
+    let (home1, home) = (start(0), start(1));
     let mut base = Reservations::new(MARGIN_M);
-    base.add_arm("PSM1", arms[0].hold(&home), "home").unwrap();
+    base.add_arm("PSM1", arms[0].hold(&home1), "home").unwrap();
     base.add_arm("PSM2", arms[1].hold(&home), "home").unwrap();
     // PSM1 goes to the middle and back out to its side.
     let in1 = arms[0]
-        .predict(&home, &down_at(0.0, -0.01, 0.02), "in")
+        .predict(&home1, &down_at(0.0, -0.01, 0.02), "in")
         .unwrap();
     let out1 = arms[0]
         .predict(&in1.end, &down_at(0.035, -0.01, 0.03), "out")
