@@ -65,31 +65,39 @@ impl JawRange {
     }
 }
 
+/// The capsules around the bodies posed by `world::geometry::body_poses` for world-frame link frames
+/// `world_from_links` and jaws anywhere in `jaw`.
+pub fn capsules_from_links(
+    world_from_links: &[Isometry3<f64>],
+    jaw: JawRange,
+) -> [Capsule; CAPSULES] {
+    let mid = (jaw.lo_rad + jaw.hi_rad) / 2.0;
+    let [shaft, clevis, jaw_l, jaw_r] = body_poses(world_from_links, mid);
+    let along = |pose: &Isometry3<f64>, z: f64| pose * Point3::new(0.0, 0.0, z);
+    let h = SHAFT_LENGTH_M / 2.0;
+    let c = CLEVIS_LENGTH_M / 2.0;
+    let l = JAW_LENGTH_M / 2.0;
+    // A box of half extents (w, t, l) lies within √(w² + t²) of its long axis.
+    let jaw_radius = JAW_HALF_WIDTH_M.hypot(JAW_HALF_THICKNESS_M);
+    // Each jaw turns by half the opening about the pivot: over the range it turns ±(hi−lo)/4
+    // about the mid angle, moving a point ρ from the pivot axis by at most 2ρ·sin((hi−lo)/8); no
+    // point of the jaw box is farther than √((2t)² + L²) from that axis.
+    let rho = (2.0 * JAW_HALF_THICKNESS_M).hypot(JAW_LENGTH_M);
+    let jaw_sweep = 2.0 * rho * ((jaw.hi_rad - jaw.lo_rad) / 8.0).sin();
+    [
+        Capsule::new(along(&shaft, -h), along(&shaft, 0.0), SHAFT_RADIUS_M),
+        Capsule::new(along(&shaft, 0.0), along(&shaft, h), SHAFT_RADIUS_M),
+        Capsule::new(along(&clevis, -c), along(&clevis, c), CLEVIS_RADIUS_M),
+        Capsule::new(along(&jaw_l, -l), along(&jaw_l, l), jaw_radius + jaw_sweep),
+        Capsule::new(along(&jaw_r, -l), along(&jaw_r, l), jaw_radius + jaw_sweep),
+    ]
+}
+
 impl InstrumentVolume {
     /// The capsules around the bodies posed by `world::geometry::body_poses` for world-frame link
     /// frames `world_from_links` and jaws anywhere in `jaw`.
     pub fn from_links(world_from_links: &[Isometry3<f64>], jaw: JawRange) -> Self {
-        let mid = (jaw.lo_rad + jaw.hi_rad) / 2.0;
-        let [shaft, clevis, jaw_l, jaw_r] = body_poses(world_from_links, mid);
-        let along = |pose: &Isometry3<f64>, z: f64| pose * Point3::new(0.0, 0.0, z);
-        let h = SHAFT_LENGTH_M / 2.0;
-        let c = CLEVIS_LENGTH_M / 2.0;
-        let l = JAW_LENGTH_M / 2.0;
-        // A box of half extents (w, t, l) lies within √(w² + t²) of its long axis.
-        let jaw_radius = JAW_HALF_WIDTH_M.hypot(JAW_HALF_THICKNESS_M);
-        // Each jaw turns by half the opening about the pivot: over the range it turns ±(hi−lo)/4
-        // about the mid angle, moving a point ρ from the pivot axis by at most 2ρ·sin((hi−lo)/8); no
-        // point of the jaw box is farther than √((2t)² + L²) from that axis.
-        let rho = (2.0 * JAW_HALF_THICKNESS_M).hypot(JAW_LENGTH_M);
-        let jaw_sweep = 2.0 * rho * ((jaw.hi_rad - jaw.lo_rad) / 8.0).sin();
-        let capsules = [
-            Capsule::new(along(&shaft, -h), along(&shaft, 0.0), SHAFT_RADIUS_M),
-            Capsule::new(along(&shaft, 0.0), along(&shaft, h), SHAFT_RADIUS_M),
-            Capsule::new(along(&clevis, -c), along(&clevis, c), CLEVIS_RADIUS_M),
-            Capsule::new(along(&jaw_l, -l), along(&jaw_l, l), jaw_radius + jaw_sweep),
-            Capsule::new(along(&jaw_r, -l), along(&jaw_r, l), jaw_radius + jaw_sweep),
-        ];
-        Self::from_capsules(capsules)
+        Self::from_capsules(capsules_from_links(world_from_links, jaw))
     }
 
     pub fn from_capsules(capsules: [Capsule; CAPSULES]) -> Self {
@@ -108,15 +116,6 @@ impl InstrumentVolume {
             spheres,
             distal: (centre, radius),
         }
-    }
-
-    /// Each capsule fattened by its own amount.
-    fn inflated(&self, by_m: &[f64; CAPSULES]) -> Self {
-        let mut capsules = self.capsules;
-        for (c, by) in capsules.iter_mut().zip(by_m) {
-            *c = c.inflated(*by);
-        }
-        Self::from_capsules(capsules)
     }
 
     /// Whether every capsule of `self` is at least `margin_m` from every capsule of `other`. Exact;
@@ -249,11 +248,15 @@ impl ArmKinematics {
 
     /// The instrument's volume at joints `q`, jaws within `jaw`.
     pub fn volume_at(&self, q: &JointPositions, jaw: JawRange) -> InstrumentVolume {
+        InstrumentVolume::from_capsules(self.capsules_at(q, jaw))
+    }
+
+    fn capsules_at(&self, q: &JointPositions, jaw: JawRange) -> [Capsule; CAPSULES] {
         let links = self
             .psm
             .link_frames_array(q)
             .map(|l| self.world_from_rcm * l);
-        InstrumentVolume::from_links(&links, jaw)
+        capsules_from_links(&links, jaw)
     }
 
     /// The arm standing still at `at` (its measured jaw).
@@ -311,7 +314,6 @@ impl ArmKinematics {
             None => JawRange::exact(from.jaw_measured_rad),
         };
         let mut raw = Vec::with_capacity(periods as usize + 1);
-        let mut tips = Vec::with_capacity(periods as usize + 1);
         for k in 0..=periods {
             let t_s = (k * TICKS_PER_PERIOD) as f64 * PHYSICS_DT_S;
             if let Some(tr) = &arm {
@@ -320,9 +322,7 @@ impl ArmKinematics {
             if let Some(tr) = &jaw {
                 tr.position_at(t_s, &mut jaw_sp);
             }
-            let v = self.volume_at(&q, jaw_at(jaw_sp[0]));
-            tips.push(v.capsules.map(|c| (c.a, c.b)));
-            raw.push(v);
+            raw.push(self.capsules_at(&q, jaw_at(jaw_sp[0])));
         }
         // Sample k stands for the half-period on either side: a body is rigid, so every point of a
         // capsule's segment moves by at most what its two ends move, and over half a period an end
@@ -333,14 +333,18 @@ impl ArmKinematics {
                 let mut by = [0.0_f64; CAPSULES];
                 for (i, b) in by.iter_mut().enumerate() {
                     for n in [k.wrapping_sub(1), k + 1] {
-                        if let Some(e) = tips.get(n) {
-                            let (a0, b0) = tips[k][i];
-                            let chord = (e[i].0 - a0).norm().max((e[i].1 - b0).norm());
+                        if let Some(e) = raw.get(n) {
+                            let c = &raw[k][i];
+                            let chord = (e[i].a - c.a).norm().max((e[i].b - c.b).norm());
                             *b = (*b).max(chord / 2.0);
                         }
                     }
                 }
-                raw[k].inflated(&by)
+                let mut capsules = raw[k];
+                for (c, by) in capsules.iter_mut().zip(&by) {
+                    *c = c.inflated(*by);
+                }
+                InstrumentVolume::from_capsules(capsules)
             })
             .collect();
         let end_jaw = jaw_sp[0];
