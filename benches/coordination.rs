@@ -1,14 +1,19 @@
 //! Criterion benchmarks of the coordination check per motion command: predicting a `move_cp`'s swept
 //! volume (IK, trapezoid, FK and capsules per control period) and granting it against the other
 //! arm's reservations — clear at once, or after a search for the start delay of a crossing.
+//!
+//! Measured in the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), not wall time: on a machine shared
+//! with other jobs, wall time counts the time the thread waited for a core; what the executive's tick
+//! spends is its CPU time.
 
-use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use nalgebra::{Isometry3, Translation3};
 use parsurg::kinematics::{tool_down_rotation, Psm};
 use parsurg::skills::coordination::{
     ArmKinematics, ArmStart, Decision, MotionGoal, Reservations, MARGIN_M,
 };
-use parsurg::world::SceneConfig;
+use parsurg::world::{SceneConfig, Sim, SimOptions};
 
 fn down_at(x: f64, y: f64, z: f64) -> MotionGoal {
     MotionGoal::MoveCp(Isometry3::from_parts(
@@ -17,7 +22,66 @@ fn down_at(x: f64, y: f64, z: f64) -> MotionGoal {
     ))
 }
 
-fn benches(c: &mut Criterion) {
+/// The calling thread's CPU time, in nanoseconds.
+struct ThreadCpuTime;
+
+fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid timespec to write; the clock id is a constant libc knows.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+struct Nanoseconds;
+
+impl ValueFormatter for Nanoseconds {
+    fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+        let (factor, unit) = if typical < 1e3 {
+            (1.0, "ns")
+        } else if typical < 1e6 {
+            (1e-3, "µs")
+        } else {
+            (1e-6, "ms")
+        };
+        values.iter_mut().for_each(|v| *v *= factor);
+        unit
+    }
+    fn scale_throughputs(&self, _: f64, _: &Throughput, _: &mut [f64]) -> &'static str {
+        "ns"
+    }
+    fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+impl Measurement for ThreadCpuTime {
+    type Intermediate = u64;
+    type Value = u64;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, start: u64) -> u64 {
+        thread_cpu_ns() - start
+    }
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &Nanoseconds
+    }
+}
+
+fn benches(c: &mut Criterion<ThreadCpuTime>) {
     let models = parsurg::models::models_dir(None);
     let layout = SceneConfig::load(&models.join("scenes/debridement.toml"))
         .expect("models/scenes/debridement.toml loads")
@@ -31,17 +95,20 @@ fn benches(c: &mut Criterion) {
             ArmKinematics::new(&a.name, psm, a.world_from_rcm)
         })
         .collect();
-    let home = ArmStart {
-        joints: [0.0, 0.0, 0.08, 0.0, 0.0, 0.0],
-        jaw_setpoint_rad: 0.0,
-        jaw_measured_rad: 0.0,
+    // Where the sim starts each arm (the scene's home).
+    let sim = Sim::new(&layout, SimOptions::default()).expect("the sim builds");
+    let start = |i: usize| ArmStart {
+        joints: *sim.arm(i).joints(),
+        jaw_setpoint_rad: sim.arm(i).jaw_setpoint_rad(),
+        jaw_measured_rad: sim.arm(i).jaw_rad(),
     };
+    let (home1, home) = (start(0), start(1));
     let mut base = Reservations::new(MARGIN_M);
-    base.add_arm("PSM1", arms[0].hold(&home), "home").unwrap();
+    base.add_arm("PSM1", arms[0].hold(&home1), "home").unwrap();
     base.add_arm("PSM2", arms[1].hold(&home), "home").unwrap();
     // PSM1 goes to the middle and back out to its side.
     let in1 = arms[0]
-        .predict(&home, &down_at(0.0, -0.01, 0.02), "in")
+        .predict(&home1, &down_at(0.0, -0.01, 0.02), "in")
         .unwrap();
     let out1 = arms[0]
         .predict(&in1.end, &down_at(0.035, -0.01, 0.03), "out")
@@ -67,6 +134,11 @@ fn benches(c: &mut Criterion) {
 
     c.bench_function("coordination/predict_move_cp", |b| {
         b.iter(|| black_box(arms[1].predict(&home, black_box(&crossing), "m").unwrap()))
+    });
+    // The same motion as a joint goal: the prediction without the IK.
+    let joint_goal = MotionGoal::MoveJp(predicted_crossing.end.joints);
+    c.bench_function("coordination/predict_move_jp", |b| {
+        b.iter(|| black_box(arms[1].predict(&home, black_box(&joint_goal), "m").unwrap()))
     });
     c.bench_function("coordination/request_clear", |b| {
         b.iter_batched(
@@ -98,5 +170,9 @@ fn benches(c: &mut Criterion) {
     });
 }
 
-criterion_group!(coordination, benches);
+criterion_group! {
+    name = coordination;
+    config = Criterion::default().with_measurement(ThreadCpuTime);
+    targets = benches
+}
 criterion_main!(coordination);
