@@ -1,6 +1,7 @@
 //! The endoscope: a stereo camera model, a software renderer of the world's visual shapes for both eyes,
 //! and HSV perception with OpenCV that turns a frame pair into 3D detections.
 
+mod classify;
 mod error;
 mod frame;
 mod image_io;

@@ -6,6 +6,7 @@ use opencv::core::{self, Mat, Point, Scalar, Size, Vector};
 use opencv::prelude::*;
 use opencv::{calib3d, imgproc};
 
+use super::classify::HsvClassifier;
 use super::image_io::frame_mat;
 use super::model::{Eye, StereoCamera};
 use super::perception_config::PerceptionConfig;
@@ -52,6 +53,8 @@ pub struct Perception {
     mask: Mat,
     range_mask: Mat,
     scratch: Mat,
+    /// Every pixel's classes in one pass; `None` (one `inRange` per range) past its range count.
+    pub(super) classifier: Option<HsvClassifier>,
 }
 
 impl Perception {
@@ -75,12 +78,13 @@ impl Perception {
             projection_right: projection(Eye::Right)?,
             open_kernel: kernel(config.mask.open_kernel_px)?,
             close_kernel: kernel(config.mask.close_kernel_px)?,
-            camera,
-            config,
             hsv: Mat::default(),
             mask: Mat::default(),
             range_mask: Mat::default(),
             scratch: Mat::default(),
+            classifier: HsvClassifier::new(&config),
+            camera,
+            config,
         })
     }
 
@@ -161,34 +165,36 @@ impl Perception {
     pub fn blobs(&mut self, bgr: &impl Image) -> Result<Vec<Vec<Blob>>, CameraError> {
         imgproc::cvt_color(bgr, &mut self.hsv, imgproc::COLOR_BGR2HSV, 0)?;
         let (width, height) = (bgr.cols(), bgr.rows());
+        if let Some(classifier) = &mut self.classifier {
+            classifier.classify(&self.hsv)?;
+        }
+        // Beyond this from a class's pixels, its mask stays 0 through opening and closing and no
+        // neighbourhood of the morphology reaches past the region processed (both are kernel-wide).
+        let margin = self.config.mask.open_kernel_px.max(1)
+            + 2 * self.config.mask.close_kernel_px.max(1)
+            + 2;
         let mut out = Vec::with_capacity(self.config.classes.len());
-        for class in &self.config.classes {
-            for (i, range) in class.ranges.iter().enumerate() {
-                let lower = Scalar::new(
-                    range.lower[0].into(),
-                    range.lower[1].into(),
-                    range.lower[2].into(),
-                    0.0,
-                );
-                let upper = Scalar::new(
-                    range.upper[0].into(),
-                    range.upper[1].into(),
-                    range.upper[2].into(),
-                    0.0,
-                );
-                if i == 0 {
-                    core::in_range(&self.hsv, &lower, &upper, &mut self.mask)?;
-                } else {
-                    core::in_range(&self.hsv, &lower, &upper, &mut self.range_mask)?;
-                    core::bitwise_or(
-                        &self.mask,
-                        &self.range_mask,
-                        &mut self.scratch,
-                        &core::no_array(),
+        for (index, class) in self.config.classes.iter().enumerate() {
+            let offset = match &self.classifier {
+                Some(classifier) => match classifier.region(index, margin, width, height) {
+                    Some(region) => {
+                        classifier.mask_into(index, region, &mut self.mask)?;
+                        Point::new(region.x, region.y)
+                    }
+                    None => {
+                        out.push(Vec::new());
+                        continue;
+                    }
+                },
+                None => {
+                    in_range_full(
+                        &self.hsv,
+                        &class.ranges,
+                        [&mut self.mask, &mut self.range_mask, &mut self.scratch],
                     )?;
-                    std::mem::swap(&mut self.mask, &mut self.scratch);
+                    Point::new(0, 0)
                 }
-            }
+            };
             let border = imgproc::morphology_default_border_value()?;
             let anchor = Point::new(-1, -1);
             if self.config.mask.open_kernel_px > 1 {
@@ -223,7 +229,7 @@ impl Perception {
                 &mut contours,
                 imgproc::RETR_EXTERNAL,
                 imgproc::CHAIN_APPROX_SIMPLE,
-                Point::new(0, 0),
+                offset,
             )?;
             let mut blobs = Vec::new();
             for contour in contours.iter() {
@@ -311,4 +317,26 @@ impl Perception {
         }
         Ok(points)
     }
+}
+
+/// A class's mask over the whole HSV image by one `inRange` per range, into the first of `mats` (the
+/// other two are scratch).
+fn in_range_full(
+    hsv: &Mat,
+    ranges: &[super::perception_config::HsvRange],
+    mats: [&mut Mat; 3],
+) -> Result<(), CameraError> {
+    let [mask, range_mask, scratch] = mats;
+    for (i, range) in ranges.iter().enumerate() {
+        let bound = |b: [u8; 3]| Scalar::new(b[0].into(), b[1].into(), b[2].into(), 0.0);
+        let (lower, upper) = (bound(range.lower), bound(range.upper));
+        if i == 0 {
+            core::in_range(hsv, &lower, &upper, mask)?;
+        } else {
+            core::in_range(hsv, &lower, &upper, range_mask)?;
+            core::bitwise_or(&*mask, &*range_mask, scratch, &core::no_array())?;
+            std::mem::swap(mask, scratch);
+        }
+    }
+    Ok(())
 }
