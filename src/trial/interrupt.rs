@@ -1,22 +1,56 @@
-//! Ctrl-C (SIGINT, SIGTERM) for the trial processes: a flag the lockstep loop and the peer loops check,
-//! so each ends its trial cleanly and closes its log instead of dying mid-write.
+//! Ctrl-C and termination (SIGINT, SIGTERM, SIGHUP) for the trial processes: a flag the lockstep loop
+//! and the peer loops check, so each ends its trial cleanly and closes its log instead of dying
+//! mid-write; and which signal it was, so the trial's failure names it.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
 
-static REQUESTED: AtomicBool = AtomicBool::new(false);
+use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 
-/// Installs the handler (once per process; later calls do nothing).
-pub fn install() -> Result<(), String> {
-    static INSTALLED: std::sync::Once = std::sync::Once::new();
-    let mut result = Ok(());
-    INSTALLED.call_once(|| {
-        result = ctrlc::set_handler(|| REQUESTED.store(true, Ordering::SeqCst))
-            .map_err(|e| format!("installing the Ctrl-C handler: {e}"));
-    });
-    result
+struct Flags {
+    requested: Arc<AtomicBool>,
+    /// The number of the last signal that arrived (0: none).
+    signal: Arc<AtomicUsize>,
 }
 
-/// Whether Ctrl-C has arrived since the handler was installed.
+static FLAGS: OnceLock<Result<Flags, String>> = OnceLock::new();
+
+fn register() -> Result<Flags, String> {
+    let flags = Flags {
+        requested: Arc::default(),
+        signal: Arc::default(),
+    };
+    for sig in [SIGINT, SIGTERM, SIGHUP] {
+        signal_hook::flag::register_usize(sig, Arc::clone(&flags.signal), sig as usize)
+            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&flags.requested)))
+            .map_err(|e| format!("installing the handler of signal {sig}: {e}"))?;
+    }
+    Ok(flags)
+}
+
+/// Installs the handlers (once per process; later calls do nothing).
+pub fn install() -> Result<(), String> {
+    FLAGS
+        .get_or_init(register)
+        .as_ref()
+        .map(|_| ())
+        .map_err(Clone::clone)
+}
+
+/// Whether a stop signal has arrived since the handlers were installed.
 pub fn requested() -> bool {
-    REQUESTED.load(Ordering::SeqCst)
+    matches!(FLAGS.get(), Some(Ok(f)) if f.requested.load(Ordering::SeqCst))
+}
+
+/// The signal that asked to stop, by name (`SIGINT` for Ctrl-C, `SIGTERM` for `kill`), if any.
+pub fn signal_name() -> Option<&'static str> {
+    let Some(Ok(flags)) = FLAGS.get() else {
+        return None;
+    };
+    match flags.signal.load(Ordering::SeqCst) as i32 {
+        0 => None,
+        SIGTERM => Some("SIGTERM"),
+        SIGHUP => Some("SIGHUP"),
+        _ => Some("SIGINT"),
+    }
 }

@@ -80,7 +80,7 @@ pub enum Ending {
         utime: i64,
         waited: Duration,
     },
-    /// SIGINT (Ctrl-C) arrived at `tick`.
+    /// SIGINT (Ctrl-C), SIGTERM or SIGHUP arrived at `tick`.
     Interrupted { tick: i64, utime: i64 },
 }
 
@@ -232,9 +232,10 @@ fn join<E: Endoscope>(
             }
         }
         if interrupt::requested() {
-            return Err(TrialError::Setup(
-                "interrupted (SIGINT) while peers joined".into(),
-            ));
+            return Err(TrialError::Setup(format!(
+                "interrupted ({}) while peers joined",
+                interrupt::signal_name().unwrap_or("SIGINT")
+            )));
         }
         if start.elapsed() >= remote.join_timeout {
             let missing: Vec<_> = lockstep.peers.difference(&joined).cloned().collect();

@@ -92,7 +92,10 @@ pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialSummary {
         ),
         Ending::Interrupted { tick, utime } => (
             *utime,
-            Some(format!("interrupted (SIGINT) at tick {tick}")),
+            Some(format!(
+                "interrupted ({}) at tick {tick}",
+                super::interrupt::signal_name().unwrap_or("SIGINT")
+            )),
         ),
     };
     TrialSummary {
