@@ -1,9 +1,10 @@
 //! `parsurg experiment debridement|mts|paper`: paired randomized trials of every plan, in parallel or as
 //! one shard, into a results folder with `trials.csv`, `summary.json`, `report.md` and Figs. 7–9.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use anyhow::Context as _;
 use clap::{Args, ValueEnum};
 use parsurg::experiment::{
     comparison_table, plan_table, run_experiment, CollisionResponse, ExperimentConfig,
@@ -31,9 +32,12 @@ pub struct ExperimentArgs {
     /// Experiment seed; trial seeds follow from it and the trial index
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Results folder
+    /// Results folder: new or empty (a folder holding files is refused unless --force)
     #[arg(long, value_name = "DIR", default_value = "results")]
     out: PathBuf,
+    /// Write into a --out folder that already holds files (those of the same name are replaced)
+    #[arg(long)]
+    force: bool,
     /// Only these plans (comma-separated), e.g. hcsm,case3_parallel
     #[arg(long, value_delimiter = ',', value_name = "PLAN,..")]
     plans: Option<Vec<String>>,
@@ -76,8 +80,41 @@ fn trial_runner(ctx: &super::Context) -> Option<Box<dyn TrialRunner>> {
     }))
 }
 
+/// Checks `--out` before any trial runs: a folder (made if missing) that this process can write
+/// into, and empty unless `force`.
+fn check_out(out: &Path, force: bool) -> anyhow::Result<()> {
+    if out.exists() && !out.is_dir() {
+        anyhow::bail!("--out `{}` is not a folder", out.display());
+    }
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create the --out folder `{}`", out.display()))?;
+    let mut held: Vec<String> = std::fs::read_dir(out)
+        .with_context(|| format!("cannot read the --out folder `{}`", out.display()))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    if !held.is_empty() && !force {
+        held.sort();
+        let shown = held.iter().take(5).cloned().collect::<Vec<_>>().join(", ");
+        let more = if held.len() > 5 { ", …" } else { "" };
+        anyhow::bail!(
+            "--out `{}` already holds {} files ({shown}{more}): choose a new folder, or pass --force \
+             to replace them",
+            out.display(),
+            held.len()
+        );
+    }
+    let probe = out.join(".parsurg-write-check");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("cannot write into the --out folder `{}`", out.display()))?;
+    std::fs::remove_file(&probe)
+        .with_context(|| format!("cannot write into the --out folder `{}`", out.display()))?;
+    Ok(())
+}
+
 pub fn run(ctx: &super::Context, args: ExperimentArgs) -> anyhow::Result<ExitCode> {
     let config = args.config()?;
+    check_out(&args.out, args.force)?;
     let Some(runner) = trial_runner(ctx) else {
         anyhow::bail!(
             "trials cannot run yet: this build has no trial runner (the sim, perception and executive are \
