@@ -171,3 +171,48 @@ fn ik_line(psm: &Psm, line: &str, seed: &JointPositions) -> Result<JointPosition
     let goal = Isometry3::from_parts(Translation3::new(v[0], v[1], v[2]), rotation);
     psm.ik(&goal, seed).map_err(|e| e.to_string())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::parse_values;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+
+    /// The stdin parser, over arbitrary lines and lines of numbers, NaN, inf and junk (fixed seed):
+    /// never a panic; what it accepts is exactly `expected` finite values.
+    #[test]
+    fn the_stdin_parser_takes_any_line_without_a_panic() {
+        let token = prop_oneof![
+            any::<f64>().prop_map(|v| v.to_string()),
+            Just("nan".to_owned()),
+            Just("inf".to_owned()),
+            Just("-inf".to_owned()),
+            Just(String::new()),
+            "[ 0-9eE.+-]{0,8}",
+            "\\PC{0,6}",
+        ];
+        let line = prop_oneof![
+            proptest::collection::vec(token, 0..16).prop_map(|t| t.join(",")),
+            "\\PC{0,80}",
+        ];
+        let config = Config {
+            cases: 5000,
+            failure_persistence: None,
+            ..Config::default()
+        };
+        let mut runner =
+            TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]));
+        runner
+            .run(
+                &(line, prop_oneof![Just(6_usize), Just(12_usize)]),
+                |(line, expected)| {
+                    if let Ok(values) = parse_values(&line, expected) {
+                        prop_assert_eq!(values.len(), expected);
+                        prop_assert!(values.iter().all(|v| v.is_finite()));
+                    }
+                    Ok(())
+                },
+            )
+            .unwrap();
+    }
+}

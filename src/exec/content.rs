@@ -207,3 +207,36 @@ fn any_known_matches(known: &BTreeSet<String>, descriptor: &str) -> bool {
             .next()
             .is_some_and(|e| e.starts_with(&under) && descriptor_matches(descriptor, e))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+
+    /// The sorted-set lookup agrees with matching every known event, over random names (fixed seed).
+    #[test]
+    fn the_prefix_lookup_agrees_with_the_scan() {
+        let name = "(a|b|ab|a-b|b_1)(\\.(a|b|ab|x)){0,3}";
+        let descriptor = prop_oneof![
+            Just("*".to_owned()),
+            name.prop_map(|n| n.to_owned()),
+            name.prop_map(|n| format!("{n}.*")),
+        ];
+        let config = Config {
+            cases: 3000,
+            failure_persistence: None,
+            ..Config::default()
+        };
+        let mut runner =
+            TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &[9; 32]));
+        let known = proptest::collection::btree_set(name, 0..8);
+        runner
+            .run(&(known, descriptor), |(known, d)| {
+                let scan = known.iter().any(|e| descriptor_matches(&d, e));
+                prop_assert_eq!(any_known_matches(&known, &d), scan, "{} in {:?}", d, known);
+                Ok(())
+            })
+            .unwrap();
+    }
+}

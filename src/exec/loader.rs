@@ -685,3 +685,38 @@ fn attr_qname(attr: &Attribute) -> String {
         None => attr.name().to_owned(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+
+    /// The line index gives roxmltree's own `text_pos_at` for every offset (fixed seed).
+    #[test]
+    fn line_index_positions_equal_roxmltrees() {
+        let config = Config {
+            cases: 2000,
+            failure_persistence: None,
+            ..Config::default()
+        };
+        let mut runner =
+            TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &[5; 32]));
+        let body = "[a-z\\n é<>]{0,60}";
+        runner
+            .run(&body, |body| {
+                let text = format!("<r>{body}</r>");
+                let Ok(xml) = roxmltree::Document::parse(&text) else {
+                    return Ok(());
+                };
+                let lines = LineIndex::new(&text);
+                for (offset, _) in text.char_indices() {
+                    let want = xml.text_pos_at(offset);
+                    let got = lines.pos(&text, offset);
+                    prop_assert_eq!((got.line, got.column), (want.row, want.col), "{}", offset);
+                }
+                Ok(())
+            })
+            .unwrap();
+    }
+}

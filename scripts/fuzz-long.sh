@@ -1,0 +1,6 @@
+#!/usr/bin/env bash
+# A long run of the property tests over hostile input (decoders, log reader, plan loader):
+# CASES per property (default 200000), release build. Seeds stay fixed; raise CASES to go further.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PARSURG_FUZZ_CASES="${1:-200000}" nice cargo test --release --test fuzz_props -- --nocapture 2>&1 | grep -E "^fuzz |test result"
