@@ -24,12 +24,14 @@ pub const BOWL_MATERIAL: Material = Material {
 pub const BOWL_WALL_M: f64 = 0.001;
 /// Wall segments of the bowl's collision compound (a 24-gon, within 1 % of the circle's radius).
 pub const BOWL_SEGMENTS: usize = 24;
-/// A piece is at rest while no point of it moves faster than this (its centre's speed plus its angular
-/// speed times its half-diagonal)... Chosen: 5 mm/s, well below a dropped piece's ~1 m/s. (A separate
-/// bound of 0.5 rad/s on the angular speed alone failed pieces lying on other pieces, whose contact
-/// solver jitter reaches ~0.5 rad/s while no point of them moves 2 mm/s.)
+/// A piece is at rest when, over [`REST_TICKS`] consecutive physics ticks, no point of it moved faster
+/// than this on average (its centre's displacement plus its turn times its half-diagonal, over the
+/// window)... Chosen: 5 mm/s, well below a dropped piece's ~1 m/s. The displacement over the window,
+/// not the instantaneous velocity: a piece lying on another piece gets single-tick spins from the
+/// contact solver of up to ~3 rad/s (15 mm/s at its corners) that move no point of it more than a few
+/// micrometres, and under an instantaneous bound such a piece never had 100 quiet ticks in a row.
 pub const REST_SPEED_M_S: f64 = 0.005;
-/// ...held for this many consecutive physics ticks (0.1 s at 1 kHz).
+/// ...over this many consecutive physics ticks (0.1 s at 1 kHz).
 pub const REST_TICKS: u32 = 100;
 /// Jaws holding a piece let go once opened this far beyond the angle at which they grip it (rad).
 pub const RELEASE_MARGIN_RAD: f64 = 0.05;
@@ -63,7 +65,10 @@ struct PieceBody {
     world_from_piece: Isometry3<f64>,
     tip_from_piece: Isometry3<f64>,
     grip_jaw_rad: f64,
+    /// Ticks since `still_since` during which the piece stayed within the rest bound of it.
     still_ticks: u32,
+    /// Where the piece was when the current rest window began.
+    still_since: Isometry3<f64>,
 }
 
 /// All pieces and the bowl.
@@ -138,6 +143,7 @@ impl Pieces {
                 tip_from_piece: Isometry3::identity(),
                 grip_jaw_rad: 0.0,
                 still_ticks: 0,
+                still_since: p.world_from_piece,
             });
         }
         Ok(Self {
@@ -239,10 +245,20 @@ impl Pieces {
                 continue;
             }
             let half_diagonal_m = p.layout.size_m.norm() / 2.0;
-            let still = s.linear_velocity_m_s.norm()
-                + s.angular_velocity_rad_s.norm() * half_diagonal_m
-                < REST_SPEED_M_S;
-            p.still_ticks = if still { p.still_ticks + 1 } else { 0 };
+            if p.still_ticks == 0 {
+                p.still_since = p.world_from_piece;
+            }
+            let since = &p.still_since;
+            let moved_m = (p.world_from_piece.translation.vector - since.translation.vector).norm()
+                + (since.rotation.inverse() * p.world_from_piece.rotation).angle()
+                    * half_diagonal_m;
+            let window_m = REST_SPEED_M_S * f64::from(REST_TICKS) * super::sim::PHYSICS_DT_S;
+            if moved_m <= window_m {
+                p.still_ticks += 1;
+            } else {
+                p.still_since = p.world_from_piece;
+                p.still_ticks = 0;
+            }
             if p.still_ticks >= REST_TICKS {
                 if let Some(b) = &self.bowl {
                     if inside_bowl(b, &here) {
