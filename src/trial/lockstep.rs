@@ -253,9 +253,10 @@ fn join<E: Endoscope>(
             }
         }
         if interrupt::requested() {
-            return Err(TrialError::Setup(
-                "interrupted (SIGINT) while peers joined".into(),
-            ));
+            return Err(TrialError::Setup(format!(
+                "interrupted ({}) while peers joined",
+                interrupt::signal_name().unwrap_or("SIGINT")
+            )));
         }
         if start.elapsed() >= remote.join_timeout {
             let missing: Vec<_> = lockstep.peers.difference(&joined).cloned().collect();

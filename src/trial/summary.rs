@@ -41,7 +41,7 @@ pub enum Ending {
         utime: i64,
         waited: Duration,
     },
-    /// SIGINT (Ctrl-C) arrived at `tick`.
+    /// SIGINT (Ctrl-C), SIGTERM or SIGHUP arrived at `tick`.
     Interrupted { tick: i64, utime: i64 },
 }
 
@@ -136,7 +136,10 @@ pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialSummary {
         ),
         Ending::Interrupted { tick, utime } => (
             *utime,
-            Some(format!("interrupted (SIGINT) at tick {tick}")),
+            Some(format!(
+                "interrupted ({}) at tick {tick}",
+                super::interrupt::signal_name().unwrap_or("SIGINT")
+            )),
         ),
     };
     TrialSummary {
