@@ -39,6 +39,24 @@ pub enum LogCommand {
         #[arg(long, value_name = "NAME")]
         ack_as: Option<String>,
     },
+    /// Writes a PNG per logged stereo pair (ECM/stereo), left and right: DIR/NNNNN_tSECONDS_left.png, …
+    Frames {
+        /// An LCM event log holding ECM/stereo messages (e.g. `parsurg run … --log F --frame-rate-hz 5`)
+        file: PathBuf,
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
+    /// Writes an MP4 (OpenCV VideoWriter, mp4v) of the left eye at --fps frames per second of sim
+    /// time, overlaid with the sim time, each arm's operating state, the detections and collisions
+    Video {
+        /// An LCM event log holding ECM/stereo messages
+        file: PathBuf,
+        #[arg(long, value_name = "FILE.mp4")]
+        out: PathBuf,
+        /// Frames per second of sim time (and of the video, so it plays at sim speed)
+        #[arg(long, default_value_t = 5.0)]
+        fps: f64,
+    },
     /// Prints each event as {"utime":..,"channel":"..","type":"parsurg.x_t","fields":{..}}; exit 1 if
     /// any event could not be decoded (unknown type, bad message)
     Dump {
@@ -59,6 +77,22 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
             record(&url, &out, &channels, ack_as.as_deref())
         }
         LogCommand::Dump { file } => dump(&file),
+        LogCommand::Frames { file, out } => {
+            let n = super::log_video::frames(&file, &out)?;
+            eprintln!(
+                "parsurg log frames: {n} stereo pairs into {}",
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        LogCommand::Video { file, out, fps } => {
+            let n = super::log_video::video(&file, &out, fps)?;
+            eprintln!(
+                "parsurg log video: {n} frames at {fps} fps into {}",
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 

@@ -10,6 +10,7 @@ mod experiment;
 mod kin;
 mod lcm;
 mod log;
+mod log_video;
 mod named;
 mod perceive;
 mod plan;

@@ -38,6 +38,11 @@ pub struct RunArgs {
     /// asks for (e.g. to watch or log the endoscope's video)
     #[arg(long, value_name = "HZ")]
     frame_rate_hz: Option<f64>,
+    /// Also write a video of the trial (MP4, see `parsurg log video`): the endoscope streams stereo
+    /// pairs at --frame-rate-hz (default 5) into the log (a temporary one without --log), made into
+    /// the video after the trial; the trial's result is the same as without
+    #[arg(long, value_name = "FILE.mp4")]
+    video: Option<PathBuf>,
     /// Print the summary as one JSON object
     #[arg(long)]
     json: bool,
@@ -77,16 +82,27 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
             .as_deref()
             .map_or(args.task.clone(), |s| s.to_string_lossy().into_owned()),
     )?;
+    // --video: frames streamed for the video only, logged (into a temporary log unless --log).
+    const VIDEO_FRAME_RATE_HZ: f64 = 5.0;
+    let video_log = args.video.as_ref().map(|_| {
+        args.log.clone().unwrap_or_else(|| {
+            std::env::temp_dir().join(format!("parsurg-video-{}.lcmlog", std::process::id()))
+        })
+    });
+    let frame_rate_hz = match &args.video {
+        Some(_) => Some(args.frame_rate_hz.unwrap_or(VIDEO_FRAME_RATE_HZ)),
+        None => args.frame_rate_hz,
+    };
     let config = TrialConfig {
         scene,
         plan: plan_file(&ctx.models, &args.plan)?,
         seed: args.seed,
         collision_response: args.collision_response,
         url: args.url.clone(),
-        log: args.log.clone(),
+        log: video_log.clone().or_else(|| args.log.clone()),
         realtime: args.realtime,
         models: ctx.models.clone(),
-        frame_rate_hz: args.frame_rate_hz,
+        frame_rate_hz,
     };
     trial::interrupt::install().map_err(anyhow::Error::msg)?;
     let summary = if args.processes {
@@ -98,6 +114,17 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
             .then(|| super::progress::Progress::start("parsurg run"));
         trial::run_in_process(&config).context("running the trial")?
     };
+    if let (Some(video), Some(log), Some(hz)) = (&args.video, &video_log, frame_rate_hz) {
+        let made = super::log_video::video(log, video, hz);
+        if args.log.is_none() {
+            let _ = std::fs::remove_file(log);
+        }
+        let frames = made.with_context(|| format!("making the video {}", video.display()))?;
+        eprintln!(
+            "parsurg run: {frames} frames at {hz} fps into {}",
+            video.display()
+        );
+    }
     print_summary(&summary, args.json)?;
     if trial::interrupt::requested() {
         return Ok(ExitCode::from(130));
