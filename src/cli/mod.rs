@@ -16,6 +16,7 @@ mod log;
 mod log_dump;
 mod log_export;
 mod log_timeline;
+mod log_video;
 mod named;
 mod perceive;
 mod plan;
