@@ -26,7 +26,7 @@ fn joint_state() -> JointState {
 }
 
 fn eye(seed: u8) -> Image {
-    // DESIGN.md: 640x480 per eye; bgr8 without row padding.
+    // models/SOURCES.md: 640x480 per eye; bgr8 without row padding.
     let (width, height) = (640, 480);
     let size = width * height * 3;
     Image {

@@ -208,7 +208,7 @@ fn bare_tissue_gives_no_detection() {
     }
 }
 
-/// An 8 mm instrument shaft (DESIGN.md: shaft radius ≈ 4.2 mm) lying across a piece, 8 mm above the surface.
+/// An 8 mm instrument shaft (shaft radius ≈ 4.2 mm, src/world/geometry.rs) lying across a piece, 8 mm above the surface.
 fn shaft_over(piece: &VisualShape, offset_y_m: f64) -> VisualShape {
     let at = piece.world_from_shape.translation.vector + Vector3::new(0.0, offset_y_m, 0.008);
     VisualShape {

@@ -1,5 +1,5 @@
 //! PSM kinematics against an independent modified-DH implementation (nalgebra, written from the
-//! DESIGN table, not from the bridge), IK round trips, IK refusals, and model-file errors.
+//! table in models/SOURCES.md, not from the bridge), IK round trips, IK refusals, and model-file errors.
 
 use std::path::{Path, PathBuf};
 
@@ -23,7 +23,7 @@ fn psm1() -> Psm {
 }
 
 /// Modified DH (Craig): T = RotX(α) · TransX(a) · RotZ(θ) · TransZ(d), θ or d = q + offset.
-/// The rows are typed in from DESIGN.md's table, independently of the JSON files and of KDL.
+/// The rows are typed in from models/SOURCES.md's table, independently of the JSON files and of KDL.
 fn reference_fk(q: &JointPositions) -> Matrix4<f64> {
     *reference_link_frames(q).last().expect("seven frames")
 }

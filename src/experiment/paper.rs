@@ -1,4 +1,4 @@
-//! The paper's own figures (Sec. V, Figs. 7–9; targets as in DESIGN.md) and the checks that set ours
+//! The paper's own figures (Sec. V, Figs. 7–9; the shape to reproduce as in models/SOURCES.md) and the checks that set ours
 //! beside them: the shape of the results is the target, not the absolute seconds.
 
 use serde::{Deserialize, Serialize};
@@ -37,7 +37,7 @@ pub enum Verdict {
     Differs,
     /// A plan it needs was not run, or had no successful trial.
     NotEvaluated,
-    /// An absolute figure, shown for reference: the target is the shape (DESIGN.md), not the seconds.
+    /// An absolute figure, shown for reference: the target is the shape (models/SOURCES.md), not the seconds.
     Reference,
 }
 

@@ -1,5 +1,5 @@
 //! Streaming a held needle along its throw's circle: one `servo_cp` setpoint per control period, timed
-//! so that no joint exceeds the dVRK's `move_cp` velocity and acceleration limits (DESIGN.md).
+//! so that no joint exceeds the dVRK's `move_cp` velocity and acceleration limits (models/SOURCES.md).
 
 use nalgebra::Isometry3;
 

@@ -9,7 +9,7 @@ use crate::world::Throw;
 /// Perception's label for an entry or exit mark (models/perception.toml).
 pub const MARK_LABEL: &str = "throw_mark";
 /// Two sightings this close (m) are one mark. Chosen: 3 mm, well below the scene's 12–16 mm spacing
-/// of throws (DESIGN.md) and its 14 mm bite, far above the sub-millimetre spread of one mark's sightings.
+/// of throws (models/SOURCES.md) and its 14 mm bite, far above the sub-millimetre spread of one mark's sightings.
 pub const SAME_MARK_M: f64 = 0.003;
 /// An entry and an exit mark are one throw if they lie this close (m) along the wound. Chosen: 5 mm,
 /// a third of the 14 mm spacing: marks of one throw lie straight across the wound from each other.
@@ -55,7 +55,7 @@ pub struct ThrowMarks {
 impl ThrowMarks {
     /// Marks on a surface at `surface_height_m`, seen from an eye at `eye_world`. Stereo places a
     /// mark well along the image plane but only to ~1 mm in depth (a tenth of a pixel of disparity at
-    /// 14 cm, DESIGN.md's camera); the error lies along the eye's ray, which the surface cuts exactly.
+    /// 14 cm, the camera of models/SOURCES.md); the error lies along the eye's ray, which the surface cuts exactly.
     pub fn on_surface(eye_world: Point3<f64>, surface_height_m: f64) -> Self {
         Self {
             marks: Vec::new(),

@@ -34,7 +34,7 @@ pub struct RemotePeers {
 
 impl Default for RemotePeers {
     fn default() -> Self {
-        // Chosen: a trial tick takes milliseconds (a frame's perception ≈ 1 ms, DESIGN.md), so a
+        // Chosen: a trial tick takes milliseconds (rendering and perceiving a stereo pair take a few ms, benches/camera.rs), so a
         // second of silence means a lost message, and ten a dead peer, even on a loaded machine.
         Self {
             join_timeout: Duration::from_secs(30),

@@ -14,7 +14,7 @@ pub const SHAFT_LENGTH_M: f64 = 0.4162;
 pub const CLEVIS_LENGTH_M: f64 = 0.0091;
 /// The clevis fits inside the 8 mm shaft outline.
 pub const CLEVIS_RADIUS_M: f64 = 0.0035;
-/// Jaw length beyond the tool-tip (jaw pivot) frame: ≈ 10 mm (DESIGN.md; SurRoL's 10.2 mm tip offset).
+/// Jaw length beyond the tool-tip (jaw pivot) frame: ≈ 10 mm (models/SOURCES.md; SurRoL's 10.2 mm tip offset).
 pub const JAW_LENGTH_M: f64 = 0.010;
 /// Jaw width and thickness of a needle driver's jaw (measured off LND drawings, ≈ 3 × 1.2 mm).
 pub const JAW_HALF_WIDTH_M: f64 = 0.0015;
