@@ -11,7 +11,7 @@ use opencv::core::{Mat, Point, Scalar, Size, Vec3b, Vector};
 use opencv::prelude::*;
 use opencv::{imgcodecs, imgproc, videoio};
 use parsurg::bus::{msg, EventLogReader, LcmMessage};
-use parsurg::trial::sim_node::{CLOCK, COLLISION, DETECTIONS, STEREO};
+use parsurg::trial::channels::{CLOCK, COLLISION, DETECTIONS, STEREO};
 
 /// How long a collision stays marked on the video, µs of sim time.
 const COLLISION_MARK_UTIME: i64 = 500_000;
