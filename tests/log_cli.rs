@@ -1,6 +1,6 @@
 //! `parsurg log dump` and `parsurg log export` on whole, damaged and hostile logs: clear errors and
 //! exit 1, never a crash; channel filters, summarised stereo frames, and CSV files that Python reads
-//! back (pandas when the test Python has it, else the standard csv module).
+//! back with pandas.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -170,28 +170,18 @@ fn python() -> Command {
     })
 }
 
-/// Reads every CSV of an export with pandas (or the csv module): {channel: [{column: text}]} as JSON.
+/// Reads every CSV of an export with pandas (the test venv's, scripts/requirements-test.txt):
+/// {channel: [{column: text}]} as JSON.
 const READ_BACK: &str = r#"
-import csv, json, pathlib, sys
+import json, pathlib, sys
+import pandas
 out = pathlib.Path(sys.argv[1])
-try:
-    import pandas
-except ImportError:
-    pandas = None
-result = {"reader": "pandas" if pandas else "csv", "channels": {}}
-with open(out / "channels.csv", newline="") as f:
-    index = list(csv.DictReader(f))
+result = {"reader": "pandas " + pandas.__version__, "channels": {}}
+index = pandas.read_csv(out / "channels.csv", dtype=str, keep_default_na=False).to_dict("records")
 for entry in index:
-    path = out / entry["file"]
-    if pandas:
-        frame = pandas.read_csv(path, dtype=str, keep_default_na=False)
-        rows = frame.to_dict("records")
-        columns = list(frame.columns)
-    else:
-        with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            rows = list(reader)
-            columns = reader.fieldnames
+    frame = pandas.read_csv(out / entry["file"], dtype=str, keep_default_na=False)
+    rows = frame.to_dict("records")
+    columns = list(frame.columns)
     assert len(rows) == int(entry["rows"]), entry
     result["channels"][entry["channel"]] = {"type": entry["type"], "columns": columns, "rows": rows}
 print(json.dumps(result))
