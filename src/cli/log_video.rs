@@ -1,6 +1,6 @@
 //! Seeing a trial from its log: `parsurg log frames LOG --out DIR` (a PNG per logged stereo pair, left
 //! and right) and `parsurg log video LOG --out trial.mp4` (OpenCV's VideoWriter, the left eye at a fixed
-//! rate of sim time, with an overlay of the sim time, each arm's operating state, the detections and a
+//! rate of sim time, with an overlay of the sim time, each arm's operating state and plan state, the detections and a
 //! mark on collisions). `parsurg run … --video FILE.mp4` makes its video this way.
 
 use std::collections::BTreeMap;
@@ -11,7 +11,7 @@ use opencv::core::{Mat, Point, Scalar, Size, Vec3b, Vector};
 use opencv::prelude::*;
 use opencv::{imgcodecs, imgproc, videoio};
 use parsurg::bus::{msg, EventLogReader, LcmMessage};
-use parsurg::trial::channels::{CLOCK, COLLISION, DETECTIONS, STEREO};
+use parsurg::trial::channels::{CLOCK, COLLISION, DETECTIONS, EXEC_EVENT, STEREO};
 
 /// How long a collision stays marked on the video, µs of sim time.
 const COLLISION_MARK_UTIME: i64 = 500_000;
@@ -72,6 +72,8 @@ pub fn frames(log: &Path, out: &Path) -> anyhow::Result<usize> {
 struct Seen {
     utime: i64,
     arms: BTreeMap<String, msg::OperatingState>,
+    /// Each arm's plan state: the last state named after it that the executive entered (`exec/event`).
+    plan_states: BTreeMap<String, String>,
     detections: Option<msg::DetectionList>,
     collisions: Vec<msg::Collision>,
     left: Option<Mat>,
@@ -88,6 +90,15 @@ impl Seen {
             self.detections = Some(msg::DetectionList::decode(data)?);
         } else if channel == COLLISION {
             self.collisions.push(msg::Collision::decode(data)?);
+        } else if channel == EXEC_EVENT {
+            let event = msg::ExecEvent::decode(data)?;
+            // An arm's states are named after it (`PSM1_pick`), as the timeline reads them too.
+            if event.kind == msg::ExecEvent::ENTER {
+                if let Some((arm, _)) = event.target_state.split_once('_') {
+                    self.plan_states
+                        .insert(arm.to_owned(), event.target_state.clone());
+                }
+            }
         } else if let Some(arm) = channel.strip_suffix("/operating_state") {
             if !arm.contains('/') {
                 self.arms
@@ -133,7 +144,8 @@ impl Seen {
                 msg::OperatingState::BUSY => ("BUSY", Scalar::new(0.0, 255.0, 255.0, 0.0)),
                 _ => ("FAULT", Scalar::new(0.0, 0.0, 255.0, 0.0)),
             };
-            let line = format!("{arm} {name} #{} {}", s.command_id, s.reason);
+            let plan_state = self.plan_states.get(arm).map_or("", String::as_str);
+            let line = format!("{arm} {name} #{} {plan_state} {}", s.command_id, s.reason);
             text(
                 &mut image,
                 line.trim_end(),
