@@ -18,12 +18,6 @@ enum FrameArg {
     Camera,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum TaskArg {
-    Debridement,
-    Mts,
-}
-
 #[derive(Args)]
 pub struct PerceiveArgs {
     /// Left image (any format OpenCV reads; 8-bit colour)
@@ -57,7 +51,7 @@ pub struct PerceiveArgs {
     sim_timeout_s: f64,
     /// Look only for the classes of this task's scenes (default: every class in the file)
     #[arg(long, value_enum)]
-    task: Option<TaskArg>,
+    task: Option<Task>,
     /// Frame of the reported positions
     #[arg(long, value_enum, default_value = "world")]
     frame: FrameArg,
@@ -91,10 +85,7 @@ pub fn run(ctx: &super::Context, args: PerceiveArgs) -> anyhow::Result<ExitCode>
         .unwrap_or_else(|| PerceptionConfig::default_path(&ctx.models));
     let mut config = PerceptionConfig::load(&perception_file)?;
     if let Some(task) = args.task {
-        config = config.for_task(match task {
-            TaskArg::Debridement => Task::Debridement,
-            TaskArg::Mts => Task::Mts,
-        });
+        config = config.for_task(task);
     }
     let left = read_bgr(left)?;
     let right = read_bgr(right)?;

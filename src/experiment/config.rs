@@ -7,7 +7,8 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    plan_info, trial_seed, CollisionResponse, ExperimentError, PlanInfo, Suite, Task, TrialSpec,
+    plan_info, trial_seed, CollisionResponse, ExperimentError, PlanInfo, Suite, Task, TaskPlans,
+    TrialSpec,
 };
 
 /// `--shard i/n`: the `i`-th of `n` slices of the trials, `1 ≤ i ≤ n`.

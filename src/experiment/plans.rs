@@ -2,21 +2,10 @@
 //! debridement Cases I–III and the HCSM; multi-throw suturing (MTS) Cases A, B and the parallel plan.
 
 use std::fmt;
-use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use super::ExperimentError;
-
-/// A surgical subtask of the paper.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Task {
-    /// Coupled-motion subtask: pick tissue pieces, drop them into the bowl (Sec. IV-A).
-    Debridement,
-    /// Decoupled-motion subtask: multi-throw suturing (Sec. IV-B).
-    Mts,
-}
+pub use crate::world::Task;
 
 /// One execution model of a subtask, as the experiment names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -91,50 +80,21 @@ pub const PLANS: [PlanInfo; 7] = [
 /// parallel FSMs, the comparison of the paper's collision result (Sec. V-A).
 pub const EXTRA_COMPARISONS: [(&str, &str); 1] = [("hcsm", "case3_parallel")];
 
-impl Task {
-    /// Both subtasks, debridement first (the order of every output).
-    pub const ALL: [Task; 2] = [Task::Debridement, Task::Mts];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Task::Debridement => "debridement",
-            Task::Mts => "mts",
-        }
-    }
-
+/// The plans of a subtask, as the experiment knows them.
+pub trait TaskPlans {
     /// The subtask's plans, in the paper's order.
-    pub fn plans(self) -> impl Iterator<Item = &'static PlanInfo> {
+    fn plans(self) -> impl Iterator<Item = &'static PlanInfo>;
+    /// The plans the paper compares against (debridement: Cases I and II; MTS: Cases A and B).
+    fn baselines(self) -> impl Iterator<Item = &'static PlanInfo>;
+}
+
+impl TaskPlans for Task {
+    fn plans(self) -> impl Iterator<Item = &'static PlanInfo> {
         PLANS.iter().filter(move |p| p.task == self)
     }
 
-    /// The plans the paper compares against (debridement: Cases I and II; MTS: Cases A and B).
-    pub fn baselines(self) -> impl Iterator<Item = &'static PlanInfo> {
+    fn baselines(self) -> impl Iterator<Item = &'static PlanInfo> {
         self.plans().filter(|p| p.baseline)
-    }
-
-    /// A number unique to the subtask, used as the ChaCha stream of its trial seeds.
-    pub(crate) fn seed_stream(self) -> u64 {
-        match self {
-            Task::Debridement => 1,
-            Task::Mts => 2,
-        }
-    }
-}
-
-impl fmt::Display for Task {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for Task {
-    type Err = ExperimentError;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Task::ALL
-            .into_iter()
-            .find(|t| t.as_str() == s)
-            .ok_or_else(|| ExperimentError::config("task", s, "expected `debridement` or `mts`"))
     }
 }
 
@@ -203,13 +163,5 @@ mod tests {
             ["case1_one_arm", "case2_sequential"]
         );
         assert_eq!(baselines(Task::Mts), ["caseA_single", "caseB_two_arm"]);
-    }
-
-    #[test]
-    fn task_names_round_trip() {
-        for t in Task::ALL {
-            assert_eq!(t.as_str().parse::<Task>().unwrap(), t);
-        }
-        assert!("suturing".parse::<Task>().is_err());
     }
 }

@@ -88,10 +88,18 @@ pub struct TrialSpec {
 /// `experiment paper --seed S` run the same debridement layouts.
 pub fn trial_seed(experiment_seed: u64, task: Task, trial: u32) -> u64 {
     let mut rng = ChaCha20Rng::seed_from_u64(experiment_seed);
-    rng.set_stream(task.seed_stream());
+    rng.set_stream(seed_stream(task));
     // One u64 is two 32-bit words of the key stream.
     rng.set_word_pos(u128::from(trial) * 2);
     rng.next_u64()
+}
+
+/// A number unique to the subtask, used as the ChaCha stream of its trial seeds.
+fn seed_stream(task: Task) -> u64 {
+    match task {
+        Task::Debridement => 1,
+        Task::Mts => 2,
+    }
 }
 
 #[cfg(test)]
@@ -116,7 +124,7 @@ mod tests {
     #[test]
     fn trial_seeds_are_the_stream_words_in_order() {
         let mut rng = ChaCha20Rng::seed_from_u64(7);
-        rng.set_stream(Task::Mts.seed_stream());
+        rng.set_stream(seed_stream(Task::Mts));
         let in_order: Vec<u64> = (0..5).map(|_| rng.next_u64()).collect();
         let by_index: Vec<u64> = (0..5).map(|i| trial_seed(7, Task::Mts, i)).collect();
         assert_eq!(in_order, by_index);

@@ -8,7 +8,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::error::TrialError;
-use super::summary::task_name;
 use crate::exec::Document;
 use crate::skills::sim_skills::{SimSkills, SkillParams};
 use crate::world::collision::CollisionResponse;
@@ -36,7 +35,7 @@ impl TrialSetup {
                 let document =
                     crate::exec::load_plan(path).map_err(|e| TrialError::Plan(e.to_string()))?;
                 let name = plan_name(path);
-                let scene_task = task_name(layout.task);
+                let scene_task = layout.task.as_str();
                 if let Some(plan_task) = document.task.as_deref() {
                     if plan_task != scene_task {
                         return Err(TrialError::TaskMismatch {

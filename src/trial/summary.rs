@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use std::time::Duration;
 
-use crate::world::scene::Task;
+use crate::world::Task;
 use crate::world::sim::Sim;
 use crate::world::Layout;
 
@@ -143,7 +143,7 @@ pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialSummary {
         ),
     };
     TrialSummary {
-        task: task_name(layout.task).to_owned(),
+        task: layout.task.as_str().to_owned(),
         plan: inputs.plan,
         seed: inputs.seed,
         success: failure.is_none(),
@@ -156,12 +156,5 @@ pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialSummary {
         max_concurrent_moving_arms: inputs.max_concurrent_moving_arms,
         failure,
         sim_time_s: sim.time_s(),
-    }
-}
-
-pub fn task_name(task: Task) -> &'static str {
-    match task {
-        Task::Debridement => "debridement",
-        Task::Mts => "mts",
     }
 }

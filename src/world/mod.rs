@@ -15,13 +15,15 @@ pub mod scene;
 mod scene_check;
 pub mod script;
 pub mod sim;
+pub mod task;
 pub mod throw;
 pub mod trajectory;
 pub mod visual;
 
 pub use layout::{ArmPlacement, Bowl, Layout, NeedleLayout, Piece, Surface, Wound};
 pub use needle::{Needle, NeedleRules, NeedleStatus, ThrowEvent};
-pub use scene::{SceneConfig, SceneError, Task};
+pub use scene::{SceneConfig, SceneError};
 pub use sim::{Sim, SimError, SimOptions, Stage};
+pub use task::{Task, UnknownTask};
 pub use throw::{Throw, ThrowArc, ThrowError};
 pub use visual::{Shape, VisualShape};

@@ -33,12 +33,7 @@ pub enum SceneError {
 }
 
 /// Which subtask the scene is for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Task {
-    Debridement,
-    Mts,
-}
+pub use super::task::Task;
 
 /// The `[scene]` table.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
