@@ -111,7 +111,7 @@ fn a_second_episode_starts_only_after_the_arms_separate() {
 #[test]
 fn the_stop_response_halts_both_arms() {
     let options = SimOptions {
-        collision_response: CollisionResponse::Stop { seconds: 0.5 },
+        collision_response: CollisionResponse::Stop { pause_secs: 0.5 },
         ..SimOptions::default()
     };
     let mut sim = Sim::new(&layout(), options).unwrap();

@@ -93,7 +93,7 @@ pub fn run_processes(
             plan,
         ]);
         sim.arg("--collision-response")
-            .arg(collision_response_arg(config))
+            .arg(config.collision_response.to_string())
             .stdout(Stdio::piped());
         if config.realtime {
             sim.arg("--realtime");
@@ -138,13 +138,6 @@ pub fn run_processes(
         let _ = std::fs::remove_file(&temp_log);
     }
     run
-}
-
-fn collision_response_arg(config: &TrialConfig) -> String {
-    match config.collision_response {
-        parsurg::world::collision::CollisionResponse::None => "none".into(),
-        parsurg::world::collision::CollisionResponse::Stop { seconds } => format!("stop:{seconds}"),
-    }
 }
 
 /// Reads the logger's stderr until it says it is recording (then passes the rest through).

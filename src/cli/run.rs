@@ -32,7 +32,7 @@ pub struct RunArgs {
     #[arg(long, default_value = "memq://")]
     url: String,
     /// What an arm-arm collision does: none, or stop:SECONDS (both arms halt that long)
-    #[arg(long, default_value = "none", value_parser = parse_collision_response)]
+    #[arg(long, default_value = "none")]
     collision_response: CollisionResponse,
     /// Also stream stereo pairs on ECM/stereo at this rate (Hz), besides the captures the executive
     /// asks for (e.g. to watch or log the endoscope's video)
@@ -50,18 +50,6 @@ pub struct RunArgs {
     /// (or on --url, if it is not memq://), and print the sim's summary
     #[arg(long)]
     processes: bool,
-}
-
-pub fn parse_collision_response(text: &str) -> Result<CollisionResponse, String> {
-    if text == "none" {
-        return Ok(CollisionResponse::None);
-    }
-    let seconds = text
-        .strip_prefix("stop:")
-        .and_then(|s| s.parse::<f64>().ok())
-        .filter(|s| s.is_finite() && *s >= 0.0)
-        .ok_or_else(|| format!("`{text}`: expected `none` or `stop:SECONDS` (SECONDS ≥ 0)"))?;
-    Ok(CollisionResponse::Stop { seconds })
 }
 
 /// A plan argument as a file: a path if it names one, else models/plans/NAME.scxml.

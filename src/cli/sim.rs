@@ -59,7 +59,7 @@ pub struct SimArgs {
     #[arg(long, value_name = "HZ")]
     frame_rate_hz: Option<f64>,
     /// Lockstep server: none, or stop:SECONDS
-    #[arg(long, default_value = "none", value_parser = super::run::parse_collision_response)]
+    #[arg(long, default_value = "none")]
     collision_response: CollisionResponse,
     /// Lockstep server: seconds a peer has to acknowledge a tick before the trial ends without it
     #[arg(long, default_value_t = 10.0, value_name = "S")]

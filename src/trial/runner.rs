@@ -4,8 +4,7 @@
 use std::path::PathBuf;
 
 use super::run::{run_in_process, TrialConfig};
-use crate::experiment::{self, TrialResult, TrialRunner, TrialSpec};
-use crate::world::collision::CollisionResponse;
+use crate::experiment::{TrialResult, TrialRunner, TrialSpec};
 
 /// Runs trials with the scenes and plans of one models folder.
 #[derive(Debug, Clone)]
@@ -23,12 +22,7 @@ impl TrialRunner for SimTrialRunner {
                 .join("plans")
                 .join(format!("{}.scxml", spec.plan)),
             seed: spec.seed,
-            collision_response: match spec.collision_response {
-                experiment::CollisionResponse::None => CollisionResponse::None,
-                experiment::CollisionResponse::Stop { pause_secs } => CollisionResponse::Stop {
-                    seconds: pause_secs,
-                },
-            },
+            collision_response: spec.collision_response,
             url: "memq://".into(),
             log: None,
             realtime: false,

@@ -1,7 +1,11 @@
 //! Arm-arm collision episodes: any body of one arm penetrating any body of another starts an episode;
 //! the next one can start only after every body of the two arms separated by at least 1 mm.
 
+use std::fmt;
+use std::str::FromStr;
+
 use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
 
 use super::bullet::{BodyId, BulletError, CollisionWorld, Contact};
 use super::geometry::InstrumentBody;
@@ -9,14 +13,73 @@ use super::geometry::InstrumentBody;
 /// Bodies must separate by this much before a new episode can start (issue 4).
 pub const SEPARATION_M: f64 = 0.001;
 
-/// What the sim does when an episode starts.
+/// What the sim does when an episode starts: `none` or `stop:SECONDS` in files, JSON and on the
+/// command line (`--collision-response`).
+///
+/// The paper could only count collisions, with no consequence on the arms' motion (Sec. V-A); `none`
+/// reproduces that. `stop:SECONDS` halts both arms for that long at each new collision.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum CollisionResponse {
-    /// Record it; the arms go on (the paper's simulator could not model more).
+    /// Count the collision and carry on (the paper's simulator).
     #[default]
     None,
-    /// Both arms halt for this long.
-    Stop { seconds: f64 },
+    /// Hold both arms still for `pause_secs` of sim time after each collision.
+    Stop { pause_secs: f64 },
+}
+
+/// A collision response that is neither `none` nor `stop:SECONDS` with SECONDS finite and ≥ 0.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("invalid collision response `{value}`: {reason}")]
+pub struct BadCollisionResponse {
+    pub value: String,
+    pub reason: &'static str,
+}
+
+impl fmt::Display for CollisionResponse {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CollisionResponse::None => f.write_str("none"),
+            CollisionResponse::Stop { pause_secs } => write!(f, "stop:{pause_secs}"),
+        }
+    }
+}
+
+impl FromStr for CollisionResponse {
+    type Err = BadCollisionResponse;
+
+    /// Parses `none` or `stop:SECONDS` (SECONDS finite and ≥ 0).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = |reason| BadCollisionResponse {
+            value: s.to_owned(),
+            reason,
+        };
+        if s == "none" {
+            return Ok(CollisionResponse::None);
+        }
+        let Some(secs) = s.strip_prefix("stop:") else {
+            return Err(bad("expected `none` or `stop:SECONDS`"));
+        };
+        let pause_secs: f64 = secs
+            .parse()
+            .map_err(|_| bad("SECONDS after `stop:` must be a number"))?;
+        if !pause_secs.is_finite() || pause_secs < 0.0 {
+            return Err(bad("SECONDS must be finite and not negative"));
+        }
+        Ok(CollisionResponse::Stop { pause_secs })
+    }
+}
+
+impl Serialize for CollisionResponse {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for CollisionResponse {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
 }
 
 /// One collision episode between two arms.
@@ -153,5 +216,25 @@ impl CollisionTracker {
             }
         }
         Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn collision_response_parses_and_prints() {
+        assert_eq!(
+            "none".parse::<CollisionResponse>().unwrap(),
+            CollisionResponse::None
+        );
+        let stop = "stop:2.5".parse::<CollisionResponse>().unwrap();
+        assert_eq!(stop, CollisionResponse::Stop { pause_secs: 2.5 });
+        assert_eq!(stop.to_string(), "stop:2.5");
+        for bad in ["stop", "stop:", "stop:-1", "stop:inf", "halt:1", ""] {
+            let err = bad.parse::<CollisionResponse>().unwrap_err().to_string();
+            assert!(err.contains("collision response"), "{bad}: {err}");
+        }
     }
 }

@@ -315,8 +315,8 @@ impl Sim {
             let started = self
                 .tracker
                 .update(&self.collision_world, &contacts, self.utime)?;
-            if let CollisionResponse::Stop { seconds } = self.options.collision_response {
-                let until = self.utime + (seconds * 1e6).round() as i64;
+            if let CollisionResponse::Stop { pause_secs } = self.options.collision_response {
+                let until = self.utime + (pause_secs * 1e6).round() as i64;
                 for (i, j) in started {
                     self.arms[i].halted_until_utime = until;
                     self.arms[j].halted_until_utime = until;
