@@ -5,27 +5,17 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use parsurg::experiment::{
     comparison_table, plan_table, run_experiment, CollisionResponse, ExperimentConfig,
     ExperimentOutcome, Shard, Suite, TrialRunner,
 };
 
-#[derive(Clone, Copy, ValueEnum)]
-pub enum SuiteArg {
-    /// Debridement: Cases I, II, III and the HCSM (Figs. 7, 8)
-    Debridement,
-    /// Multi-throw suturing: Cases A, B and the parallel plan (Fig. 9)
-    Mts,
-    /// Both subtasks, all seven plans (the paper's comparison)
-    Paper,
-}
-
 #[derive(Args)]
 pub struct ExperimentArgs {
     /// Which subtasks to run
     #[arg(value_enum)]
-    suite: SuiteArg,
+    suite: Suite,
     /// Randomized layouts per subtask; every plan runs on each (paired trials)
     #[arg(long, default_value_t = 20)]
     trials: u32,
@@ -54,12 +44,7 @@ pub struct ExperimentArgs {
 
 impl ExperimentArgs {
     fn config(&self) -> anyhow::Result<ExperimentConfig> {
-        let suite = match self.suite {
-            SuiteArg::Debridement => Suite::Debridement,
-            SuiteArg::Mts => Suite::Mts,
-            SuiteArg::Paper => Suite::Paper,
-        };
-        let mut config = ExperimentConfig::new(suite, self.trials, self.seed)?;
+        let mut config = ExperimentConfig::new(self.suite, self.trials, self.seed)?;
         if let Some(plans) = &self.plans {
             config = config.with_plans(plans)?;
         }

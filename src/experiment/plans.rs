@@ -131,6 +131,22 @@ impl Suite {
     }
 }
 
+/// `parsurg experiment SUITE`: the spellings and their help on the command line.
+impl clap::ValueEnum for Suite {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[Suite::Debridement, Suite::Mts, Suite::Paper]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let help = match self {
+            Suite::Debridement => "Debridement: Cases I, II, III and the HCSM (Figs. 7, 8)",
+            Suite::Mts => "Multi-throw suturing: Cases A, B and the parallel plan (Fig. 9)",
+            Suite::Paper => "Both subtasks, all seven plans (the paper's comparison)",
+        };
+        Some(clap::builder::PossibleValue::new(self.as_str()).help(help))
+    }
+}
+
 impl fmt::Display for Suite {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())
