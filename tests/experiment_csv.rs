@@ -22,7 +22,7 @@ fn record(trial: u32, success: bool, failure: Option<&str>) -> TrialRecord {
             throws_total: 0,
             max_concurrent_moving_arms: 2,
             failure: failure.map(str::to_owned),
-            wall_time_s: 0.25,
+            wall_time_s: Some(0.25),
             sim_time_s: 12.0,
         },
     }

@@ -59,7 +59,7 @@ impl TrialRunner for SeededTestDouble {
             throws_total: throws,
             max_concurrent_moving_arms: arms,
             failure: failed.then(|| "test double: piece dropped outside the bowl".to_owned()),
-            wall_time_s: 0.0,
+            wall_time_s: None,
             sim_time_s: completion_time_s + 0.5,
         }
     }
@@ -91,7 +91,7 @@ fn deterministic_files() -> Vec<String> {
     names
 }
 
-/// `trials.csv` without its wall_time_s column, and `trials.jsonl` records with wall time zeroed.
+/// `trials.csv` without its wall_time_s column, and `trials.jsonl` records without their wall time.
 fn without_wall_times(dir: &Path) -> (Vec<String>, Vec<TrialRecord>) {
     let csv = std::fs::read_to_string(dir.join("trials.csv")).unwrap();
     let rows = csv
@@ -105,7 +105,7 @@ fn without_wall_times(dir: &Path) -> (Vec<String>, Vec<TrialRecord>) {
         .collect();
     let mut records = parsurg::experiment::trials::read_jsonl(&dir.join(TRIALS_JSONL)).unwrap();
     for r in &mut records {
-        r.result.wall_time_s = 0.0;
+        r.result.wall_time_s = None;
     }
     (rows, records)
 }

@@ -9,7 +9,8 @@ use parsurg::bus::{msg, EventLogReader, LcmMessage};
 use parsurg::trial::channels::{self, Component, Message};
 use parsurg::trial::exec_node::{self, ExecNode};
 use parsurg::trial::setup::TrialSetup;
-use parsurg::trial::{run_in_process, TrialConfig, TrialSummary};
+use parsurg::experiment::TrialResult;
+use parsurg::trial::{run_in_process, TrialConfig};
 use parsurg::world::collision::CollisionResponse;
 use parsurg::world::scene::SceneConfig;
 
@@ -76,10 +77,10 @@ fn read_log(path: &Path) -> LogView {
 }
 
 /// One plan's trials on seeds 1..20, each with its log read back; the log files are removed.
-fn run_seeds(plan: &str) -> Vec<(TrialSummary, LogView)> {
+fn run_seeds(plan: &str) -> Vec<(TrialResult, LogView)> {
     let plan_file = root().join(format!("models/plans/{plan}.scxml"));
     let dir = tempfile::tempdir().expect("a temp dir");
-    let mut out: Vec<(TrialSummary, LogView)> = std::thread::scope(|scope| {
+    let mut out: Vec<(TrialResult, LogView)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..THREADS)
             .map(|t| {
                 let (plan_file, dir) = (&plan_file, dir.path());
@@ -108,7 +109,7 @@ fn run_seeds(plan: &str) -> Vec<(TrialSummary, LogView)> {
     out
 }
 
-fn assert_all_succeed(plan: &str, trials: &[(TrialSummary, LogView)]) {
+fn assert_all_succeed(plan: &str, trials: &[(TrialResult, LogView)]) {
     let failed: Vec<String> = trials
         .iter()
         .filter(|(s, _)| !s.success)
@@ -165,7 +166,7 @@ fn most_tips_moving(view: &LogView) -> usize {
         .unwrap_or(0)
 }
 
-fn assert_one_arm_at_a_time(plan: &str, trials: &[(TrialSummary, LogView)]) {
+fn assert_one_arm_at_a_time(plan: &str, trials: &[(TrialResult, LogView)]) {
     for (s, view) in trials {
         assert!(
             !view.events.is_empty(),
@@ -195,7 +196,7 @@ fn assert_one_arm_at_a_time(plan: &str, trials: &[(TrialSummary, LogView)]) {
     }
 }
 
-fn assert_both_arms_move_at_once(plan: &str, trials: &[(TrialSummary, LogView)]) {
+fn assert_both_arms_move_at_once(plan: &str, trials: &[(TrialResult, LogView)]) {
     for (s, view) in trials {
         assert_eq!(
             most_busy(view),

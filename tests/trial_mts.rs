@@ -5,7 +5,8 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-use parsurg::trial::{run_in_process, TrialConfig, TrialSummary};
+use parsurg::experiment::TrialResult;
+use parsurg::trial::{run_in_process, TrialConfig};
 use parsurg::world::collision::CollisionResponse;
 
 const SEEDS: std::ops::RangeInclusive<u64> = 1..=20;
@@ -28,7 +29,7 @@ fn config(plan: &str, seed: u64) -> TrialConfig {
 }
 
 /// Every (plan, seed) trial, run on a few threads; results in (plan, seed) order.
-fn run_all(plans: &[&str]) -> Vec<TrialSummary> {
+fn run_all(plans: &[&str]) -> Vec<TrialResult> {
     let jobs: Vec<(&str, u64)> = plans
         .iter()
         .flat_map(|p| SEEDS.map(move |s| (*p, s)))

@@ -6,7 +6,8 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use parsurg::trial::{TrialConfig, TrialSummary};
+use parsurg::experiment::TrialResult;
+use parsurg::trial::TrialConfig;
 
 /// One `ECM/stereo` message at the endoscope's 640×480 (models/ecm.toml): two packed BGR images of
 /// 921,600 bytes each, plus a few dozen bytes of header — about 1.84 MB.
@@ -50,7 +51,7 @@ pub fn run_processes(
     task: &str,
     plan: &str,
     config: &TrialConfig,
-) -> anyhow::Result<TrialSummary> {
+) -> anyhow::Result<TrialResult> {
     let url = if config.url.starts_with("memq://") {
         private_udpm_url()?
     } else {
@@ -122,7 +123,7 @@ pub fn run_processes(
             .context("reading the sim's summary")?;
         let status = sim.wait().context("waiting for the sim")?;
         let line = out.lines().last().unwrap_or_default();
-        serde_json::from_str::<TrialSummary>(line)
+        serde_json::from_str::<TrialResult>(line)
             .with_context(|| format!("the sim ({status}) printed no summary (its error is above)"))
     })();
     let deadline = Instant::now() + PEER_EXIT;

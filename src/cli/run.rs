@@ -114,7 +114,7 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_summary(summary: &trial::TrialSummary, json: bool) -> anyhow::Result<()> {
+fn print_summary(summary: &parsurg::experiment::TrialResult, json: bool) -> anyhow::Result<()> {
     if json {
         outln!("{}", serde_json::to_string(&summary)?)?;
     } else {

@@ -45,7 +45,10 @@ impl Timing {
             jobs,
             trials: records.len(),
             wall_time_s,
-            trial_wall_time_s: records.iter().map(|r| r.result.wall_time_s).sum(),
+            trial_wall_time_s: records
+                .iter()
+                .map(|r| r.result.wall_time_s.unwrap_or(0.0))
+                .sum(),
             sim_time_s,
             real_time_factor: if wall_time_s > 0.0 {
                 sim_time_s / wall_time_s

@@ -5,7 +5,8 @@ use serde::{Deserialize, Serialize};
 
 use super::{ExperimentError, Task, TrialSpec};
 
-/// The outcome of one trial; the fields of `parsurg run --json`.
+/// The outcome of one trial, the one type for it: what `parsurg run --json` and `parsurg sim` print,
+/// what the sim's summary holds and what an experiment records (with its wall time).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrialResult {
@@ -28,8 +29,10 @@ pub struct TrialResult {
     pub max_concurrent_moving_arms: u32,
     /// Why the trial failed, when it did (timeout, IK failure, grasp missed…).
     pub failure: Option<String>,
-    /// Wall-clock time the trial took, s. Set by the experiment runner from its own clock.
-    pub wall_time_s: f64,
+    /// Wall-clock time the trial took, s. Set by the experiment runner from its own clock; absent
+    /// (and not printed) for a trial run on its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_time_s: Option<f64>,
     /// Sim time simulated in the trial, s (≥ `completion_time_s`).
     pub sim_time_s: f64,
 }
@@ -50,7 +53,7 @@ impl TrialResult {
             throws_total: 0,
             max_concurrent_moving_arms: 0,
             failure: Some(reason.into()),
-            wall_time_s: 0.0,
+            wall_time_s: None,
             sim_time_s: 0.0,
         }
     }

@@ -70,7 +70,7 @@ fn run_one(
         tracing::error!(task = %spec.task, plan = %spec.plan, trial = spec.trial, %message, "trial runner panicked");
         TrialResult::failed(spec, format!("trial runner panicked: {message}"))
     });
-    result.wall_time_s = started.elapsed().as_secs_f64();
+    result.wall_time_s = Some(started.elapsed().as_secs_f64());
     result.check_answers(spec)?;
     let record = TrialRecord {
         trial: spec.trial,
@@ -130,7 +130,11 @@ impl Progress {
         };
         let line = format!(
             "{} {} trial {}: {outcome}, {} collisions ({:.1} s wall)",
-            r.task, r.plan, record.trial, r.collisions, r.wall_time_s
+            r.task,
+            r.plan,
+            record.trial,
+            r.collisions,
+            r.wall_time_s.unwrap_or(0.0)
         );
         if let Some(bar) = &self.bar {
             bar.set_message(line);

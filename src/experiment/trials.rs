@@ -53,7 +53,7 @@ impl From<&TrialRecord> for CsvRow {
             pieces_done: t.pieces_in_bowl,
             throws_done: t.throws_completed,
             failure_reason: t.failure.clone().unwrap_or_default(),
-            wall_time_s: t.wall_time_s,
+            wall_time_s: t.wall_time_s.unwrap_or(0.0),
         }
     }
 }

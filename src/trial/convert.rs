@@ -4,7 +4,8 @@
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 
 use super::channels::{ArmMessage, ArmVerb};
-use super::summary::{RunEnd, TrialSummary};
+use super::summary::RunEnd;
+use crate::experiment::TrialResult;
 use crate::arm_api::{ArmCommand, OperatingState, CONTROL_PERIOD_UTIME};
 use crate::bus::msg;
 use crate::camera::Detection as Found;
@@ -13,6 +14,7 @@ use crate::skills::view::{ArmView, Detection, DetectionSet};
 use crate::world::arm::ArmState;
 use crate::world::collision::CollisionEpisode;
 use crate::world::sim::Sim;
+use crate::world::Task;
 
 /// A pose as `pose_t`: the quaternion with `w >= 0`, as the type says (q and −q are one rotation).
 pub fn pose_to_msg(pose: &Isometry3<f64>) -> msg::Pose {
@@ -398,8 +400,8 @@ pub fn exec_event_kind(m: &msg::ExecEvent) -> ExecEventKind {
 }
 
 /// The `sim/trial` message: the end of the trial for every peer.
-pub fn trial_summary(summary: &TrialSummary, utime: i64) -> msg::TrialSummary {
-    let (items_total, items_done) = if summary.task == "mts" {
+pub fn trial_summary(summary: &TrialResult, utime: i64) -> msg::TrialSummary {
+    let (items_total, items_done) = if summary.task == Task::Mts {
         (summary.throws_total, summary.throws_completed)
     } else {
         (summary.pieces_total, summary.pieces_in_bowl)
@@ -408,7 +410,7 @@ pub fn trial_summary(summary: &TrialSummary, utime: i64) -> msg::TrialSummary {
         utime,
         seed: summary.seed as i64,
         trial_index: 0,
-        task: summary.task.clone(),
+        task: summary.task.as_str().to_owned(),
         model: summary.plan.clone(),
         success: summary.success,
         completion_time_s: summary.completion_time_s,

@@ -9,7 +9,8 @@ use super::error::TrialError;
 use super::lockstep::Ending;
 use super::logger::TrialLog;
 use super::sim_node::{Endoscope, SimNode};
-use super::summary::{summarize, SummaryInputs, TrialSummary};
+use super::summary::{summarize, SummaryInputs};
+use crate::experiment::TrialResult;
 use crate::bus::{Lcm, LcmMessage};
 use crate::world::sim::CONTROL_PERIOD_UTIME;
 
@@ -25,7 +26,7 @@ pub fn finish_trial<E: Endoscope>(
     mut log: Option<TrialLog>,
     ending: &Ending,
     inputs: SummaryInputs<'_>,
-) -> Result<TrialSummary, TrialError> {
+) -> Result<TrialResult, TrialError> {
     if let Some(log) = log.as_mut() {
         lcm.handle_pending()?;
         log.drain()?;

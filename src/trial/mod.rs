@@ -23,4 +23,3 @@ pub mod wiring;
 
 pub use error::TrialError;
 pub use run::{run_in_process, run_trial, TrialConfig};
-pub use summary::TrialSummary;

@@ -15,7 +15,8 @@ pub use super::perception_cv::opencv_perception;
 use super::perception_node::{self, Perceive, PerceptionNode};
 use super::setup::TrialSetup;
 use super::sim_node::{Endoscope, SimNode};
-use super::summary::{SummaryInputs, TrialSummary};
+use super::summary::SummaryInputs;
+use crate::experiment::TrialResult;
 use super::wiring::Wiring;
 use crate::bus::{Inbox, Queueing};
 use crate::world::collision::CollisionResponse;
@@ -72,7 +73,7 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
     config: &TrialConfig,
     make_endoscope: impl FnOnce(&Layout) -> Result<E, String>,
     perception: impl FnOnce(&Layout) -> Result<P, String>,
-) -> Result<TrialSummary, TrialError> {
+) -> Result<TrialResult, TrialError> {
     let setup = TrialSetup::load(&config.scene, config.seed, Some(&config.plan))?;
     let (plan_name, document) = setup.plan.clone().expect("a plan was given");
     let sim = setup.sim(config.collision_response)?;
@@ -129,7 +130,7 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
 
 /// One trial with parsurg's own endoscope (the software renderer) and OpenCV perception, configured by
 /// `models/ecm.toml` and `models/perception.toml`.
-pub fn run_in_process(config: &TrialConfig) -> Result<TrialSummary, TrialError> {
+pub fn run_in_process(config: &TrialConfig) -> Result<TrialResult, TrialError> {
     run_trial(
         config,
         |layout| rendered_endoscope(&config.models, layout),

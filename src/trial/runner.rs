@@ -29,23 +29,10 @@ impl TrialRunner for SimTrialRunner {
             frame_rate_hz: None,
             models: self.models.clone(),
         };
+        // The outcome names the scene's task, the plan file's stem and the seed: the spec's
+        // (the experiment checks that it answers the spec).
         match run_in_process(&config) {
-            Ok(s) => TrialResult {
-                task: spec.task,
-                plan: spec.plan.clone(),
-                seed: spec.seed,
-                success: s.success,
-                completion_time_s: s.completion_time_s,
-                collisions: s.collisions as u32,
-                pieces_in_bowl: s.pieces_in_bowl as u32,
-                pieces_total: s.pieces_total as u32,
-                throws_completed: s.throws_completed as u32,
-                throws_total: s.throws_total as u32,
-                max_concurrent_moving_arms: s.max_concurrent_moving_arms as u32,
-                failure: s.failure,
-                wall_time_s: 0.0,
-                sim_time_s: s.sim_time_s,
-            },
+            Ok(result) => result,
             Err(e) => TrialResult::failed(spec, e.to_string()),
         }
     }

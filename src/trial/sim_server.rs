@@ -13,7 +13,8 @@ use super::lockstep::{run_lockstep, Lockstep, RemotePeers};
 use super::logger::LogOnly;
 use super::setup::TrialSetup;
 use super::sim_node::SimNode;
-use super::summary::{SummaryInputs, TrialSummary};
+use super::summary::SummaryInputs;
+use crate::experiment::TrialResult;
 use super::wiring::Wiring;
 use crate::bus::Queueing;
 use crate::world::collision::CollisionResponse;
@@ -47,7 +48,7 @@ pub fn peer_name(name: &str) -> String {
 }
 
 /// Runs one trial with the sim in this process and its peers elsewhere on the bus.
-pub fn serve(config: &SimServerConfig) -> Result<TrialSummary, TrialError> {
+pub fn serve(config: &SimServerConfig) -> Result<TrialResult, TrialError> {
     if config.peers.is_empty() {
         return Err(TrialError::Setup(
             "a lockstep sim needs at least one peer (e.g. --peers exec,perception)".into(),

@@ -1,10 +1,9 @@
 //! A trial's outcome: the JSON summary `parsurg run` and `parsurg sim` print (a contract), built from
 //! the sim's state and how the lockstep loop ended, and its `sim/trial` message.
 
-use serde::{Deserialize, Serialize};
-
 use std::time::Duration;
 
+use crate::experiment::TrialResult;
 use crate::world::Task;
 use crate::world::sim::Sim;
 use crate::world::Layout;
@@ -45,25 +44,6 @@ pub enum Ending {
     Interrupted { tick: i64, utime: i64 },
 }
 
-/// What `parsurg run` prints (a contract: scripts read these fields).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrialSummary {
-    pub task: String,
-    pub plan: String,
-    pub seed: u64,
-    pub success: bool,
-    pub completion_time_s: f64,
-    pub collisions: usize,
-    pub pieces_in_bowl: usize,
-    pub pieces_total: usize,
-    pub throws_completed: usize,
-    pub throws_total: usize,
-    pub max_concurrent_moving_arms: usize,
-    pub failure: Option<String>,
-    /// Sim time simulated, s (the plan's time plus the settling after it).
-    pub sim_time_s: f64,
-}
-
 /// What the summary is made of besides the sim.
 pub struct SummaryInputs<'a> {
     pub layout: &'a Layout,
@@ -75,8 +55,9 @@ pub struct SummaryInputs<'a> {
     pub max_concurrent_moving_arms: usize,
 }
 
-/// The summary of a trial whose sim is `sim` (settled, if the plan ended).
-pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialSummary {
+/// The outcome of a trial whose sim is `sim` (settled, if the plan ended): what `parsurg run` prints
+/// (a contract: scripts read these fields).
+pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialResult {
     let layout = inputs.layout;
     let pieces_total = layout.pieces.len();
     let throws_total = layout.throws.len();
@@ -142,19 +123,25 @@ pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialSummary {
             )),
         ),
     };
-    TrialSummary {
-        task: layout.task.as_str().to_owned(),
+    TrialResult {
+        task: layout.task,
         plan: inputs.plan,
         seed: inputs.seed,
         success: failure.is_none(),
         completion_time_s: completion_utime as f64 / 1e6,
-        collisions: sim.collisions().len(),
-        pieces_in_bowl,
-        pieces_total,
-        throws_completed,
-        throws_total,
-        max_concurrent_moving_arms: inputs.max_concurrent_moving_arms,
+        collisions: count(sim.collisions().len()),
+        pieces_in_bowl: count(pieces_in_bowl),
+        pieces_total: count(pieces_total),
+        throws_completed: count(throws_completed),
+        throws_total: count(throws_total),
+        max_concurrent_moving_arms: count(inputs.max_concurrent_moving_arms),
         failure,
+        wall_time_s: None,
         sim_time_s: sim.time_s(),
     }
+}
+
+/// A count as the outcome holds it (counts of pieces, throws, arms, collisions: far below `u32::MAX`).
+fn count(n: usize) -> u32 {
+    u32::try_from(n).unwrap_or(u32::MAX)
 }
