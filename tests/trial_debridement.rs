@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use parsurg::bus::Incoming;
 use parsurg::bus::{msg, EventLogReader, LcmMessage};
+use parsurg::experiment::TrialResult;
 use parsurg::trial::channels::{self, Component, Message};
 use parsurg::trial::exec_node::{self, ExecNode};
 use parsurg::trial::setup::TrialSetup;
-use parsurg::experiment::TrialResult;
 use parsurg::trial::{run_in_process, TrialConfig};
 use parsurg::world::collision::CollisionResponse;
 use parsurg::world::scene::SceneConfig;

@@ -5,11 +5,11 @@ use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 
 use super::channels::{ArmMessage, ArmVerb};
 use super::summary::RunEnd;
-use crate::experiment::TrialResult;
 use crate::arm_api::{ArmCommand, OperatingState, CONTROL_PERIOD_UTIME};
 use crate::bus::msg;
 use crate::camera::Detection as Found;
 use crate::exec::{TraceEntry, TraceStep};
+use crate::experiment::TrialResult;
 use crate::skills::view::{ArmView, Detection, DetectionSet};
 use crate::world::arm::ArmState;
 use crate::world::collision::CollisionEpisode;

@@ -10,8 +10,8 @@ use super::lockstep::Ending;
 use super::logger::TrialLog;
 use super::sim_node::{Endoscope, SimNode};
 use super::summary::{summarize, SummaryInputs};
-use crate::experiment::TrialResult;
 use crate::bus::{Lcm, LcmMessage};
+use crate::experiment::TrialResult;
 use crate::world::sim::CONTROL_PERIOD_UTIME;
 
 /// Sim time after the plan ends during which dropped pieces may come to rest. Chosen: 2 s, several

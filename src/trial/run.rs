@@ -16,9 +16,9 @@ use super::perception_node::{self, Perceive, PerceptionNode};
 use super::setup::TrialSetup;
 use super::sim_node::{Endoscope, SimNode};
 use super::summary::SummaryInputs;
-use crate::experiment::TrialResult;
 use super::wiring::Wiring;
 use crate::bus::{Inbox, Queueing};
+use crate::experiment::TrialResult;
 use crate::world::collision::CollisionResponse;
 use crate::world::Layout;
 

@@ -14,9 +14,9 @@ use super::logger::LogOnly;
 use super::setup::TrialSetup;
 use super::sim_node::SimNode;
 use super::summary::SummaryInputs;
-use crate::experiment::TrialResult;
 use super::wiring::Wiring;
 use crate::bus::Queueing;
+use crate::experiment::TrialResult;
 use crate::world::collision::CollisionResponse;
 
 /// How to serve one trial.

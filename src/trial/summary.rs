@@ -4,9 +4,9 @@
 use std::time::Duration;
 
 use crate::experiment::TrialResult;
-use crate::world::Task;
 use crate::world::sim::Sim;
 use crate::world::Layout;
+use crate::world::Task;
 
 /// How the executive's run of the plan ended (its last `exec/event`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
