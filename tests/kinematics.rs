@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion, Vector3};
-use parsurg::kinematics::{JointPositions, KinematicsError, ModelError, Psm, PsmModel};
+use parsurg::files::FileError;
+use parsurg::kinematics::{JointPositions, KinematicsError, Psm, PsmModel};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -386,7 +387,7 @@ fn malformed_model_files_name_the_file_and_field() {
     );
     let err = PsmModel::load(&arm).unwrap_err();
     assert!(
-        matches!(err, ModelError::NotFound { field: "tool", .. }),
+        matches!(err, FileError::NotFound { field: "tool", .. }),
         "{err:?}"
     );
     assert!(err.to_string().contains("NO_SUCH_TOOL"));

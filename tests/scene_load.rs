@@ -3,7 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use parsurg::world::{SceneConfig, SceneError, Task};
+use parsurg::files::FileError;
+use parsurg::world::{SceneConfig, Task};
 
 fn shipped(name: &str) -> PathBuf {
     parsurg::models::models_dir(None)
@@ -15,7 +16,7 @@ fn shipped(name: &str) -> PathBuf {
 fn load_edited(
     name: &str,
     edit: impl Fn(String) -> String,
-) -> (PathBuf, Result<SceneConfig, SceneError>) {
+) -> (PathBuf, Result<SceneConfig, FileError>) {
     let original = std::fs::read_to_string(shipped(name)).unwrap();
     let edited = edit(original.clone());
     assert_ne!(edited, original, "the edit must change the file");
@@ -28,7 +29,7 @@ fn load_edited(
     (file, result)
 }
 
-fn assert_error(file: &Path, result: Result<SceneConfig, SceneError>, needles: &[&str]) {
+fn assert_error(file: &Path, result: Result<SceneConfig, FileError>, needles: &[&str]) {
     let message = result
         .expect_err("the bad file must be refused")
         .to_string();

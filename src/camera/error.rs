@@ -3,28 +3,14 @@
 
 use std::path::PathBuf;
 
+use crate::files::FileError;
+
 /// What can go wrong while loading camera files, reading images or running perception.
 #[derive(Debug, thiserror::Error)]
 pub enum CameraError {
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}: field `{field}`: {message}")]
-    Parse {
-        path: PathBuf,
-        field: String,
-        message: String,
-    },
-    #[error("{path}: field `{field}` = {value}: {message}")]
-    Invalid {
-        path: PathBuf,
-        field: String,
-        value: String,
-        message: String,
-    },
+    /// A camera or perception file that cannot be used (file, line, column, field).
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error(
         "{path}: cannot read as an image (missing, not an image, or a format OpenCV cannot decode)"
     )]
@@ -48,26 +34,4 @@ pub enum CameraError {
     },
     #[error("OpenCV: {0}")]
     OpenCv(#[from] opencv::Error),
-}
-
-impl CameraError {
-    /// A parse error from `toml` + `serde_path_to_error`, naming the deepest field reached.
-    pub(crate) fn parse(
-        path: &std::path::Path,
-        err: serde_path_to_error::Error<toml::de::Error>,
-    ) -> Self {
-        let field = err.path().to_string();
-        let inner = err.into_inner();
-        // toml's message already says e.g. "missing field `fx`"; keep its first line only.
-        let message = inner.message().lines().next().unwrap_or("").to_owned();
-        CameraError::Parse {
-            path: path.to_owned(),
-            field: if field == "." {
-                "(top level)".to_owned()
-            } else {
-                field
-            },
-            message,
-        }
-    }
 }

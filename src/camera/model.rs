@@ -10,6 +10,7 @@ use nalgebra::{
 use serde::Deserialize;
 
 use super::CameraError;
+use crate::files::FileError;
 
 /// Largest image side accepted from a file (a sanity bound, not a limit of the renderer).
 const MAX_SIDE_PX: u32 = 8192;
@@ -64,22 +65,16 @@ struct EcmFile {
 impl StereoCamera {
     /// Loads a camera file; errors name the file and the field.
     pub fn load(path: &Path) -> Result<Self, CameraError> {
-        let text = std::fs::read_to_string(path).map_err(|source| CameraError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text = crate::files::read_text(path)?;
         Self::from_toml(&text, path)
     }
 
     /// Parses camera-file text; `path` is only used in error messages.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, CameraError> {
         let file: EcmFile = serde_path_to_error::deserialize(toml::Deserializer::new(text))
-            .map_err(|e| CameraError::parse(path, e))?;
-        let invalid = |field: &str, value: String, message: &str| CameraError::Invalid {
-            path: path.to_owned(),
-            field: field.to_owned(),
-            value,
-            message: message.to_owned(),
+            .map_err(|e| FileError::toml(path, text, e))?;
+        let invalid = |field: &str, value: String, message: &str| {
+            CameraError::from(FileError::invalid(path, field, value, message))
         };
         for (field, side) in [("width", file.width), ("height", file.height)] {
             if side == 0 || side > MAX_SIDE_PX {

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use super::CameraError;
+use crate::files::FileError;
 use crate::world::Task;
 
 /// One HSV box in OpenCV's 8-bit convention (H 0–179, S and V 0–255), bounds inclusive.
@@ -68,10 +69,7 @@ impl PerceptionConfig {
 
     /// Loads and checks a perception file.
     pub fn load(path: &Path) -> Result<Self, CameraError> {
-        let text = std::fs::read_to_string(path).map_err(|source| CameraError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text = crate::files::read_text(path)?;
         Self::from_toml(&text, path)
     }
 
@@ -79,17 +77,14 @@ impl PerceptionConfig {
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, CameraError> {
         let config: PerceptionConfig =
             serde_path_to_error::deserialize(toml::Deserializer::new(text))
-                .map_err(|e| CameraError::parse(path, e))?;
+                .map_err(|e| FileError::toml(path, text, e))?;
         config.check(path)?;
         Ok(config)
     }
 
     fn check(&self, path: &Path) -> Result<(), CameraError> {
-        let invalid = |field: String, value: String, message: &str| CameraError::Invalid {
-            path: path.to_owned(),
-            field,
-            value,
-            message: message.to_owned(),
+        let invalid = |field: String, value: String, message: &str| {
+            CameraError::from(FileError::invalid(path, field, value, message))
         };
         for (field, k) in [
             ("mask.open_kernel_px", self.mask.open_kernel_px),

@@ -6,7 +6,7 @@ mod kdl_ffi;
 pub mod model;
 pub mod psm;
 
-pub use model::{DhRow, JawLimits, JointType, ModelError, MoveLimits, PsmModel};
+pub use model::{DhRow, JawLimits, JointType, MoveLimits, PsmModel};
 pub use psm::{
     isometry_from_matrix, tool_down_rotation, JointPositions, KinematicsError, LinkFrames, Psm,
     NUM_JOINTS, NUM_LINK_FRAMES,

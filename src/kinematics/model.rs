@@ -6,37 +6,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::Matrix4;
 use serde::Deserialize;
 
-/// Errors met while loading a PSM description. Every variant names the file it came from.
-#[derive(Debug, thiserror::Error)]
-pub enum ModelError {
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}:{line}:{column}: field `{field}`: {message}")]
-    Parse {
-        path: PathBuf,
-        field: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
-    #[error("{path}: field `{field}`: {message}")]
-    Invalid {
-        path: PathBuf,
-        field: String,
-        message: String,
-    },
-    #[error("{path}: `{field}` names `{name}`, but none of these exist: {tried}")]
-    NotFound {
-        path: PathBuf,
-        field: &'static str,
-        name: String,
-        tried: String,
-    },
-}
+use crate::files::FileError;
 
 /// Whether a joint turns or slides.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -154,24 +124,11 @@ struct ArmFile {
 /// Reads a JSON file with comments into `T`, naming the field and position of any error.
 pub(crate) fn read_json_with_comments<T: serde::de::DeserializeOwned>(
     path: &Path,
-) -> Result<T, ModelError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
+) -> Result<T, FileError> {
+    let text = crate::files::read_text(path)?;
     let stripped = json_comments::StripComments::new(text.as_bytes());
     let mut de = serde_json::Deserializer::from_reader(stripped);
-    serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let field = e.path().to_string();
-        let inner = e.into_inner();
-        ModelError::Parse {
-            path: path.to_owned(),
-            field,
-            line: inner.line(),
-            column: inner.column(),
-            message: inner.to_string(),
-        }
-    })
+    serde_path_to_error::deserialize(&mut de).map_err(|e| FileError::json(path, e))
 }
 
 /// Finds `relative` next to `base_file` or in one of its ancestor folders (the dVRK's share/ layout:
@@ -193,9 +150,9 @@ fn resolve(base_file: &Path, relative: &str) -> Result<PathBuf, Vec<PathBuf>> {
 impl PsmModel {
     /// Loads an arm file (e.g. `models/dvrk/arm/PSM_LARGE_NEEDLE_DRIVER.json`, or a lab's own dVRK
     /// `PSM*.json`) and the kinematic and tool files it names.
-    pub fn load(arm_file: &Path) -> Result<Self, ModelError> {
+    pub fn load(arm_file: &Path) -> Result<Self, FileError> {
         let arm: ArmFile = read_json_with_comments(arm_file)?;
-        let not_found = |field, name: &str, tried: Vec<PathBuf>| ModelError::NotFound {
+        let not_found = |field, name: &str, tried: Vec<PathBuf>| FileError::NotFound {
             path: arm_file.to_owned(),
             field,
             name: name.to_owned(),
@@ -221,11 +178,11 @@ impl PsmModel {
         let tooltip_offset = Matrix4::from_fn(|r, c| m[r][c]);
         check_rigid(&tool_path, "tooltip_offset", &tooltip_offset)?;
         if tool.jaw.qmin >= tool.jaw.qmax {
-            return Err(ModelError::Invalid {
-                path: tool_path,
-                field: "jaw".into(),
-                message: format!("qmin {} is not below qmax {}", tool.jaw.qmin, tool.jaw.qmax),
-            });
+            return Err(FileError::invalid_field(
+                &tool_path,
+                "jaw",
+                format!("qmin {} is not below qmax {}", tool.jaw.qmin, tool.jaw.qmax),
+            ));
         }
         let mut joints = kinematic.dh.joints;
         joints.extend(tool.dh.joints);
@@ -239,12 +196,8 @@ impl PsmModel {
     }
 }
 
-fn check_dh(path: &Path, dh: &DhSection, expected: usize) -> Result<(), ModelError> {
-    let invalid = |field: String, message: String| ModelError::Invalid {
-        path: path.to_owned(),
-        field,
-        message,
-    };
+fn check_dh(path: &Path, dh: &DhSection, expected: usize) -> Result<(), FileError> {
+    let invalid = |field: String, message: String| FileError::invalid_field(path, field, message);
     if dh.convention != "modified" {
         return Err(invalid(
             "DH.convention".into(),
@@ -278,18 +231,17 @@ fn check_dh(path: &Path, dh: &DhSection, expected: usize) -> Result<(), ModelErr
     Ok(())
 }
 
-fn check_rigid(path: &Path, field: &str, m: &Matrix4<f64>) -> Result<(), ModelError> {
+fn check_rigid(path: &Path, field: &str, m: &Matrix4<f64>) -> Result<(), FileError> {
     let r = m.fixed_view::<3, 3>(0, 0);
     let orthonormal = (r.transpose() * r - nalgebra::Matrix3::identity()).norm() < 1e-6;
     let bottom =
         (m.fixed_view::<1, 4>(3, 0) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).norm();
     if !orthonormal || bottom > 1e-12 || r.determinant() < 0.0 {
-        return Err(ModelError::Invalid {
-            path: path.to_owned(),
-            field: field.into(),
-            message: "not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)"
-                .into(),
-        });
+        return Err(FileError::invalid_field(
+            path,
+            field,
+            "not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)",
+        ));
     }
     Ok(())
 }

@@ -5,7 +5,7 @@
 #[derive(Debug, thiserror::Error)]
 pub enum TrialError {
     #[error(transparent)]
-    Scene(#[from] crate::world::scene::SceneError),
+    Scene(#[from] crate::files::FileError),
     #[error(transparent)]
     Sim(#[from] crate::world::sim::SimError),
     #[error("{0}")]

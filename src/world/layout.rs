@@ -7,8 +7,9 @@ use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaterni
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::scene::{NeedleConfig, ReachConfig, SceneConfig, SceneError, SuturingConfig, Task};
+use super::scene::{NeedleConfig, ReachConfig, SceneConfig, SuturingConfig, Task};
 use super::throw::Throw;
+use crate::files::FileError;
 
 /// Attempts at placing one piece before the layout gives up (the load-time density check makes this
 /// practically unreachable).
@@ -189,7 +190,7 @@ fn camera_pose(c: &super::scene::CameraConfig) -> Isometry3<f64> {
 impl SceneConfig {
     /// The layout of trial `seed`. Random draws, in order: the tissue rotation, then each piece's
     /// position (rejection sampling for the minimum spacing) and yaw.
-    pub fn layout(&self, seed: u64) -> Result<Layout, SceneError> {
+    pub fn layout(&self, seed: u64) -> Result<Layout, FileError> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let t = &self.tissue;
         // `+ 0.0` turns the -0.0 of a zero range into 0.0.

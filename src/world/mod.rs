@@ -22,7 +22,7 @@ pub mod visual;
 
 pub use layout::{ArmPlacement, Bowl, Layout, NeedleLayout, Piece, Surface, Wound};
 pub use needle::{Needle, NeedleRules, NeedleStatus, ThrowEvent};
-pub use scene::{SceneConfig, SceneError};
+pub use scene::SceneConfig;
 pub use sim::{Sim, SimError, SimOptions, Stage};
 pub use task::{Task, UnknownTask};
 pub use throw::{Throw, ThrowArc, ThrowError};

@@ -6,31 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-/// A scene file that cannot be used. Every variant names the file; most name the field and value.
-#[derive(Debug, thiserror::Error)]
-pub enum SceneError {
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}:{line}:{column}: field `{field}`: {message}")]
-    Parse {
-        path: PathBuf,
-        field: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
-    #[error("{path}: field `{field}` = {value}: {message}")]
-    Invalid {
-        path: PathBuf,
-        field: String,
-        value: String,
-        message: String,
-    },
-}
+use crate::files::FileError;
 
 /// Which subtask the scene is for.
 pub use super::task::Task;
@@ -209,32 +185,16 @@ pub struct SceneConfig {
 
 impl SceneConfig {
     /// Reads, parses and checks a scene file.
-    pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+    pub fn load(path: &Path) -> Result<Self, FileError> {
+        let text = crate::files::read_text(path)?;
         Self::parse(&text, path)
     }
 
     /// Parses and checks scene text; `path` is used in errors and to resolve arm files.
-    pub fn parse(text: &str, path: &Path) -> Result<Self, SceneError> {
+    pub fn parse(text: &str, path: &Path) -> Result<Self, FileError> {
         let de = toml::Deserializer::new(text);
-        let mut config: SceneConfig = serde_path_to_error::deserialize(de).map_err(|e| {
-            let field = e.path().to_string();
-            let inner = e.into_inner();
-            let (line, column) = inner
-                .span()
-                .map(|s| line_column(text, s.start))
-                .unwrap_or((0, 0));
-            SceneError::Parse {
-                path: path.to_owned(),
-                field,
-                line,
-                column,
-                message: inner.message().trim().to_owned(),
-            }
-        })?;
+        let mut config: SceneConfig =
+            serde_path_to_error::deserialize(de).map_err(|e| FileError::toml(path, text, e))?;
         config.source = path.to_owned();
         super::scene_check::check(&config)?;
         Ok(config)
@@ -276,20 +236,7 @@ impl SceneConfig {
         field: &str,
         value: impl std::fmt::Debug,
         message: impl Into<String>,
-    ) -> SceneError {
-        SceneError::Invalid {
-            path: self.source.clone(),
-            field: field.to_owned(),
-            value: format!("{value:?}"),
-            message: message.into(),
-        }
+    ) -> FileError {
+        FileError::invalid(&self.source, field, format!("{value:?}"), message)
     }
-}
-
-/// 1-based line and column of a byte offset.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-    (line, column)
 }

@@ -1,13 +1,14 @@
 //! The checks a parsed scene file must pass before a layout is made from it: each failure names the
 //! field and its value (positive sizes, an even piece count, a bite the needle can span, …).
 
-use super::scene::{SceneConfig, SceneError, Task};
+use super::scene::{SceneConfig, Task};
+use crate::files::FileError;
 
 /// Fraction of the randomisation area the pieces' spacing discs may cover; random sequential placement
 /// jams near 0.55, so 0.3 keeps placement quick for every seed.
 const MAX_PIECE_DENSITY: f64 = 0.3;
 
-type Check = Result<(), SceneError>;
+type Check = Result<(), FileError>;
 
 fn positive(c: &SceneConfig, field: &str, v: f64) -> Check {
     if v.is_finite() && v > 0.0 {

@@ -2,31 +2,15 @@
 //! sent once its time has come and its arm is not busy; the run's summary as plain values.
 
 use std::collections::{BTreeMap, VecDeque};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
 use super::arm::{ArmCommand, OperatingState};
 use super::sim::{Sim, SimError};
+use crate::files::FileError;
 use crate::kinematics::tool_down_rotation;
-
-/// A script that cannot be run, naming the file and line.
-#[derive(Debug, thiserror::Error)]
-pub enum ScriptError {
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}:{line}: {message}")]
-    Line {
-        path: PathBuf,
-        line: usize,
-        message: String,
-    },
-}
 
 /// One timed command.
 #[derive(Debug, Clone, PartialEq)]
@@ -100,11 +84,11 @@ pub fn parse_script(
     text: &str,
     path: &Path,
     arm_names: &[&str],
-) -> Result<Vec<ScriptLine>, ScriptError> {
+) -> Result<Vec<ScriptLine>, FileError> {
     let mut out = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
-        let fail = |message: String| ScriptError::Line {
+        let fail = |message: String| FileError::Line {
             path: path.to_owned(),
             line,
             message,
@@ -136,11 +120,8 @@ pub fn parse_script(
 }
 
 /// Reads and parses a script file.
-pub fn load_script(path: &Path, arm_names: &[&str]) -> Result<Vec<ScriptLine>, ScriptError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScriptError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
+pub fn load_script(path: &Path, arm_names: &[&str]) -> Result<Vec<ScriptLine>, FileError> {
+    let text = crate::files::read_text(path)?;
     parse_script(&text, path, arm_names)
 }
 
