@@ -27,6 +27,7 @@ pub struct ArmState {
 
 pub use super::motion::{
     cartesian_goal_joints, check_joint_limits, jaw_move_trajectory, joint_move_trajectory,
+    MotionError,
 };
 
 /// A running joint motion: a planned trajectory or one servo interpolation step.
@@ -204,15 +205,15 @@ impl ArmController {
         self.fault = Some(reason);
     }
 
-    fn check_joint_limits(&self, q: &JointPositions) -> Result<(), String> {
+    fn check_joint_limits(&self, q: &JointPositions) -> Result<(), MotionError> {
         check_joint_limits(&self.psm, q)
     }
 
-    fn ik_world(&self, world_from_goal: &Isometry3<f64>) -> Result<JointPositions, String> {
+    fn ik_world(&self, world_from_goal: &Isometry3<f64>) -> Result<JointPositions, MotionError> {
         cartesian_goal_joints(&self.psm, &self.world_from_rcm, &self.q, world_from_goal)
     }
 
-    fn plan_move(&self, goal: &JointPositions) -> Result<Motion, String> {
+    fn plan_move(&self, goal: &JointPositions) -> Result<Motion, MotionError> {
         Ok(Motion::Move {
             trajectory: joint_move_trajectory(&self.psm, &self.q, goal)?,
             ticks: 0,
@@ -228,7 +229,7 @@ impl ArmController {
         }
     }
 
-    fn plan_jaw(&self, angle: f64) -> Result<Motion, String> {
+    fn plan_jaw(&self, angle: f64) -> Result<Motion, MotionError> {
         Ok(Motion::Move {
             trajectory: jaw_move_trajectory(&self.psm, self.jaw_setpoint[0], angle)?,
             ticks: 0,
@@ -257,7 +258,7 @@ impl ArmController {
         };
         match result {
             Ok(()) => self.fault = None,
-            Err(reason) => self.set_fault(reason),
+            Err(reason) => self.set_fault(reason.to_string()),
         }
     }
 

@@ -13,6 +13,7 @@ use crate::world::geometry::{
 };
 use crate::world::motion::{
     cartesian_goal_joints, check_joint_limits, jaw_move_trajectory, joint_move_trajectory,
+    MotionError,
 };
 
 /// Capsules per instrument: the shaft in two halves (its far end, outside the patient, moves fastest
@@ -273,10 +274,10 @@ impl ArmKinematics {
         goal: &MotionGoal,
         label: &str,
     ) -> Result<PredictedMotion, PredictError> {
-        let error = |reason: String| PredictError {
+        let error = |reason: MotionError| PredictError {
             arm: self.name.clone(),
             label: label.to_owned(),
-            reason,
+            reason: reason.to_string(),
         };
         let (arm, jaw) = match goal {
             MotionGoal::MoveCp(world_from_goal) => {
