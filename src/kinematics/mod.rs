@@ -9,5 +9,5 @@ pub mod psm;
 pub use model::{DhRow, JawLimits, JointType, MoveLimits, PsmModel};
 pub use psm::{
     isometry_from_matrix, tool_down_rotation, JointPositions, KinematicsError, LinkFrames, Psm,
-    NUM_JOINTS, NUM_LINK_FRAMES,
+    PsmLoadError, NUM_JOINTS, NUM_LINK_FRAMES,
 };

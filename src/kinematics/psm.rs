@@ -53,6 +53,15 @@ pub enum KinematicsError {
     },
 }
 
+/// Why an arm file could not be made into a [`Psm`]: the files, or KDL's chain.
+#[derive(Debug, thiserror::Error)]
+pub enum PsmLoadError {
+    #[error(transparent)]
+    File(#[from] crate::files::FileError),
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+}
+
 /// A PSM kinematic model ready for FK and IK.
 pub struct Psm {
     model: PsmModel,
@@ -135,7 +144,7 @@ impl Psm {
     }
 
     /// Loads an arm file and builds its chain.
-    pub fn load(arm_file: &std::path::Path) -> anyhow::Result<Self> {
+    pub fn load(arm_file: &std::path::Path) -> Result<Self, PsmLoadError> {
         Ok(Self::new(PsmModel::load(arm_file)?)?)
     }
 

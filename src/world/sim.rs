@@ -164,7 +164,7 @@ impl Sim {
             arm: placement.name.clone(),
             message,
         };
-        let psm = Psm::load(&placement.arm_file).map_err(|e| arm_error(format!("{e:#}")))?;
+        let psm = Psm::load(&placement.arm_file).map_err(|e| arm_error(e.to_string()))?;
         let mut q0 = crate::arm_api::start_joints(
             &psm,
             &placement.world_from_rcm,
