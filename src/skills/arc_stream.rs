@@ -3,8 +3,8 @@
 
 use nalgebra::Isometry3;
 
-use crate::kinematics::{JointPositions, Psm, NUM_JOINTS};
-use crate::world::trajectory::JointTrajectory;
+use crate::kinematics::{JointPositions, KinematicsError, Psm, NUM_JOINTS};
+use crate::world::trajectory::{JointTrajectory, TrajectoryError};
 use crate::world::ThrowArc;
 
 /// Progress step (rad) at which the path's joint rates are sampled. Chosen: 0.02 rad (0.2 mm of
@@ -42,6 +42,32 @@ pub struct ArcStream {
     pub joints: Vec<JointPositions>,
 }
 
+/// Why a needle cannot be streamed along a path.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArcStreamError {
+    /// IK found no joints for a pose.
+    #[error("unreachable goal: {0}")]
+    Unreachable(#[source] KinematicsError),
+    /// IK found no joints for the pose at this progress along the path.
+    #[error("at progress {progress_rad:.3} rad: unreachable goal: {source}")]
+    UnreachableAt {
+        progress_rad: f64,
+        #[source]
+        source: KinematicsError,
+    },
+    /// Between two setpoints joint `joint` (from 1) would jump by `jump` (rad or m): an IK branch flip.
+    #[error("at progress {progress_rad:.3} rad joint {joint} ({name}) would jump {jump:.3} (an IK branch flip)")]
+    BranchFlip {
+        progress_rad: f64,
+        joint: usize,
+        name: String,
+        jump: f64,
+    },
+    /// The progress profile cannot be planned.
+    #[error(transparent)]
+    Trajectory(#[from] TrajectoryError),
+}
+
 /// An arm as the streaming needs it: kinematics and placement.
 pub struct StreamArm<'a> {
     pub psm: &'a Psm,
@@ -55,17 +81,17 @@ impl StreamArm<'_> {
         &self,
         goal: &Isometry3<f64>,
         seed: &JointPositions,
-    ) -> Result<JointPositions, String> {
+    ) -> Result<JointPositions, ArcStreamError> {
         self.psm
             .ik(&(self.world_from_rcm.inverse() * goal), seed)
-            .map_err(|e| format!("unreachable goal: {e}"))
+            .map_err(ArcStreamError::Unreachable)
     }
 
     /// Plans the stream along `path` from the arm's joints `q0` (at the path's start). The needle's
     /// rate along the circle is the highest at which every joint stays within the dVRK's move limits
     /// (a trapezoid in progress: cruise ω = minᵢ vᵢ / max|dqᵢ/dp|, ramps α = minᵢ aᵢ / max|dqᵢ/dp|).
     /// Errors name the progress at which a pose is out of reach or the IK branch flips.
-    pub fn plan(&self, path: &ArcPath, q0: &JointPositions) -> Result<ArcStream, String> {
+    pub fn plan(&self, path: &ArcPath, q0: &JointPositions) -> Result<ArcStream, ArcStreamError> {
         let span = path.to_rad - path.from_rad;
         let limits = &self.psm.model().move_limits;
         // Joint rates per radian of progress along the path.
@@ -74,9 +100,7 @@ impl StreamArm<'_> {
         let mut q = *q0;
         for k in 1..=samples {
             let p = path.from_rad + span * k as f64 / samples as f64;
-            let next = self
-                .ik(&path.jaw_pose(p), &q)
-                .map_err(|e| format!("at progress {p:.3} rad: {e}"))?;
+            let next = self.ik_at(&path.jaw_pose(p), &q, p)?;
             let dp = span.abs() / samples as f64;
             for i in 0..NUM_JOINTS {
                 rate[i] = rate[i].max((next[i] - q[i]).abs() / dp);
@@ -97,8 +121,7 @@ impl StreamArm<'_> {
             alpha = 1.0;
         }
         tracing::trace!(omega, alpha, ?rate, "arc rate");
-        let profile = JointTrajectory::plan(&[path.from_rad], &[path.to_rad], &[omega], &[alpha])
-            .map_err(|e| e.to_string())?;
+        let profile = JointTrajectory::plan(&[path.from_rad], &[path.to_rad], &[omega], &[alpha])?;
         let periods = ((profile.duration_s() / self.period_s).ceil() as usize).max(1);
         let mut stream = ArcStream {
             setpoints: Vec::with_capacity(periods),
@@ -110,19 +133,16 @@ impl StreamArm<'_> {
             let mut p = [0.0];
             profile.position_at(k as f64 * self.period_s, &mut p);
             let goal = path.jaw_pose(p[0]);
-            let next = self
-                .ik(&goal, &q)
-                .map_err(|e| format!("at progress {:.3} rad: {e}", p[0]))?;
+            let next = self.ik_at(&goal, &q, p[0])?;
             for i in 0..NUM_JOINTS {
                 let allowed = MAX_STEP_FACTOR * limits.velocity[i] * self.period_s;
                 if (next[i] - q[i]).abs() > allowed {
-                    let name = &self.psm.model().joints[i].name;
-                    return Err(format!(
-                        "at progress {:.3} rad joint {} ({name}) would jump {:.3} (an IK branch flip)",
-                        p[0],
-                        i + 1,
-                        next[i] - q[i]
-                    ));
+                    return Err(ArcStreamError::BranchFlip {
+                        progress_rad: p[0],
+                        joint: i + 1,
+                        name: self.psm.model().joints[i].name.clone(),
+                        jump: next[i] - q[i],
+                    });
                 }
             }
             stream.setpoints.push(goal);
@@ -131,6 +151,21 @@ impl StreamArm<'_> {
             q = next;
         }
         Ok(stream)
+    }
+
+    /// IK of the pose at `progress_rad` along a path.
+    fn ik_at(
+        &self,
+        goal: &Isometry3<f64>,
+        seed: &JointPositions,
+        progress_rad: f64,
+    ) -> Result<JointPositions, ArcStreamError> {
+        self.psm
+            .ik(&(self.world_from_rcm.inverse() * goal), seed)
+            .map_err(|source| ArcStreamError::UnreachableAt {
+                progress_rad,
+                source,
+            })
     }
 }
 
@@ -220,7 +255,8 @@ mod tests {
         };
         let err = arm
             .plan(&path, &[0.0, 0.0, 0.1, 0.0, 0.0, 0.0])
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("unreachable"), "{err}");
     }
 }

@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::drop_spots::DropSpots;
 use super::suture_params::SutureParams;
-use super::suturing::Suturing;
+use super::suturing::{SutureError, Suturing};
 use super::view::{ArmView, DetectionSet, ExecCommand};
 use crate::arm_api::{ArmCommand, OperatingState};
 use crate::exec::{
@@ -179,7 +179,7 @@ impl SimSkills {
             ));
         }
         let suturing = match &params.suturing {
-            Some(p) => Some(Suturing::new(p.clone()).map_err(SkillError::new)?),
+            Some(p) => Some(Suturing::new(p.clone()).map_err(|e| SkillError::new(e.to_string()))?),
             None => None,
         };
         Ok(Self {
@@ -497,7 +497,8 @@ impl SimSkills {
         id: ActionId,
         action: &SkillAction,
     ) -> Option<Result<(), SkillError>> {
-        let outcome = |r: Result<(), String>| r.map_or_else(Outcome::Fault, |()| Outcome::Done);
+        let fault = |e: SutureError| Outcome::Fault(e.to_string());
+        let outcome = |r: Result<(), SutureError>| r.map_or_else(fault, |()| Outcome::Done);
         match action {
             SkillAction::Assign { arms } => self.completions.push((id, outcome(s.assign(arms)))),
             SkillAction::NextThrow { arm } => {
@@ -510,14 +511,14 @@ impl SimSkills {
                 };
                 match s.move_goal(*arm, *to) {
                     Ok(goal) => self.send(id, i, ArmCommand::MoveCp(goal), false),
-                    Err(e) => self.completions.push((id, Outcome::Fault(e))),
+                    Err(e) => self.completions.push((id, fault(e))),
                 }
             }
             SkillAction::Jaw { arm, to } => {
                 return s
                     .jaw(*arm, *to == JawTarget::Closed)
                     .err()
-                    .map(|e| Err(SkillError::new(e)))
+                    .map(|e| Err(SkillError::new(e.to_string())))
             }
             SkillAction::Insert { arm } | SkillAction::Extract { arm, .. } => {
                 let until = match action {
@@ -527,7 +528,7 @@ impl SimSkills {
                 let r =
                     s.start_stream(id, *arm, until, &mut self.next_command_id, &mut self.outbox);
                 if let Err(e) = r {
-                    self.completions.push((id, Outcome::Fault(e)));
+                    self.completions.push((id, fault(e)));
                 }
             }
             _ => return None,
@@ -609,7 +610,9 @@ impl Skills for SimSkills {
                     .any(|p| !p.taken && p.misses < MAX_MISSES))
             }
             NamedGuard::ThrowsLeft(arm) => match &self.suturing {
-                Some(s) => s.throws_left(*arm).map_err(SkillError::new),
+                Some(s) => s
+                    .throws_left(*arm)
+                    .map_err(|e| SkillError::new(e.to_string())),
                 None => Err(SkillError::new("throws_left: this scene has no throws")),
             },
             NamedGuard::GraspedTogether => {

@@ -5,7 +5,10 @@ use std::f64::consts::PI;
 
 use nalgebra::{Isometry3, Translation3};
 
+mod error;
 mod streaming;
+
+pub use error::SutureError;
 
 use super::arc_stream::{ArcPath, StreamArm};
 use super::suture_params::{NeedleGrasp, SutureParams};
@@ -66,14 +69,15 @@ pub struct Suturing {
 }
 
 impl Suturing {
-    pub fn new(params: SutureParams) -> Result<Self, String> {
+    pub fn new(params: SutureParams) -> Result<Self, SutureError> {
         let arms = params
             .arms
             .iter()
             .map(|a| {
                 Ok(ArmState {
                     arm: a.arm,
-                    psm: Psm::load(&a.arm_file).map_err(|e| format!("{}: {e:#}", a.arm))?,
+                    psm: Psm::load(&a.arm_file)
+                        .map_err(|source| SutureError::ArmFile { arm: a.arm, source })?,
                     world_from_rcm: a.world_from_rcm,
                     world_from_home: a.world_from_home,
                     view: None,
@@ -83,7 +87,7 @@ impl Suturing {
                     pending_grasp: None,
                 })
             })
-            .collect::<Result<Vec<_>, String>>()?;
+            .collect::<Result<Vec<_>, SutureError>>()?;
         let mut needles = Vec::new();
         for n in &params.needles {
             let holder = arms.iter().position(|a| a.arm == n.held_by);
@@ -104,11 +108,11 @@ impl Suturing {
         })
     }
 
-    fn arm_index(&self, arm: Arm) -> Result<usize, String> {
+    fn arm_index(&self, arm: Arm) -> Result<usize, SutureError> {
         self.arms
             .iter()
             .position(|a| a.arm == arm)
-            .ok_or_else(|| format!("the scene has no arm {arm}"))
+            .ok_or(SutureError::NoSuchArm(arm))
     }
 
     /// Takes in one tick: arm states and any fresh detections.
@@ -138,8 +142,8 @@ impl Suturing {
 
     /// Splits the throws in contiguous blocks along the wound: the first arm from the end on its side,
     /// the next from the middle, both moving the same way (III-B).
-    pub fn assign(&mut self, arms: &[Arm]) -> Result<(), String> {
-        let first = arms.first().ok_or("assign names no arm")?;
+    pub fn assign(&mut self, arms: &[Arm]) -> Result<(), SutureError> {
+        let first = arms.first().ok_or(SutureError::AssignNoArm)?;
         let first_end = self.arms[self.arm_index(*first)?]
             .world_from_rcm
             .translation
@@ -147,11 +151,11 @@ impl Suturing {
         let slots = self.marks.slots(&first_end.into())?;
         let n = self.params.throw_count;
         if slots.len() != n {
-            return Err(format!(
-                "perception found {} throws (from {} marks); the scene has {n}",
-                slots.len(),
-                self.marks.len()
-            ));
+            return Err(SutureError::ThrowCount {
+                found: slots.len(),
+                marks: self.marks.len(),
+                expected: n,
+            });
         }
         self.slots = slots.into_iter().map(|s| (s, false)).collect();
         let indices: Vec<usize> = arms
@@ -168,19 +172,19 @@ impl Suturing {
         Ok(())
     }
 
-    pub fn throws_left(&self, arm: Arm) -> Result<bool, String> {
+    pub fn throws_left(&self, arm: Arm) -> Result<bool, SutureError> {
         let a = &self.arms[self.arm_index(arm)?];
         Ok(a.assigned.iter().any(|&s| !self.slots[s].1))
     }
 
     /// Makes the arm's next assigned throw current, its marks refreshed from the latest detections.
-    pub fn next_throw(&mut self, arm: Arm) -> Result<(), String> {
+    pub fn next_throw(&mut self, arm: Arm) -> Result<(), SutureError> {
         let i = self.arm_index(arm)?;
         let slot = *self.arms[i]
             .assigned
             .iter()
             .find(|&&s| !self.slots[s].1)
-            .ok_or_else(|| format!("{arm} has no throw left"))?;
+            .ok_or(SutureError::NoThrowLeft(arm))?;
         let first_end = self.arms[0].world_from_rcm.translation.vector;
         let fresh = self.marks.slots(&first_end.into())?;
         let along = self.slots[slot].0.along_m;
@@ -198,10 +202,10 @@ impl Suturing {
         let throw = self.slots[slot]
             .0
             .throw(slot + 1)
-            .ok_or_else(|| format!("throw {}: perception has not seen both its marks", slot + 1))?;
+            .ok_or(SutureError::MarksUnseen { throw: slot + 1 })?;
         tracing::debug!(%arm, throw = throw.id, entry = ?throw.entry, exit = ?throw.exit, "next throw");
         let radius = self.radius_for(i);
-        let arc = throw.arc(radius).map_err(|e| e.to_string())?;
+        let arc = throw.arc(radius)?;
         self.arms[i].current = Some((slot, arc));
         Ok(())
     }
@@ -215,20 +219,20 @@ impl Suturing {
             .unwrap_or(0.01)
     }
 
-    fn held_needle(&self, arm: usize) -> Result<(usize, NeedleGrasp), String> {
+    fn held_needle(&self, arm: usize) -> Result<(usize, NeedleGrasp), SutureError> {
         self.needles
             .iter()
             .enumerate()
             .find_map(|(k, n)| n.held.filter(|(h, _)| *h == arm).map(|(_, g)| (k, g)))
-            .ok_or_else(|| format!("{} holds no needle", self.arms[arm].arm))
+            .ok_or(SutureError::NoNeedleHeld(self.arms[arm].arm))
     }
 
-    fn tip(&self, arm: usize) -> Result<Isometry3<f64>, String> {
+    fn tip(&self, arm: usize) -> Result<Isometry3<f64>, SutureError> {
         self.arms[arm]
             .view
             .as_ref()
             .map(|v| v.measured_cp)
-            .ok_or_else(|| format!("no state from {} yet", self.arms[arm].arm))
+            .ok_or(SutureError::NoState(self.arms[arm].arm))
     }
 
     fn stream_arm(&self, arm: usize) -> StreamArm<'_> {
@@ -240,7 +244,7 @@ impl Suturing {
     }
 
     /// The goal of `move to=T` for the suturing task; updates the joints the arm will end at.
-    pub fn move_goal(&mut self, arm: Arm, to: MoveTarget) -> Result<Isometry3<f64>, String> {
+    pub fn move_goal(&mut self, arm: Arm, to: MoveTarget) -> Result<Isometry3<f64>, SutureError> {
         let i = self.arm_index(arm)?;
         let goal = match to {
             MoveTarget::Entry => {
@@ -248,7 +252,7 @@ impl Suturing {
                 let (_, arc) = self.arms[i]
                     .current
                     .clone()
-                    .ok_or_else(|| format!("{arm} has no current throw: next_throw first"))?;
+                    .ok_or(SutureError::NoCurrentThrow(arm))?;
                 arc.needle_pose(-APPROACH_RAD) * grasp.jaw_from_needle(arc.radius_m).inverse()
             }
             MoveTarget::Needle => self.regrasp_goal(i)?,
@@ -272,7 +276,7 @@ impl Suturing {
                     tool_down_rotation(),
                 )
             }
-            other => return Err(format!("move to `{other:?}` is not a suturing target")),
+            other => return Err(SutureError::NotATarget(other)),
         };
         self.commanded(i, &goal);
         Ok(goal)
@@ -291,7 +295,7 @@ impl Suturing {
     /// A grasp on the exposed exit side of the needle in the tissue nearest the arm: near the tail
     /// (the insertion grasp) once that part is out, else mid-way along what shows past the exit. Of
     /// the grasp and its half-turn, the first whose draw-out the arm can follow without a branch flip.
-    fn regrasp_goal(&mut self, i: usize) -> Result<Isometry3<f64>, String> {
+    fn regrasp_goal(&mut self, i: usize) -> Result<Isometry3<f64>, SutureError> {
         let tip = self.tip(i)?.translation.vector;
         let (k, arc, progress) = self
             .needles
@@ -304,7 +308,7 @@ impl Suturing {
                 let db = (b.1.world_from_circle.translation.vector - tip).norm();
                 da.total_cmp(&db)
             })
-            .ok_or_else(|| format!("{}: no needle waits in the tissue", self.arms[i].arm))?;
+            .ok_or(SutureError::NoNeedleInTissue(self.arms[i].arm))?;
         let needle = &self.needles[k];
         let past_exit = (progress - arc.tip_out_rad()).clamp(0.0, PI);
         let insert_angle = needle.insert_grasp.angle_from_tail_rad;
@@ -318,7 +322,7 @@ impl Suturing {
             - self.arms[i].world_from_rcm.translation.vector;
         let axis = arc.world_from_circle.rotation * nalgebra::Vector3::z();
         let axis_sign = if axis.dot(&away) >= 0.0 { 1.0 } else { -1.0 };
-        let q = self.arms[i].q.ok_or("no joint state yet")?;
+        let q = self.arms[i].q.ok_or(SutureError::NoJointState)?;
         let mut tried = Vec::new();
         for half_turn in [prefer_half_turn, !prefer_half_turn] {
             let grasp = NeedleGrasp {
@@ -343,15 +347,14 @@ impl Suturing {
                 Err(e) => tried.push(format!("half turn {half_turn}: {e}")),
             }
         }
-        Err(format!(
-            "{}: no regrasp of the needle it can draw out ({})",
-            self.arms[i].arm,
-            tried.join("; ")
-        ))
+        Err(SutureError::NoRegrasp {
+            arm: self.arms[i].arm,
+            tried: tried.join("; "),
+        })
     }
 
     /// The jaws open (drops the needle in place) or close (takes the grasp the arm moved to).
-    pub fn jaw(&mut self, arm: Arm, closing: bool) -> Result<(), String> {
+    pub fn jaw(&mut self, arm: Arm, closing: bool) -> Result<(), SutureError> {
         let i = self.arm_index(arm)?;
         if closing {
             if let Some((k, grasp)) = self.arms[i].pending_grasp.take() {
@@ -428,7 +431,7 @@ mod tests {
         // Both marks of throw 6 hidden: five throws found of six.
         seen.truncate(10);
         s.observe(&[], Some(&seen));
-        let err = s.assign(&[Arm::PSM1]).unwrap_err();
+        let err = s.assign(&[Arm::PSM1]).unwrap_err().to_string();
         assert!(err.contains("found 5 throws"), "{err}");
         s.observe(&[], Some(&marks(&throws)));
         s.assign(&[Arm::PSM1]).unwrap();

@@ -15,6 +15,13 @@ pub const SAME_MARK_M: f64 = 0.003;
 /// a third of the 14 mm spacing: marks of one throw lie straight across the wound from each other.
 pub const SAME_THROW_ALONG_M: f64 = 0.005;
 
+/// Fewer than two throw marks seen: no wound to pair them across.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("perception has seen {seen} throw mark(s); a wound needs at least two")]
+pub struct TooFewMarks {
+    pub seen: usize,
+}
+
 /// One mark: where it was seen most whole (the largest blob; an instrument over a mark hides part of
 /// it and shifts the centroid of what is left).
 #[derive(Debug, Clone, PartialEq)]
@@ -103,12 +110,11 @@ impl ThrowMarks {
     /// The throws, ordered along the wound starting at the end nearer `first_end` (xy). The wound's
     /// direction is the marks' principal axis; entries lie on its −y side, exits on its +y side (the
     /// scenes' convention, models/scenes/mts.toml `[throws]`). Errors if fewer than two marks were seen.
-    pub fn slots(&self, first_end: &Point3<f64>) -> Result<Vec<ThrowSlot>, String> {
+    pub fn slots(&self, first_end: &Point3<f64>) -> Result<Vec<ThrowSlot>, TooFewMarks> {
         if self.marks.len() < 2 {
-            return Err(format!(
-                "perception has seen {} throw mark(s); a wound needs at least two",
-                self.marks.len()
-            ));
+            return Err(TooFewMarks {
+                seen: self.marks.len(),
+            });
         }
         let n = self.marks.len() as f64;
         let mean = self

@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 use nalgebra::Isometry3;
 
-use super::{Suturing, APPROACH_RAD, AT_APPROACH_M, OUT_MARGIN_RAD};
+use super::{SutureError, Suturing, APPROACH_RAD, AT_APPROACH_M, OUT_MARGIN_RAD};
 use crate::arm_api::{ArmCommand, OperatingState};
 use crate::exec::{ActionId, Arm, ExtractUntil, Outcome};
 use crate::skills::arc_stream::ArcPath;
@@ -40,7 +40,7 @@ impl Suturing {
         extract: Option<ExtractUntil>,
         next_command_id: &mut i64,
         outbox: &mut Vec<ExecCommand>,
-    ) -> Result<(), String> {
+    ) -> Result<(), SutureError> {
         let i = self.arm_index(arm)?;
         let (k, grasp) = self.held_needle(i)?;
         let radius = self.needles[k].radius_m;
@@ -49,14 +49,12 @@ impl Suturing {
                 let (_, arc) = self.arms[i]
                     .current
                     .clone()
-                    .ok_or_else(|| format!("{arm} has no current throw: next_throw first"))?;
+                    .ok_or(SutureError::NoCurrentThrow(arm))?;
                 let expected =
                     arc.needle_pose(-APPROACH_RAD) * grasp.jaw_from_needle(radius).inverse();
                 let off = (self.tip(i)?.translation.vector - expected.translation.vector).norm();
                 if off > AT_APPROACH_M {
-                    return Err(format!(
-                        "{arm} is {off:.4} m from its throw's approach pose: move to=entry first"
-                    ));
+                    return Err(SutureError::NotAtApproach { arm, off_m: off });
                 }
                 // Slack between the tip out of the exit and the jaws at the entry, shared evenly.
                 let slack = PI - grasp.angle_from_tail_rad - arc.tip_out_rad();
@@ -67,7 +65,7 @@ impl Suturing {
                 let (_, arc, p) = self.needles[k]
                     .in_throw
                     .clone()
-                    .ok_or_else(|| format!("{arm}'s needle is not in the tissue"))?;
+                    .ok_or(SutureError::NeedleNotInTissue(arm))?;
                 let to = match until {
                     // A short end left in: half the insertion grasp's distance from the tail, so the
                     // regrasp there is out of the tissue (paper IV-B, Case A).
@@ -89,7 +87,7 @@ impl Suturing {
             from_rad: from,
             to_rad: to,
         };
-        let q0 = self.arms[i].q.ok_or("no joint state yet")?;
+        let q0 = self.arms[i].q.ok_or(SutureError::NoJointState)?;
         let plan = self.stream_arm(i).plan(&path, &q0)?;
         tracing::debug!(
             %arm,
