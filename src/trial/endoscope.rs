@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use super::sim_node::Endoscope;
-use crate::camera::{Renderer, StereoCamera};
+use crate::camera::{CameraError, Renderer, StereoCamera};
 use crate::world::sim::Sim;
 use crate::world::Layout;
 
@@ -15,10 +15,8 @@ pub struct RenderedEndoscope {
 
 impl RenderedEndoscope {
     /// The camera of `ecm_file`, at the layout's `world_from_camera`.
-    pub fn new(ecm_file: &Path, layout: &Layout) -> Result<Self, String> {
-        let camera = StereoCamera::load(ecm_file)
-            .map_err(|e| e.to_string())?
-            .with_world_from_camera(layout.world_from_camera);
+    pub fn new(ecm_file: &Path, layout: &Layout) -> Result<Self, CameraError> {
+        let camera = StereoCamera::load(ecm_file)?.with_world_from_camera(layout.world_from_camera);
         Ok(Self {
             renderer: Renderer::new(camera),
         })
@@ -42,6 +40,9 @@ impl Endoscope for RenderedEndoscope {
 }
 
 /// The sim's endoscope: `models/ecm.toml` where the layout puts the camera.
-pub fn rendered_endoscope(models: &Path, layout: &Layout) -> Result<RenderedEndoscope, String> {
+pub fn rendered_endoscope(
+    models: &Path,
+    layout: &Layout,
+) -> Result<RenderedEndoscope, CameraError> {
     RenderedEndoscope::new(&models.join("ecm.toml"), layout)
 }

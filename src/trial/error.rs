@@ -20,6 +20,10 @@ pub enum TrialError {
     Transport(#[from] crate::bus::TransportError),
     #[error(transparent)]
     Log(#[from] crate::bus::EventLogError),
+    #[error(transparent)]
+    Camera(#[from] crate::camera::CameraError),
+    #[error(transparent)]
+    FrameRate(#[from] super::sim_node::FrameRateError),
     #[error("{0}")]
     Setup(String),
 }

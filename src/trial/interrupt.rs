@@ -13,9 +13,18 @@ struct Flags {
     signal: Arc<AtomicUsize>,
 }
 
-static FLAGS: OnceLock<Result<Flags, String>> = OnceLock::new();
+/// A signal handler that could not be installed.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("installing the handler of signal {signal}: {source}")]
+pub struct SignalError {
+    pub signal: i32,
+    #[source]
+    pub source: Arc<std::io::Error>,
+}
 
-fn register() -> Result<Flags, String> {
+static FLAGS: OnceLock<Result<Flags, SignalError>> = OnceLock::new();
+
+fn register() -> Result<Flags, SignalError> {
     let flags = Flags {
         requested: Arc::default(),
         signal: Arc::default(),
@@ -23,13 +32,16 @@ fn register() -> Result<Flags, String> {
     for sig in [SIGINT, SIGTERM, SIGHUP] {
         signal_hook::flag::register_usize(sig, Arc::clone(&flags.signal), sig as usize)
             .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&flags.requested)))
-            .map_err(|e| format!("installing the handler of signal {sig}: {e}"))?;
+            .map_err(|e| SignalError {
+                signal: sig,
+                source: Arc::new(e),
+            })?;
     }
     Ok(flags)
 }
 
 /// Installs the handlers (once per process; later calls do nothing).
-pub fn install() -> Result<(), String> {
+pub fn install() -> Result<(), SignalError> {
     FLAGS
         .get_or_init(register)
         .as_ref()

@@ -7,7 +7,7 @@ use opencv::prelude::*;
 use super::perception_node::Perceive;
 use std::path::Path;
 
-use crate::camera::{PerceptionConfig, StereoCamera};
+use crate::camera::{CameraError, PerceptionConfig, StereoCamera};
 use crate::world::Layout;
 use crate::world::Task;
 
@@ -17,9 +17,12 @@ pub struct OpenCvPerception {
 }
 
 impl OpenCvPerception {
-    pub fn new(camera: StereoCamera, config: PerceptionConfig, task: Task) -> Result<Self, String> {
-        let inner = crate::camera::Perception::new(camera, config.for_task(task))
-            .map_err(|e| e.to_string())?;
+    pub fn new(
+        camera: StereoCamera,
+        config: PerceptionConfig,
+        task: Task,
+    ) -> Result<Self, CameraError> {
+        let inner = crate::camera::Perception::new(camera, config.for_task(task))?;
         Ok(Self { inner })
     }
 }
@@ -31,25 +34,24 @@ impl Perceive for OpenCvPerception {
         height: u32,
         left: &[u8],
         right: &[u8],
-    ) -> Result<Vec<crate::camera::Detection>, String> {
-        let mat = |bytes: &[u8]| -> Result<Mat, String> {
-            Mat::new_rows_cols_with_bytes::<Vec3b>(height as i32, width as i32, bytes)
-                .and_then(|m| m.try_clone())
-                .map_err(|e| e.to_string())
+    ) -> Result<Vec<crate::camera::Detection>, CameraError> {
+        let mat = |bytes: &[u8]| -> Result<Mat, CameraError> {
+            Ok(
+                Mat::new_rows_cols_with_bytes::<Vec3b>(height as i32, width as i32, bytes)
+                    .and_then(|m| m.try_clone())?,
+            )
         };
         let (l, r) = (mat(left)?, mat(right)?);
-        self.inner.detect(&l, &r).map_err(|e| e.to_string())
+        self.inner.detect(&l, &r)
     }
 }
 
 /// OpenCV perception with `models/ecm.toml`'s camera (placed by the layout) and `models/perception.toml`.
-pub fn opencv_perception(models: &Path, layout: &Layout) -> Result<OpenCvPerception, String> {
-    let camera = crate::camera::StereoCamera::load(&models.join("ecm.toml"))
-        .map_err(|e| e.to_string())?
+pub fn opencv_perception(models: &Path, layout: &Layout) -> Result<OpenCvPerception, CameraError> {
+    let camera = crate::camera::StereoCamera::load(&models.join("ecm.toml"))?
         .with_world_from_camera(layout.world_from_camera);
     let cfg = crate::camera::PerceptionConfig::load(
         &crate::camera::PerceptionConfig::default_path(models),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     OpenCvPerception::new(camera, cfg, layout.task)
 }

@@ -17,7 +17,7 @@ pub trait Perceive {
         height: u32,
         left_bgr: &[u8],
         right_bgr: &[u8],
-    ) -> Result<Vec<Detection>, String>;
+    ) -> Result<Vec<Detection>, crate::camera::CameraError>;
 }
 
 /// The perception component's bus side.
@@ -79,7 +79,8 @@ impl<P: Perceive> PerceptionNode<P> {
         }
         let found = self
             .perception
-            .perceive(l.width as u32, l.height as u32, &l.data, &r.data)?;
+            .perceive(l.width as u32, l.height as u32, &l.data, &r.data)
+            .map_err(|e| e.to_string())?;
         self.frames += 1;
         Ok(convert::detection_list(frame.utime, found))
     }

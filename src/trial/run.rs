@@ -71,14 +71,14 @@ impl<P: Perceive> LocalComponents for InProcess<'_, P> {
 /// Runs one trial with the given endoscope and perception, every component in this process.
 pub fn run_trial<E: Endoscope, P: Perceive>(
     config: &TrialConfig,
-    make_endoscope: impl FnOnce(&Layout) -> Result<E, String>,
-    perception: impl FnOnce(&Layout) -> Result<P, String>,
+    make_endoscope: impl FnOnce(&Layout) -> Result<E, TrialError>,
+    perception: impl FnOnce(&Layout) -> Result<P, TrialError>,
 ) -> Result<TrialResult, TrialError> {
     let setup = TrialSetup::load(&config.scene, config.seed, Some(&config.plan))?;
     let (plan_name, document) = setup.plan.clone().expect("a plan was given");
     let sim = setup.sim(config.collision_response)?;
-    let endoscope = make_endoscope(&setup.layout).map_err(TrialError::Setup)?;
-    let perceive = perception(&setup.layout).map_err(TrialError::Setup)?;
+    let endoscope = make_endoscope(&setup.layout)?;
+    let perceive = perception(&setup.layout)?;
     let skills = setup.skills(config.seed)?;
 
     let wiring = Wiring::new(&config.url, Queueing::Bounded)?;
@@ -89,7 +89,7 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
 
     let mut sim_node = SimNode::new(sim, endoscope);
     if let Some(hz) = config.frame_rate_hz {
-        sim_node.set_frame_rate_hz(hz).map_err(TrialError::Setup)?;
+        sim_node.set_frame_rate_hz(hz)?;
     }
     let mut local = InProcess {
         log: log.as_mut(),
@@ -133,7 +133,7 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
 pub fn run_in_process(config: &TrialConfig) -> Result<TrialResult, TrialError> {
     run_trial(
         config,
-        |layout| rendered_endoscope(&config.models, layout),
-        |layout| opencv_perception(&config.models, layout),
+        |layout| Ok(rendered_endoscope(&config.models, layout)?),
+        |layout| Ok(opencv_perception(&config.models, layout)?),
     )
 }

@@ -49,6 +49,14 @@ impl ArmChannels {
     }
 }
 
+/// A `--frame-rate-hz` the sim cannot stream at.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("frame rate {hz} Hz: must be more than 0 and at most the {control_hz} Hz control rate")]
+pub struct FrameRateError {
+    pub hz: f64,
+    pub control_hz: f64,
+}
+
 /// The sim component's bus side.
 pub struct SimNode<E: Endoscope> {
     pub sim: Sim,
@@ -103,12 +111,10 @@ impl<E: Endoscope> SimNode<E> {
 
     /// Streams a stereo pair on `ECM/stereo` at `hz` (rounded to whole control periods, at most one a
     /// period), besides the pairs captures ask for; streamed pairs carry `request_utime` = -1.
-    pub fn set_frame_rate_hz(&mut self, hz: f64) -> Result<(), String> {
+    pub fn set_frame_rate_hz(&mut self, hz: f64) -> Result<(), FrameRateError> {
         let control_hz = 1e6 / CONTROL_PERIOD_UTIME as f64;
         if !(hz.is_finite() && hz > 0.0 && hz <= control_hz) {
-            return Err(format!(
-                "frame rate {hz} Hz: must be more than 0 and at most the {control_hz} Hz control rate"
-            ));
+            return Err(FrameRateError { hz, control_hz });
         }
         self.frame_period_ticks = Some((control_hz / hz).round().max(1.0) as i64);
         Ok(())

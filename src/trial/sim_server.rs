@@ -56,14 +56,14 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialResult, TrialError> {
     }
     let setup = TrialSetup::load(&config.scene, config.seed, config.plan.as_deref())?;
     let sim = setup.sim(config.collision_response)?;
-    let endoscope = rendered_endoscope(&config.models, &setup.layout).map_err(TrialError::Setup)?;
+    let endoscope = rendered_endoscope(&config.models, &setup.layout)?;
     let wiring = Wiring::new(&config.url, Queueing::Unbounded)?;
     let lcm = &wiring.lcm;
     let sim_inbox = wiring.inbox(Component::Sim)?;
     let mut log = wiring.log(config.log.as_deref())?;
     let mut sim_node = SimNode::new(sim, endoscope);
     if let Some(hz) = config.frame_rate_hz {
-        sim_node.set_frame_rate_hz(hz).map_err(TrialError::Setup)?;
+        sim_node.set_frame_rate_hz(hz)?;
     }
     let lockstep = Lockstep {
         peers: config.peers.clone(),
