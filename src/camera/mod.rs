@@ -16,7 +16,7 @@ pub use error::CameraError;
 pub use frame::{Frame, BACKGROUND};
 pub use image_io::{frame_mat, read_bgr, write_bgr, write_depth_mm_png};
 pub use mesh::{tessellate, Mesh};
-pub use model::{isometry_from_row_major, Eye, Intrinsics, StereoCamera};
+pub use model::{isometry_from_row_major, Eye, Intrinsics, NotRigid, StereoCamera};
 pub use perception::{Blob, Detection, Image, Perception};
 pub use perception_config::{ClassBounds, HsvRange, MaskParams, PerceptionConfig, StereoParams};
 pub use render::{Renderer, StereoFrame, BACKGROUND_BGR};

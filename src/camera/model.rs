@@ -104,7 +104,7 @@ impl StereoCamera {
                 invalid(
                     "world_from_camera",
                     format!("{:?}", file.world_from_camera),
-                    &message,
+                    &message.to_string(),
                 )
             })?;
         Ok(StereoCamera {
@@ -195,28 +195,36 @@ impl StereoCamera {
     }
 }
 
+/// Why 16 values are not a rigid transform.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NotRigid {
+    #[error("needs 16 values (4×4 row-major), got {0}")]
+    Count(usize),
+    #[error("values must be finite")]
+    NotFinite,
+    #[error("last row must be [0, 0, 0, 1], got {0:?}")]
+    LastRow([f64; 4]),
+    #[error("rotation part must be orthonormal with determinant +1 (tolerance 1e-6)")]
+    NotARotation,
+}
+
 /// A rigid transform from 16 row-major values; the rotation must be orthonormal with determinant +1.
-pub fn isometry_from_row_major(values: &[f64]) -> Result<Isometry3<f64>, String> {
+pub fn isometry_from_row_major(values: &[f64]) -> Result<Isometry3<f64>, NotRigid> {
     if values.len() != 16 {
-        return Err(format!(
-            "needs 16 values (4×4 row-major), got {}",
-            values.len()
-        ));
+        return Err(NotRigid::Count(values.len()));
     }
     if values.iter().any(|v| !v.is_finite()) {
-        return Err("values must be finite".to_owned());
+        return Err(NotRigid::NotFinite);
     }
     let m = Matrix4::from_row_slice(values);
     let last_row = [m[(3, 0)], m[(3, 1)], m[(3, 2)], m[(3, 3)]];
     if last_row != [0.0, 0.0, 0.0, 1.0] {
-        return Err(format!("last row must be [0, 0, 0, 1], got {last_row:?}"));
+        return Err(NotRigid::LastRow(last_row));
     }
     let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
     let orthonormality = (r.transpose() * r - Matrix3::identity()).abs().max();
     if orthonormality > 1e-6 || r.determinant() < 0.0 {
-        return Err(
-            "rotation part must be orthonormal with determinant +1 (tolerance 1e-6)".to_owned(),
-        );
+        return Err(NotRigid::NotARotation);
     }
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let translation = Translation3::from(Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]));
