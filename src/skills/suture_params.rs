@@ -9,6 +9,15 @@ use crate::exec::Arm;
 use crate::world::layout::jaw_from_needle;
 use crate::world::{Layout, SceneConfig};
 
+/// A scene arm or needle holder whose name is not an arm; `field` is the scene field, when it is
+/// not the arm's own table name, and `reason` the arm parser's message.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}{reason}", field.as_ref().map(|f| format!("{f}: ")).unwrap_or_default())]
+pub struct NotAnArm {
+    pub field: Option<String>,
+    pub reason: String,
+}
+
 /// One arm's placement (the scene's `[arms.NAME]`: its RCM pose and dVRK arm file).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SutureArm {
@@ -73,7 +82,7 @@ pub struct SutureParams {
 impl SutureParams {
     /// The parameters of an MTS scene (`None` for a scene without throws or needles). `layout` gives
     /// the arms' placement, which the scene file fixes (no random draw moves an arm).
-    pub fn from_scene(scene: &SceneConfig, layout: &Layout) -> Result<Option<Self>, String> {
+    pub fn from_scene(scene: &SceneConfig, layout: &Layout) -> Result<Option<Self>, NotAnArm> {
         let Some(throws) = &scene.throws else {
             return Ok(None);
         };
@@ -85,23 +94,26 @@ impl SutureParams {
             .iter()
             .map(|a| {
                 Ok(SutureArm {
-                    arm: a.name.parse()?,
+                    arm: a.name.parse().map_err(|reason| NotAnArm {
+                        field: None,
+                        reason,
+                    })?,
                     world_from_rcm: a.world_from_rcm,
                     arm_file: a.arm_file.clone(),
                     world_from_home: a.world_from_home,
                 })
             })
-            .collect::<Result<Vec<_>, String>>()?;
+            .collect::<Result<Vec<_>, NotAnArm>>()?;
         let needles = scene
             .needles
             .iter()
             .enumerate()
             .map(|(k, n)| {
                 Ok(SutureNeedle {
-                    held_by: n
-                        .held_by
-                        .parse()
-                        .map_err(|e| format!("needles[{k}].held_by: {e}"))?,
+                    held_by: n.held_by.parse().map_err(|reason| NotAnArm {
+                        field: Some(format!("needles[{k}].held_by")),
+                        reason,
+                    })?,
                     radius_m: n.radius_m,
                     grasp: NeedleGrasp {
                         angle_from_tail_rad: n.grasp_angle_deg.to_radians(),
@@ -111,7 +123,7 @@ impl SutureParams {
                     },
                 })
             })
-            .collect::<Result<Vec<_>, String>>()?;
+            .collect::<Result<Vec<_>, NotAnArm>>()?;
         Ok(Some(Self {
             throw_count: throws.count,
             arms,
