@@ -194,12 +194,23 @@ fn const_item(c: &super::schema::Const) -> String {
 /// The Rust source of one struct, for the module of its package.
 pub fn emit_struct(model: &Model, st: &Struct) -> String {
     let cx = Ctx { model, st };
+    let mut o = String::new();
+    definition(&cx, &mut o);
+    consts(&cx, &mut o);
+    default_impl(&cx, &mut o);
+    encode_body(&cx, &mut o);
+    decode_body(&cx, &mut o);
+    message_impl(&cx, &mut o);
+    value_impl(&cx, &mut o);
+    o
+}
+
+/// The struct, with the type's and the members' documentation.
+fn definition(cx: &Ctx<'_>, o: &mut String) {
+    let st = cx.st;
     let name = struct_name(&st.name.name);
     let full = st.name.to_string();
-    let fp = model.fingerprints[&st.name];
-    let mut o = String::new();
-
-    doc_lines(&mut o, "", st.doc.as_deref());
+    doc_lines(o, "", st.doc.as_deref());
     let _ = writeln!(
         o,
         "///\n/// LCM type `{full}` from `{}`.",
@@ -208,20 +219,32 @@ pub fn emit_struct(model: &Model, st: &Struct) -> String {
     let _ = writeln!(o, "#[derive(Debug, Clone, PartialEq)]");
     let _ = writeln!(o, "#[allow(non_snake_case)]\npub struct {name} {{");
     for m in &st.members {
-        doc_lines(&mut o, "    ", m.doc.as_deref());
+        doc_lines(o, "    ", m.doc.as_deref());
         let _ = writeln!(o, "    pub {}: {},", ident(&m.name), cx.member_type(m));
     }
     let _ = writeln!(o, "}}\n");
+}
 
+/// The fingerprint and the type's constants as associated consts.
+fn consts(cx: &Ctx<'_>, o: &mut String) {
+    let (model, st) = (cx.model, cx.st);
+    let name = struct_name(&st.name.name);
+    let full = st.name.to_string();
+    let fp = model.fingerprints[&st.name];
     let _ = writeln!(o, "#[allow(non_upper_case_globals)]\nimpl {name} {{");
     let _ = writeln!(o, "    /// lcm-gen's fingerprint of `{full}`.");
     let _ = writeln!(o, "    pub const FINGERPRINT: u64 = {fp:#018x};");
     for c in &st.consts {
-        doc_lines(&mut o, "    ", c.doc.as_deref());
+        doc_lines(o, "    ", c.doc.as_deref());
         let _ = writeln!(o, "    {}", const_item(c));
     }
     let _ = writeln!(o, "}}\n");
+}
 
+/// `Default`: zeros, empty strings and arrays, defaults of nested types.
+fn default_impl(cx: &Ctx<'_>, o: &mut String) {
+    let st = cx.st;
+    let name = struct_name(&st.name.name);
     let _ = writeln!(o, "impl ::core::default::Default for {name} {{");
     let _ = writeln!(o, "    fn default() -> Self {{\n        Self {{");
     for m in &st.members {
@@ -233,7 +256,12 @@ pub fn emit_struct(model: &Model, st: &Struct) -> String {
         );
     }
     let _ = writeln!(o, "        }}\n    }}\n}}\n");
+}
 
+/// `LcmStruct`'s size and `encode_body` (the impl block is closed by [`decode_body`]).
+fn encode_body(cx: &Ctx<'_>, o: &mut String) {
+    let (model, st) = (cx.model, cx.st);
+    let name = struct_name(&st.name.name);
     let _ = writeln!(o, "impl {WIRE}::LcmStruct for {name} {{");
     let _ = writeln!(
         o,
@@ -259,6 +287,11 @@ pub fn emit_struct(model: &Model, st: &Struct) -> String {
         let _ = writeln!(o, "        }}");
     }
     let _ = writeln!(o, "        Ok(())\n    }}");
+}
+
+/// `LcmStruct::decode_body`: dimensions from earlier members, then each member in order.
+fn decode_body(cx: &Ctx<'_>, o: &mut String) {
+    let (model, st) = (cx.model, cx.st);
     let _ = writeln!(
         o,
         "    fn decode_body(r: &mut {WIRE}::Reader<'_>) -> ::core::result::Result<Self, {MSG}::DecodeError> {{"
@@ -296,7 +329,13 @@ pub fn emit_struct(model: &Model, st: &Struct) -> String {
         let _ = writeln!(o, "            {}: m{k},", ident(&m.name));
     }
     let _ = writeln!(o, "        }})\n    }}\n}}\n");
+}
 
+/// `LcmMessage`: type name, fingerprint, framed encode and decode.
+fn message_impl(cx: &Ctx<'_>, o: &mut String) {
+    let st = cx.st;
+    let name = struct_name(&st.name.name);
+    let full = st.name.to_string();
     let _ = writeln!(o, "impl {MSG}::LcmMessage for {name} {{");
     let _ = writeln!(o, "    const TYPE_NAME: &'static str = {full:?};");
     let _ = writeln!(
@@ -319,7 +358,12 @@ pub fn emit_struct(model: &Model, st: &Struct) -> String {
         o,
         "        {WIRE}::decode_message({full:?}, Self::FINGERPRINT, bytes)\n    }}\n}}\n"
     );
+}
 
+/// `LcmValue`: the JSON view and the sample of the registry.
+fn value_impl(cx: &Ctx<'_>, o: &mut String) {
+    let st = cx.st;
+    let name = struct_name(&st.name.name);
     let _ = writeln!(o, "impl {REG}::LcmValue for {name} {{");
     let _ = writeln!(o, "    fn to_json(&self) -> ::serde_json::Value {{");
     let mutable = if st.members.is_empty() { "" } else { "mut " };
@@ -350,5 +394,4 @@ pub fn emit_struct(model: &Model, st: &Struct) -> String {
         let _ = writeln!(o, "            {}: {value},", ident(&m.name));
     }
     let _ = writeln!(o, "        }}\n    }}\n}}");
-    o
 }
