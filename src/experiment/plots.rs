@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use plotters::coord::ranged1d::SegmentedCoord;
+use plotters::coord::types::{RangedCoordf64, RangedCoordi32};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -76,18 +78,28 @@ fn colour(plan: &str) -> RGBColor {
     }
 }
 
+/// The font file could not be used.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum FontError {
+    #[error("font `{path}`: {message} (install Debian's fonts-dejavu-core or set PARSURG_FONT to a .ttf)")]
+    Unreadable { path: String, message: String },
+    #[error("font `{path}` is not a TrueType/OpenType font")]
+    NotAFont { path: String },
+}
+
 /// Registers the font text is drawn with (once per process).
-pub fn register_font() -> Result<(), String> {
-    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+pub fn register_font() -> Result<(), FontError> {
+    static FONT: OnceLock<Result<(), FontError>> = OnceLock::new();
     FONT.get_or_init(|| {
         let path = std::env::var("PARSURG_FONT").unwrap_or_else(|_| DEFAULT_FONT.to_owned());
-        let bytes = std::fs::read(&path).map_err(|e| {
-            format!("font `{path}`: {e} (install Debian's fonts-dejavu-core or set PARSURG_FONT to a .ttf)")
+        let bytes = std::fs::read(&path).map_err(|e| FontError::Unreadable {
+            path: path.clone(),
+            message: e.to_string(),
         })?;
         // plotters keeps fonts for the life of the program; the leak happens once.
         let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
         plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-            .map_err(|_| format!("font `{path}` is not a TrueType/OpenType font"))
+            .map_err(|_| FontError::NotAFont { path })
     })
     .clone()
 }
@@ -142,15 +154,17 @@ pub fn draw_figures(
                 path: path.clone(),
                 message,
             };
-            register_font().map_err(plot_err)?;
+            register_font().map_err(|e| plot_err(e.to_string()))?;
             let drawn = if ext == "png" {
                 let root = BitMapBackend::new(&path, SIZE_PX).into_drawing_area();
                 draw(&root, &fig, &bars, trials, seed)
-                    .and_then(|()| root.present().map_err(|e| e.to_string()))
+                    .and_then(|()| root.present())
+                    .map_err(|e| e.to_string())
             } else {
                 let root = SVGBackend::new(&path, SIZE_PX).into_drawing_area();
                 draw(&root, &fig, &bars, trials, seed)
-                    .and_then(|()| root.present().map_err(|e| e.to_string()))
+                    .and_then(|()| root.present())
+                    .map_err(|e| e.to_string())
             };
             drawn.map_err(plot_err)?;
             written.push(path);
@@ -159,15 +173,22 @@ pub fn draw_figures(
     Ok(written)
 }
 
+/// What drawing on a backend can fail with.
+type Drawn<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// A figure's chart: plans along x (one segment each), the metric along y.
+type Chart<'a, DB> =
+    ChartContext<'a, DB, Cartesian2d<SegmentedCoord<RangedCoordi32>, RangedCoordf64>>;
+
+/// One figure: title, axes, a bar per plan, the paper's means, the footer.
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     fig: &Figure,
     bars: &[Bar],
     trials: u32,
     seed: u64,
-) -> Result<(), String> {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
+) -> Drawn<DB> {
+    root.fill(&WHITE)?;
     let (chart_area, footer) = root.split_vertically(SIZE_PX.1 - FOOTER_PX);
     let (title, y_desc) = match fig.metric {
         Metric::CompletionTime => (
@@ -201,8 +222,7 @@ fn draw<DB: DrawingBackend>(
         .margin(18)
         .x_label_area_size(46)
         .y_label_area_size(76)
-        .build_cartesian_2d((0..last).into_segmented(), 0.0..y_max)
-        .map_err(e)?;
+        .build_cartesian_2d((0..last).into_segmented(), 0.0..y_max)?;
     chart
         .configure_mesh()
         .disable_x_mesh()
@@ -216,73 +236,81 @@ fn draw<DB: DrawingBackend>(
             _ => String::new(),
         })
         .y_label_formatter(&|y| format!("{y:.1}"))
-        .draw()
-        .map_err(e)?;
+        .draw()?;
 
     for (i, bar) in bars.iter().enumerate() {
-        let i = i as i32;
-        let Some(mean) = bar.mean else {
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    "no successful trial",
-                    (SegmentValue::CenterOf(i), y_max * 0.05),
-                    ("sans-serif", 15).into_font().color(&RED),
-                )))
-                .map_err(e)?;
-            continue;
-        };
-        let mut rect = Rectangle::new(
-            [
-                (SegmentValue::Exact(i), 0.0),
-                (SegmentValue::Exact(i + 1), mean),
-            ],
-            bar.colour.mix(0.75).filled(),
-        );
-        rect.set_margin(0, 0, 45, 45);
-        chart.draw_series(std::iter::once(rect)).map_err(e)?;
-        // Whisker: mean ± 1 sd (cut at 0), with 24 px caps.
-        let (lo, hi) = ((mean - bar.sd).max(0.0), mean + bar.sd);
-        let whisker = BLACK.stroke_width(2);
-        chart
-            .draw_series(std::iter::once(PathElement::new(
-                vec![
-                    (SegmentValue::CenterOf(i), lo),
-                    (SegmentValue::CenterOf(i), hi),
-                ],
-                whisker,
-            )))
-            .map_err(e)?;
-        chart
-            .draw_series([lo, hi].into_iter().map(|y| {
-                EmptyElement::at((SegmentValue::CenterOf(i), y))
-                    + PathElement::new(vec![(-12, 0), (12, 0)], whisker)
-            }))
-            .map_err(e)?;
-        let n = bar.points.len().max(1) as i32;
-        chart
-            .draw_series(bar.points.iter().enumerate().map(|(k, v)| {
-                // Spread the dots across the bar in trial order, so equal values stay visible.
-                let dx = -50 + (100 * k as i32) / n.max(2).saturating_sub(1).max(1);
-                EmptyElement::at((SegmentValue::CenterOf(i), *v))
-                    + Circle::new((dx.clamp(-50, 50), 0), 3, BLACK.mix(0.55).filled())
-            }))
-            .map_err(e)?;
-        chart
-            .draw_series(std::iter::once(
-                EmptyElement::at((SegmentValue::CenterOf(i), mean + bar.sd))
-                    + Text::new(format!("{mean:.2}"), (8, -22), ("sans-serif", 16)),
-            ))
-            .map_err(e)?;
+        draw_bar(&mut chart, i as i32, bar, y_max)?;
     }
+    draw_paper_means(&mut chart, fig, bars)?;
+    draw_footer(&footer, fig, seed)
+}
+
+/// Plan `i`'s bar: the mean, a whisker of ± 1 sd, a dot per trial and the mean's value; or a note
+/// when no trial succeeded.
+fn draw_bar<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    i: i32,
+    bar: &Bar,
+    y_max: f64,
+) -> Drawn<DB> {
+    let Some(mean) = bar.mean else {
+        chart.draw_series(std::iter::once(Text::new(
+            "no successful trial",
+            (SegmentValue::CenterOf(i), y_max * 0.05),
+            ("sans-serif", 15).into_font().color(&RED),
+        )))?;
+        return Ok(());
+    };
+    let mut rect = Rectangle::new(
+        [
+            (SegmentValue::Exact(i), 0.0),
+            (SegmentValue::Exact(i + 1), mean),
+        ],
+        bar.colour.mix(0.75).filled(),
+    );
+    rect.set_margin(0, 0, 45, 45);
+    chart.draw_series(std::iter::once(rect))?;
+    // Whisker: mean ± 1 sd (cut at 0), with 24 px caps.
+    let (lo, hi) = ((mean - bar.sd).max(0.0), mean + bar.sd);
+    let whisker = BLACK.stroke_width(2);
+    chart.draw_series(std::iter::once(PathElement::new(
+        vec![
+            (SegmentValue::CenterOf(i), lo),
+            (SegmentValue::CenterOf(i), hi),
+        ],
+        whisker,
+    )))?;
+    chart.draw_series([lo, hi].into_iter().map(|y| {
+        EmptyElement::at((SegmentValue::CenterOf(i), y))
+            + PathElement::new(vec![(-12, 0), (12, 0)], whisker)
+    }))?;
+    let n = bar.points.len().max(1) as i32;
+    chart.draw_series(bar.points.iter().enumerate().map(|(k, v)| {
+        // Spread the dots across the bar in trial order, so equal values stay visible.
+        let dx = -50 + (100 * k as i32) / n.max(2).saturating_sub(1).max(1);
+        EmptyElement::at((SegmentValue::CenterOf(i), *v))
+            + Circle::new((dx.clamp(-50, 50), 0), 3, BLACK.mix(0.55).filled())
+    }))?;
+    chart.draw_series(std::iter::once(
+        EmptyElement::at((SegmentValue::CenterOf(i), mean + bar.sd))
+            + Text::new(format!("{mean:.2}"), (8, -22), ("sans-serif", 16)),
+    ))?;
+    Ok(())
+}
+
+/// The paper's mean of each plan that has one, as a red tick, with its legend.
+fn draw_paper_means<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    fig: &Figure,
+    bars: &[Bar],
+) -> Drawn<DB> {
     let paper_style = RED.stroke_width(3);
-    let mut paper_series = chart
-        .draw_series(bars.iter().enumerate().filter_map(|(i, b)| {
-            b.paper.map(|v| {
-                EmptyElement::at((SegmentValue::CenterOf(i as i32), v))
-                    + PathElement::new(vec![(-70, 0), (70, 0)], paper_style)
-            })
-        }))
-        .map_err(e)?;
+    let mut paper_series = chart.draw_series(bars.iter().enumerate().filter_map(|(i, b)| {
+        b.paper.map(|v| {
+            EmptyElement::at((SegmentValue::CenterOf(i as i32), v))
+                + PathElement::new(vec![(-70, 0), (70, 0)], paper_style)
+        })
+    }))?;
     if bars.iter().any(|b| b.paper.is_some()) {
         paper_series = paper_series
             .label(match fig.task {
@@ -299,19 +327,28 @@ fn draw<DB: DrawingBackend>(
             .label_font(("sans-serif", 15))
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)
-            .draw()
-            .map_err(e)?;
+            .draw()?;
     }
-    footer
-        .draw(&Text::new(
-            format!(
-                "Bars: mean; whiskers: ± 1 sample SD; dots: single trials{}. \
-                 Same randomized layouts for every plan (experiment seed {seed}). parsurg experiment.",
-                if fig.metric == Metric::CompletionTime { " (successful ones)" } else { "" }
-            ),
-            (20, 10),
-            ("sans-serif", 15),
-        ))
-        .map_err(e)?;
     Ok(())
+}
+
+/// The footer: what bars, whiskers and dots are, and the experiment's seed.
+fn draw_footer<DB: DrawingBackend>(
+    footer: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+    seed: u64,
+) -> Drawn<DB> {
+    footer.draw(&Text::new(
+        format!(
+            "Bars: mean; whiskers: ± 1 sample SD; dots: single trials{}. \
+             Same randomized layouts for every plan (experiment seed {seed}). parsurg experiment.",
+            if fig.metric == Metric::CompletionTime {
+                " (successful ones)"
+            } else {
+                ""
+            }
+        ),
+        (20, 10),
+        ("sans-serif", 15),
+    ))
 }

@@ -45,7 +45,7 @@ pub fn draw_timeline(timeline: &Timeline, path: &Path) -> Result<(), PlotError> 
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    register_font().map_err(error)?;
+    register_font().map_err(|e| error(e.to_string()))?;
     let size = (
         WIDTH_PX,
         FRAME_PX + LANE_PX * timeline.lanes.len().max(1) as u32,
