@@ -1,10 +1,11 @@
-//! `trials.csv` keeps the column contract of issue 7, quotes what needs quoting, and reads back;
+//! `trials.csv` keeps the column contract of issue 7 (with the collision response added last), quotes
+//! what needs quoting, and reads back, also a file written before the last column was added;
 //! `trials.jsonl` round-trips every field.
 
 use parsurg::experiment::trials::{
     read_csv, read_jsonl, write_csv, write_jsonl, CsvRow, CSV_COLUMNS,
 };
-use parsurg::experiment::{Task, TrialRecord, TrialResult};
+use parsurg::experiment::{CollisionResponse, Task, TrialRecord, TrialResult};
 
 fn record(trial: u32, success: bool, failure: Option<&str>) -> TrialRecord {
     TrialRecord {
@@ -25,6 +26,7 @@ fn record(trial: u32, success: bool, failure: Option<&str>) -> TrialRecord {
             wall_time_s: 0.25,
             sim_time_s: 12.0,
         },
+        collision_response: CollisionResponse::None,
     }
 }
 
@@ -32,7 +34,7 @@ fn record(trial: u32, success: bool, failure: Option<&str>) -> TrialRecord {
 fn header_is_the_issue_contract() {
     assert_eq!(
         CSV_COLUMNS.join(","),
-        "task,plan,trial,seed,success,completion_time_s,collisions,pieces_done,throws_done,failure_reason,wall_time_s"
+        "task,plan,trial,seed,success,completion_time_s,collisions,pieces_done,throws_done,failure_reason,wall_time_s,collision_response"
     );
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("trials.csv");
@@ -45,25 +47,24 @@ fn header_is_the_issue_contract() {
 fn rows_are_written_and_read_back() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("trials.csv");
-    let records = [
-        record(0, true, None),
-        record(
-            1,
-            false,
-            Some("timeout after 120 s, piece \"3\" not grasped"),
-        ),
-    ];
+    let mut stopped = record(
+        1,
+        false,
+        Some("timeout after 120 s, piece \"3\" not grasped"),
+    );
+    stopped.collision_response = CollisionResponse::Stop { pause_secs: 1.0 };
+    let records = [record(0, true, None), stopped];
     write_csv(&path, &records).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 3);
     assert_eq!(
         lines[1],
-        "debridement,hcsm,0,12345678901234567890,true,11.37,2,5,0,,0.25"
+        "debridement,hcsm,0,12345678901234567890,true,11.37,2,5,0,,0.25,none"
     );
     assert_eq!(
         lines[2],
-        "debridement,hcsm,1,12345678901234567890,false,11.37,2,5,0,\"timeout after 120 s, piece \"\"3\"\" not grasped\",0.25"
+        "debridement,hcsm,1,12345678901234567890,false,11.37,2,5,0,\"timeout after 120 s, piece \"\"3\"\" not grasped\",0.25,stop:1"
     );
     let rows = read_csv(&path).unwrap();
     assert_eq!(rows, records.iter().map(CsvRow::from).collect::<Vec<_>>());
@@ -71,6 +72,24 @@ fn rows_are_written_and_read_back() {
         rows[1].failure_reason,
         "timeout after 120 s, piece \"3\" not grasped"
     );
+}
+
+#[test]
+fn a_csv_without_the_collision_response_column_reads_as_none() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("trials.csv");
+    std::fs::write(
+        &path,
+        format!(
+            "{}\ndebridement,hcsm,0,7,true,11.37,2,5,0,,0.25\n",
+            CSV_COLUMNS[..11].join(",")
+        ),
+    )
+    .unwrap();
+    let rows = read_csv(&path).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0].collision_response, CollisionResponse::None);
+    assert_eq!(rows[0].seed, 7);
 }
 
 #[test]

@@ -7,15 +7,16 @@ use std::process::Command;
 
 use parsurg::experiment::trials::read_csv;
 use parsurg::experiment::{
-    merge_results, run_experiment, ExperimentConfig, ProgressMode, Shard, Suite, Summary, Task,
-    TrialRecord, TrialResult, TrialRunner, TrialSpec, TRIALS_JSONL,
+    merge_results, run_experiment, CollisionResponse, ExperimentConfig, ProgressMode, Shard, Suite,
+    Summary, Task, TrialRecord, TrialResult, TrialRunner, TrialSpec, TRIALS_JSONL,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// TEST DOUBLE: invents a result from the seed (shared by all plans of a trial, so pairs correlate)
-/// and the plan name. Not a simulation; the numbers mean nothing.
-struct SeededTestDouble;
+/// and the plan name; with `stop:S` each collision adds S seconds. Not a simulation; the numbers mean
+/// nothing.
+pub struct SeededTestDouble;
 
 impl TrialRunner for SeededTestDouble {
     fn run(&self, spec: &TrialSpec) -> TrialResult {
@@ -37,9 +38,12 @@ impl TrialRunner for SeededTestDouble {
         };
         // Vary the time each trial takes so that threads finish out of order.
         std::thread::sleep(std::time::Duration::from_millis(noise.gen_range(0..4)));
-        let completion_time_s = base_s * (1.0 + 0.2 * difficulty) + noise.gen_range(0.0..1.0);
+        let mut completion_time_s = base_s * (1.0 + 0.2 * difficulty) + noise.gen_range(0.0..1.0);
         let collisions =
             (collision_rate * (0.5 + difficulty) + noise.gen_range(0.0..1.0)).floor() as u32;
+        if let CollisionResponse::Stop { pause_secs } = spec.collision_response {
+            completion_time_s += pause_secs * f64::from(collisions);
+        }
         let (pieces, throws) = match spec.task {
             Task::Debridement => (6, 0),
             Task::Mts => (0, 6),
@@ -94,13 +98,20 @@ fn deterministic_files() -> Vec<String> {
 /// `trials.csv` without its wall_time_s column, and `trials.jsonl` records with wall time zeroed.
 fn without_wall_times(dir: &Path) -> (Vec<String>, Vec<TrialRecord>) {
     let csv = std::fs::read_to_string(dir.join("trials.csv")).unwrap();
+    let wall = csv
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|c| c == "wall_time_s")
+        .expect("a wall_time_s column");
+    // No test double's failure reason holds a comma.
     let rows = csv
         .lines()
         .map(|l| {
-            l.rsplit_once(',')
-                .expect("a wall_time_s column")
-                .0
-                .to_owned()
+            let mut cells: Vec<&str> = l.split(',').collect();
+            cells.remove(wall);
+            cells.join(",")
         })
         .collect();
     let mut records = parsurg::experiment::trials::read_jsonl(&dir.join(TRIALS_JSONL)).unwrap();
@@ -150,10 +161,11 @@ fn png_size(path: &Path) -> (u32, u32) {
 fn two_trial_paper_experiment_writes_well_formed_files() {
     let dir = tempfile::tempdir().unwrap();
     let outcome = run_experiment(&SeededTestDouble, &config(2, None), dir.path()).unwrap();
-    assert_eq!(outcome.records.len(), 7 * 2);
+    // Eight plans, and the five debridement plans again with `stop:1`.
+    assert_eq!(outcome.records.len(), (8 + 5) * 2);
 
     let rows = read_csv(&dir.path().join("trials.csv")).unwrap();
-    assert_eq!(rows.len(), 14);
+    assert_eq!(rows.len(), 26);
     assert!(rows.iter().all(|r| r.wall_time_s > 0.0));
     // Paired: both trials of every plan of a subtask share their seeds.
     for task in [Task::Debridement, Task::Mts] {
@@ -169,7 +181,10 @@ fn two_trial_paper_experiment_writes_well_formed_files() {
             );
         }
     }
-    let failed: Vec<_> = rows.iter().filter(|r| !r.success).collect();
+    let failed: Vec<_> = rows
+        .iter()
+        .filter(|r| !r.success && r.collision_response == CollisionResponse::None)
+        .collect();
     assert_eq!(failed.len(), 1);
     assert_eq!(
         failed[0].failure_reason,
@@ -181,10 +196,11 @@ fn two_trial_paper_experiment_writes_well_formed_files() {
             .unwrap();
     assert_eq!(summary.tasks.len(), 2);
     let deb = summary.task(Task::Debridement).unwrap();
-    assert_eq!(deb.plans.len(), 4);
+    assert_eq!(deb.plans.len(), 5);
     assert_eq!(deb.plan("case3_parallel").unwrap().successes, 1);
-    // II, III, HCSM against I; III, HCSM against II; HCSM against III; B, parallel against A; parallel against B.
-    assert_eq!(deb.comparisons.len(), 6);
+    // II, III, both HCSMs against I; III, both HCSMs against II; both HCSMs against III, and hcsm
+    // against hcsm_clear; B, parallel against A; parallel against B.
+    assert_eq!(deb.comparisons.len(), 10);
     assert_eq!(summary.task(Task::Mts).unwrap().comparisons.len(), 3);
     let hcsm_vs_1 = deb.comparison("hcsm", "case1_one_arm").unwrap();
     assert_eq!(hcsm_vs_1.completion_time_s.pairs, 2);
@@ -220,7 +236,7 @@ fn two_trial_paper_experiment_writes_well_formed_files() {
     let timing: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("timing.json")).unwrap())
             .unwrap();
-    assert_eq!(timing["trials"], 14);
+    assert_eq!(timing["trials"], 26);
 }
 
 #[test]
@@ -330,7 +346,18 @@ fn cli_runs_real_trials_and_merges_real_folders() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
     let csv = std::fs::read_to_string(out.join("trials.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 3, "a header and two trials: {csv}");
+    assert_eq!(
+        csv.lines().count(),
+        5,
+        "a header and two trials, free and with `stop:1`: {csv}"
+    );
+    for response in ["none", "stop:1"] {
+        let n = csv
+            .lines()
+            .filter(|l| l.ends_with(&format!(",{response}")))
+            .count();
+        assert_eq!(n, 2, "two trials with {response}: {csv}");
+    }
     assert!(
         csv.lines()
             .skip(1)

@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::{Args, ValueEnum};
 use parsurg::experiment::{
-    comparison_table, plan_table, run_experiment, CollisionResponse, ExperimentConfig,
-    ExperimentOutcome, Shard, Suite, TrialRunner,
+    comparison_table, consequence_table, other_plans_in, plan_table, run_experiment,
+    CollisionResponse, ExperimentConfig, ExperimentOutcome, Shard, Suite, TrialRunner,
 };
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -38,8 +38,11 @@ pub struct ExperimentArgs {
     /// Write into a --out folder that already holds files (those of the same name are replaced)
     #[arg(long)]
     force: bool,
-    /// Only these plans (comma-separated), e.g. hcsm,case3_parallel
-    #[arg(long, value_delimiter = ',', value_name = "PLAN,..")]
+    /// Only these plans (comma-separated): names (parsurg's plans and the others in models/plans/) or
+    /// plan files by path, e.g. hcsm,case3_parallel,my_plans/try.scxml; a file's name in the tables is
+    /// its <scxml name> (else its file stem). Default: parsurg's plans of the suite and the other plans
+    /// in models/plans/ written for its subtasks (ps:task)
+    #[arg(long, value_delimiter = ',', value_name = "PLAN|FILE,..")]
     plans: Option<Vec<String>>,
     /// Trials run at once (default: one per core); results do not depend on it
     #[arg(long, value_name = "N")]
@@ -50,19 +53,32 @@ pub struct ExperimentArgs {
     /// What a collision does to the arms: `none` (counted only, as in the paper) or `stop:SECONDS`
     #[arg(long, value_name = "none|stop:SECONDS", default_value = "none")]
     collision_response: CollisionResponse,
+    /// The debridement plans also run on the same layouts with this collision response, for the
+    /// report's table of collisions with consequences; `off`: not
+    #[arg(long, value_name = "stop:SECONDS|none|off", default_value = "stop:1")]
+    consequences: String,
 }
 
 impl ExperimentArgs {
-    fn config(&self) -> anyhow::Result<ExperimentConfig> {
+    fn config(&self, models: &Path) -> anyhow::Result<ExperimentConfig> {
         let suite = match self.suite {
             SuiteArg::Debridement => Suite::Debridement,
             SuiteArg::Mts => Suite::Mts,
             SuiteArg::Paper => Suite::Paper,
         };
         let mut config = ExperimentConfig::new(suite, self.trials, self.seed)?;
-        if let Some(plans) = &self.plans {
-            config = config.with_plans(plans)?;
-        }
+        let plans_dir = models.join("plans");
+        config = match &self.plans {
+            Some(plans) => config.with_plan_args(&plans_dir, plans)?,
+            None => config.with_plan_files(other_plans_in(suite, &plans_dir)?)?,
+        };
+        config.consequences =
+            match self.consequences.as_str() {
+                "off" => None,
+                text => Some(text.parse::<CollisionResponse>().map_err(|e| {
+                    anyhow::anyhow!("--consequences: {e} (or `off` for no such run)")
+                })?),
+            };
         if let Some(jobs) = self.jobs {
             anyhow::ensure!(jobs > 0, "--jobs must be at least 1");
             config.jobs = jobs;
@@ -113,7 +129,7 @@ fn check_out(out: &Path, force: bool) -> anyhow::Result<()> {
 }
 
 pub fn run(ctx: &super::Context, args: ExperimentArgs) -> anyhow::Result<ExitCode> {
-    let config = args.config()?;
+    let config = args.config(&ctx.models)?;
     check_out(&args.out, args.force)?;
     let Some(runner) = trial_runner(ctx) else {
         anyhow::bail!(
@@ -137,6 +153,10 @@ pub fn print_outcome(outcome: &ExperimentOutcome, out: &std::path::Path) -> anyh
                 outln!("{}", plan_table(t))?;
                 if !t.comparisons.is_empty() {
                     outln!("{}", comparison_table(t))?;
+                }
+                if let (Some(table), Some(c)) = (consequence_table(t), &t.with_consequences) {
+                    outln!("With consequences for collisions (`{}`):\n", c.collision_response)?;
+                    outln!("{}", table)?;
                 }
             }
             outln!("Report: {}", out.join(parsurg::experiment::REPORT_MD).display())?;

@@ -6,9 +6,12 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use super::{
-    plan_info, trial_seed, CollisionResponse, ExperimentError, PlanInfo, Suite, Task, TrialSpec,
-};
+use super::plan_set::{resolve_plan_args, PlanFile, RunPlan};
+use super::{trial_seed, CollisionResponse, ExperimentError, Suite, Task, TrialSpec};
+
+/// The collision response the debridement plans also run with by default, on the same layouts, for
+/// the report's table of collisions with consequences: each collision halts both arms 1 s.
+pub const CONSEQUENCES: CollisionResponse = CollisionResponse::Stop { pause_secs: 1.0 };
 
 /// `--shard i/n`: the `i`-th of `n` slices of the trials, `1 ≤ i ≤ n`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,8 +72,11 @@ pub enum ProgressMode {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExperimentConfig {
     pub suite: Suite,
-    /// Plan names, each of one of the suite's subtasks, in the paper's order.
+    /// Plan names, each of one of the suite's subtasks: parsurg's in the paper's order, then the
+    /// plan files'.
     pub plans: Vec<String>,
+    /// The plans of `plans` that are not parsurg's own: where their files are and their subtasks.
+    pub plan_files: Vec<PlanFile>,
     /// Randomized layouts per subtask (the paper: 20).
     pub trials: u32,
     /// The experiment seed (`--seed`), from which every trial seed follows ([`trial_seed`]).
@@ -79,6 +85,9 @@ pub struct ExperimentConfig {
     pub jobs: usize,
     pub shard: Option<Shard>,
     pub collision_response: CollisionResponse,
+    /// The debridement plans also run with this collision response on the same layouts (paired), for
+    /// the report's table of collisions with consequences; `None`: not ([`CONSEQUENCES`] by default).
+    pub consequences: Option<CollisionResponse>,
     pub progress: ProgressMode,
 }
 
@@ -101,56 +110,73 @@ impl ExperimentConfig {
         Ok(Self {
             suite,
             plans,
+            plan_files: Vec::new(),
             trials,
             seed,
             jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
             shard: None,
             collision_response: CollisionResponse::None,
+            consequences: Some(CONSEQUENCES),
             progress: ProgressMode::Auto,
         })
     }
 
-    /// Keeps only the named plans (`--plans a,b`), which must belong to the suite's subtasks.
-    pub fn with_plans<S: AsRef<str>>(mut self, names: &[S]) -> Result<Self, ExperimentError> {
-        let allowed: Vec<&str> = self
-            .suite
-            .tasks()
-            .iter()
-            .flat_map(|t| t.plans())
-            .map(|p| p.name)
-            .collect();
-        for name in names {
-            let name = name.as_ref();
-            if !allowed.contains(&name) {
-                let reason = match plan_info(name) {
-                    Some(p) => format!(
-                        "a {} plan; `experiment {}` runs {}",
-                        p.task,
-                        self.suite,
-                        allowed.join(", ")
-                    ),
-                    None => format!(
-                        "no such plan; `experiment {}` runs {}",
-                        self.suite,
-                        allowed.join(", ")
-                    ),
-                };
-                return Err(ExperimentError::config("plan", name, reason));
-            }
-        }
-        if names.is_empty() {
-            return Err(ExperimentError::config(
-                "plans",
-                "",
-                "name at least one plan",
-            ));
-        }
-        self.plans = allowed
-            .into_iter()
-            .filter(|p| names.iter().any(|n| n.as_ref() == *p))
-            .map(str::to_owned)
-            .collect();
+    /// Keeps only the named plans (`--plans a,b`), which must be parsurg's plans of the suite's
+    /// subtasks (plan files: [`Self::with_plan_args`]).
+    pub fn with_plans<S: AsRef<str>>(self, names: &[S]) -> Result<Self, ExperimentError> {
+        self.resolve(None, names)
+    }
+
+    /// Runs what `--plans` names: parsurg's plans by name, other plans of `plans_dir` by name, plan
+    /// files by path. Each plan file is loaded and checked now, before any trial runs.
+    pub fn with_plan_args<S: AsRef<str>>(
+        self,
+        plans_dir: &std::path::Path,
+        args: &[S],
+    ) -> Result<Self, ExperimentError> {
+        self.resolve(Some(plans_dir), args)
+    }
+
+    fn resolve<S: AsRef<str>>(
+        mut self,
+        plans_dir: Option<&std::path::Path>,
+        args: &[S],
+    ) -> Result<Self, ExperimentError> {
+        let (builtin, files) = resolve_plan_args(self.suite, plans_dir, args)?;
+        self.plans = builtin.iter().map(|p| p.name.to_owned()).collect();
+        self.plans.extend(files.iter().map(|f| f.name.clone()));
+        self.plan_files = files;
         Ok(self)
+    }
+
+    /// Adds plan files to the plans run (after those already there), e.g. the other plans of the
+    /// models folder ([`super::plan_set::other_plans_in`]).
+    pub fn with_plan_files(mut self, files: Vec<PlanFile>) -> Result<Self, ExperimentError> {
+        for f in files {
+            if self.plans.contains(&f.name) {
+                return Err(ExperimentError::config(
+                    "plan",
+                    f.file.display(),
+                    format!("its name `{}` is taken by another plan", f.name),
+                ));
+            }
+            if !self.suite.tasks().contains(&f.task) {
+                return Err(ExperimentError::config(
+                    "plan",
+                    f.file.display(),
+                    format!("a {} plan; `experiment {}` runs none", f.task, self.suite),
+                ));
+            }
+            self.plans.push(f.name.clone());
+            self.plan_files.push(f);
+        }
+        Ok(self)
+    }
+
+    /// The collision response of the extra paired run of `task`'s plans, if there is one.
+    pub fn consequences_of(&self, task: Task) -> Option<CollisionResponse> {
+        self.consequences
+            .filter(|c| task == Task::Debridement && *c != self.collision_response)
     }
 
     /// The subtasks with at least one plan selected.
@@ -163,26 +189,41 @@ impl ExperimentConfig {
             .collect()
     }
 
-    /// The selected plans of `task`, in the paper's order.
-    pub fn plans_of(&self, task: Task) -> Vec<&'static PlanInfo> {
-        task.plans()
+    /// The selected plans of `task`: parsurg's in the paper's order, then the plan files'.
+    pub fn plans_of(&self, task: Task) -> Vec<RunPlan> {
+        let mut plans: Vec<RunPlan> = task
+            .plans()
             .filter(|p| self.plans.iter().any(|n| n == p.name))
-            .collect()
+            .map(RunPlan::builtin)
+            .collect();
+        plans.extend(
+            self.plan_files
+                .iter()
+                .filter(|f| f.task == task)
+                .map(RunPlan::from_file),
+        );
+        plans
     }
 
-    /// Every trial of the experiment in canonical order: subtask, then plan (paper order), then trial.
+    /// Every trial of the experiment in canonical order: subtask, then the collision response (the
+    /// experiment's, then that of [`Self::consequences_of`]), then plan (paper order), then trial.
     pub fn all_specs(&self) -> Vec<TrialSpec> {
         let mut specs = Vec::new();
         for task in self.tasks() {
-            for plan in self.plans_of(task) {
-                for trial in 0..self.trials {
-                    specs.push(TrialSpec {
-                        task,
-                        plan: plan.name.to_owned(),
-                        trial,
-                        seed: trial_seed(self.seed, task, trial),
-                        collision_response: self.collision_response,
-                    });
+            let responses =
+                std::iter::once(self.collision_response).chain(self.consequences_of(task));
+            for collision_response in responses {
+                for plan in self.plans_of(task) {
+                    for trial in 0..self.trials {
+                        specs.push(TrialSpec {
+                            task,
+                            plan: plan.name.clone(),
+                            plan_file: plan.file.clone(),
+                            trial,
+                            seed: trial_seed(self.seed, task, trial),
+                            collision_response,
+                        });
+                    }
                 }
             }
         }
@@ -209,9 +250,11 @@ impl ExperimentConfig {
             parsurg_version: env!("CARGO_PKG_VERSION").to_owned(),
             suite: self.suite,
             plans: self.plans.clone(),
+            plan_files: self.plan_files.clone(),
             trials: self.trials,
             seed: self.seed,
             collision_response: self.collision_response,
+            consequences: self.consequences,
             trial_seeds: SEED_DERIVATION.to_owned(),
             shard: self.shard.map(|s| s.to_string()),
         }
@@ -228,9 +271,15 @@ pub struct Manifest {
     pub parsurg_version: String,
     pub suite: Suite,
     pub plans: Vec<String>,
+    /// The plans of `plans` that are not parsurg's own (a user's plan files).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub plan_files: Vec<PlanFile>,
     pub trials: u32,
     pub seed: u64,
     pub collision_response: CollisionResponse,
+    /// The collision response of the debridement plans' extra paired run (absent: none was run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub consequences: Option<CollisionResponse>,
     /// How trial seeds follow from `seed` (so a reader can re-derive them).
     pub trial_seeds: String,
     /// `i/n` for one shard's folder; absent for a whole experiment.
@@ -241,9 +290,21 @@ pub struct Manifest {
 impl Manifest {
     /// The configuration that produced this folder (with `jobs` 1 and no progress output).
     pub fn to_config(&self) -> Result<ExperimentConfig, ExperimentError> {
-        let mut config =
-            ExperimentConfig::new(self.suite, self.trials, self.seed)?.with_plans(&self.plans)?;
+        let builtin: Vec<&String> = self
+            .plans
+            .iter()
+            .filter(|p| !self.plan_files.iter().any(|f| &f.name == *p))
+            .collect();
+        let mut config = ExperimentConfig::new(self.suite, self.trials, self.seed)?;
+        config = if builtin.is_empty() {
+            config.plans.clear();
+            config
+        } else {
+            config.with_plans(&builtin)?
+        };
+        config = config.with_plan_files(self.plan_files.clone())?;
         config.collision_response = self.collision_response;
+        config.consequences = self.consequences;
         config.shard = self.shard.as_deref().map(str::parse).transpose()?;
         config.jobs = 1;
         config.progress = ProgressMode::Quiet;
@@ -270,7 +331,8 @@ mod tests {
     fn shards_partition_the_trials() {
         let mut config = ExperimentConfig::new(Suite::Paper, 3, 9).unwrap();
         let all = config.all_specs();
-        assert_eq!(all.len(), 7 * 3);
+        // Eight plans, and the five debridement plans again with consequences.
+        assert_eq!(all.len(), (8 + 5) * 3);
         let mut seen = Vec::new();
         for i in 1..=4 {
             config.shard = Some(Shard { index: i, count: 4 });

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use super::output::{
     write_outputs, ExperimentOutcome, Timing, EXPERIMENT_JSON, TIMING_JSON, TRIALS_JSONL,
 };
+use super::trial_timelines::{copy_timelines, remove_stale};
 use super::trials::read_jsonl;
 use super::{ExperimentError, Manifest, TrialRecord};
 
@@ -53,6 +54,16 @@ fn difference(a: &Manifest, b: &Manifest) -> Option<String> {
             b.collision_response.to_string(),
         ),
         ("trial_seeds", a.trial_seeds.clone(), b.trial_seeds.clone()),
+        (
+            "consequences",
+            a.consequences.map_or("none run".into(), |c| c.to_string()),
+            b.consequences.map_or("none run".into(), |c| c.to_string()),
+        ),
+        (
+            "plan_files",
+            format!("{:?}", a.plan_files),
+            format!("{:?}", b.plan_files),
+        ),
     ];
     fields
         .into_iter()
@@ -87,14 +98,17 @@ pub fn merge_results(
         let path = dir.join(TRIALS_JSONL);
         for record in read_jsonl(&path)? {
             let r = &record.result;
-            let Some(k) = specs
-                .iter()
-                .position(|s| s.task == r.task && s.plan == r.plan && s.trial == record.trial)
-            else {
+            let response = record.collision_response;
+            let Some(k) = specs.iter().position(|s| {
+                s.task == r.task
+                    && s.plan == r.plan
+                    && s.trial == record.trial
+                    && s.collision_response == response
+            }) else {
                 return Err(ExperimentError::BadResultFile {
                     path,
                     message: format!(
-                        "{} `{}` trial {} is not part of this experiment",
+                        "{} `{}` trial {} (collision response {response}) is not part of this experiment",
                         r.task, r.plan, record.trial
                     ),
                 });
@@ -110,7 +124,7 @@ pub fn merge_results(
             }
             if let Some((other, _)) = &slots[k] {
                 return Err(ExperimentError::Merge(format!(
-                    "{} `{}` trial {} is in both `{}` and `{}`",
+                    "{} `{}` trial {} ({response}) is in both `{}` and `{}`",
                     r.task,
                     r.plan,
                     record.trial,
@@ -128,7 +142,12 @@ pub fn merge_results(
         .iter()
         .zip(&slots)
         .filter(|(_, slot)| slot.is_none())
-        .map(|(s, _)| format!("{} `{}` trial {}", s.task, s.plan, s.trial))
+        .map(|(s, _)| {
+            format!(
+                "{} `{}` trial {} ({})",
+                s.task, s.plan, s.trial, s.collision_response
+            )
+        })
         .collect();
     if !missing.is_empty() {
         return Err(ExperimentError::Merge(format!(
@@ -144,5 +163,11 @@ pub fn merge_results(
         )));
     }
     let records: Vec<TrialRecord> = slots.into_iter().flatten().map(|(_, r)| r).collect();
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| ExperimentError::io("creating folder", out_dir, e))?;
+    remove_stale(out_dir)?;
+    for dir in dirs {
+        copy_timelines(dir, out_dir, &config.plans)?;
+    }
     write_outputs(out_dir, &config, records, Timing::combined(&timings))
 }

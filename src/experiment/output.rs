@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::plots::{draw_figures, FIGURES};
 use super::summary::Summary;
+use super::trial_timelines::read_timelines;
 use super::trials::{write_csv, write_jsonl};
 use super::{report, ExperimentConfig, ExperimentError, TrialRecord};
 
@@ -132,7 +133,8 @@ pub(crate) fn write_outputs(
         let summary = Summary::compute(config, &records);
         write_json(&put(SUMMARY_JSON), &summary)?;
         let report_path = put(REPORT_MD);
-        std::fs::write(&report_path, report::render(&summary))
+        let timelines = read_timelines(dir, &config.plans)?;
+        std::fs::write(&report_path, report::render(&summary, &timelines))
             .map_err(|e| ExperimentError::io("writing", &report_path, e))?;
         files.extend(draw_figures(&summary, &records, dir)?);
         Some(summary)

@@ -32,8 +32,8 @@ pub struct PlanInfo {
     pub baseline: bool,
 }
 
-/// Every plan of the paper, in the order of its figures (Figs. 7–9).
-pub const PLANS: [PlanInfo; 7] = [
+/// Every plan of the paper, in the order of its figures (Figs. 7–9), and the HCSM's second reading.
+pub const PLANS: [PlanInfo; 8] = [
     PlanInfo {
         name: "case1_one_arm",
         task: Task::Debridement,
@@ -60,7 +60,15 @@ pub const PLANS: [PlanInfo; 7] = [
         task: Task::Debridement,
         label: "HCSM (proposed)",
         description:
-            "two arms in parallel, coordinated by the hierarchical concurrent state machine",
+            "two arms in parallel, coordinated by the hierarchical concurrent state machine; the bowl \
+             let go at the drop (Figs. 4-5)",
+        baseline: false,
+    },
+    PlanInfo {
+        name: "hcsm_clear",
+        task: Task::Debridement,
+        label: "HCSM, bowl let go clear of it",
+        description: "the HCSM, the bowl let go only after a move clear of it",
         baseline: false,
     },
     PlanInfo {
@@ -87,9 +95,14 @@ pub const PLANS: [PlanInfo; 7] = [
     },
 ];
 
-/// Pairs compared besides those against the baselines: the proposed HCSM against the uncoordinated
-/// parallel FSMs, the comparison of the paper's collision result (Sec. V-A).
-pub const EXTRA_COMPARISONS: [(&str, &str); 1] = [("hcsm", "case3_parallel")];
+/// Pairs compared besides those against the baselines: the proposed HCSM (both readings) against the
+/// uncoordinated parallel FSMs, the comparison of the paper's collision result (Sec. V-A), and the two
+/// readings against each other.
+pub const EXTRA_COMPARISONS: [(&str, &str); 3] = [
+    ("hcsm", "case3_parallel"),
+    ("hcsm_clear", "case3_parallel"),
+    ("hcsm", "hcsm_clear"),
+];
 
 impl Task {
     /// Both subtasks, debridement first (the order of every output).
@@ -190,7 +203,8 @@ mod tests {
                 "case1_one_arm",
                 "case2_sequential",
                 "case3_parallel",
-                "hcsm"
+                "hcsm",
+                "hcsm_clear"
             ]
         );
         assert_eq!(

@@ -9,7 +9,7 @@ use plotters::prelude::*;
 
 use super::paper::{paper_collisions, paper_completion_time_s};
 use super::summary::Summary;
-use super::{plan_info, ExperimentError, Task, TrialRecord};
+use super::{ExperimentError, Task, TrialRecord};
 
 /// Default font file (Debian `fonts-dejavu-core`); `PARSURG_FONT` names another TrueType file.
 pub const DEFAULT_FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
@@ -107,9 +107,8 @@ pub fn draw_figures(
             .plans
             .iter()
             .map(|p| {
-                let rows = records
-                    .iter()
-                    .filter(|r| r.result.task == fig.task && r.result.plan == p.plan);
+                let free = summary.experiment.collision_response;
+                let rows = records.iter().filter(|r| r.is_of(fig.task, &p.plan, free));
                 let (d, points, paper): (_, Vec<f64>, _) = match fig.metric {
                     Metric::CompletionTime => (
                         &p.completion_time_s,
@@ -125,7 +124,7 @@ pub fn draw_figures(
                     ),
                 };
                 Bar {
-                    label: plan_info(&p.plan).map_or(p.plan.clone(), |i| i.label.to_owned()),
+                    label: p.label.clone(),
                     mean: d.mean,
                     sd: d.sd.unwrap_or(0.0),
                     points,

@@ -7,8 +7,9 @@ use super::paper::{paper_collisions, paper_completion_time_s, Verdict};
 use super::plots::FIGURES;
 use super::stats::Descriptive;
 use super::summary::{PairedMetric, Summary, TaskSummary};
+use super::trial_timelines::{self, TimelineFacts};
 use super::wilcoxon::WilcoxonMethod;
-use super::Task;
+use super::{report_trade, Task};
 
 /// A p-value as the report prints it.
 pub fn fmt_p(p: f64) -> String {
@@ -125,9 +126,7 @@ pub fn comparison_table(t: &TaskSummary) -> String {
     );
     s.push_str("|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---|\n");
     for c in &t.comparisons {
-        let label = |name: &str| {
-            super::plan_info(name).map_or_else(|| name.to_owned(), |p| p.label.to_owned())
-        };
+        let label = super::plan_label;
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -148,7 +147,7 @@ fn paper_table(t: &TaskSummary) -> String {
     let mut s = String::new();
     s.push_str("| Plan | Paper: time (s) | Ours: time (s) | Paper: collisions/trial | Ours: collisions/trial |\n");
     s.push_str("|---|---:|---:|---:|---:|\n");
-    for p in &t.plans {
+    for p in t.plans.iter().filter(|p| in_paper(&p.plan)) {
         let paper_t = paper_completion_time_s(&p.plan).map_or_else(
             || "not given in the text".to_owned(),
             |v| {
@@ -178,8 +177,14 @@ fn paper_table(t: &TaskSummary) -> String {
     s
 }
 
-/// The whole of `report.md`. Deterministic: no wall-clock time or host detail appears in it.
-pub fn render(summary: &Summary) -> String {
+/// Whether the paper has the plan (its table beside ours, its fidelity checks, cover only those).
+fn in_paper(plan: &str) -> bool {
+    super::plan_info(plan).is_some() && plan != "hcsm_clear"
+}
+
+/// The whole of `report.md`, with the timelines drawn for it. Deterministic: no wall-clock time or
+/// host detail appears in it.
+pub fn render(summary: &Summary, timelines: &[TimelineFacts]) -> String {
     let e = &summary.experiment;
     let mut s = String::new();
     let _ = writeln!(s, "# parsurg experiment `{}`\n", e.suite);
@@ -199,12 +204,32 @@ pub fn render(summary: &Summary) -> String {
         s.push_str(&plan_table(t));
         s.push_str("\nCompletion time over successful trials; collisions over all trials.\n\n");
         if !t.comparisons.is_empty() {
-            s.push_str("### Against the baselines (paired; and the HCSM against Case III)\n\n");
+            s.push_str(
+                "### Against the baselines (paired; and the HCSM's readings against Case III and \
+                 each other)\n\n",
+            );
             s.push_str(&comparison_table(t));
             s.push('\n');
         }
+        s.push_str(&report_trade::consequence_section(t));
+        if let Some(paragraph) = report_trade::hcsm_readings(t) {
+            s.push_str(&paragraph);
+        }
         s.push_str("### The paper's figures beside ours\n\n");
         s.push_str(&paper_table(t));
+        let others: Vec<&str> = t
+            .plans
+            .iter()
+            .filter(|p| !in_paper(&p.plan))
+            .map(|p| p.label.as_str())
+            .collect();
+        if !others.is_empty() {
+            let _ = writeln!(
+                s,
+                "\nNot plans of the paper (no figures to set beside): {}.",
+                others.join(", ")
+            );
+        }
         s.push('\n');
         let failures: Vec<_> = t.plans.iter().filter(|p| !p.failures.is_empty()).collect();
         if !failures.is_empty() {
@@ -218,6 +243,7 @@ pub fn render(summary: &Summary) -> String {
         }
     }
     s.push_str(&fidelity_section(summary));
+    s.push_str(&trial_timelines::section(timelines));
     s.push_str("## Methods\n\n");
     let m = &summary.methods;
     for (what, how) in [

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{ExperimentError, Task, TrialSpec};
+use super::{CollisionResponse, ExperimentError, Task, TrialSpec};
 
 /// The outcome of one trial; the fields of `parsurg run --json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -91,6 +91,14 @@ impl TrialResult {
 /// ([`TrialResult::failed`]). The result must carry the spec's task, plan and seed.
 pub trait TrialRunner: Sync {
     fn run(&self, spec: &TrialSpec) -> TrialResult;
+
+    /// Runs `spec` as [`Self::run`] does (the same result) and writes the trial's event log to `log`,
+    /// for the report's timeline of the plan; `None` (the default) when this runner keeps no log, and
+    /// the trial is then run with [`Self::run`].
+    fn run_logged(&self, spec: &TrialSpec, log: &std::path::Path) -> Option<TrialResult> {
+        let _ = (spec, log);
+        None
+    }
 }
 
 /// One row of an experiment: the trial index with its result.
@@ -98,9 +106,17 @@ pub trait TrialRunner: Sync {
 pub struct TrialRecord {
     pub trial: u32,
     pub result: TrialResult,
+    /// The collision response the trial ran with (files written before it was recorded: `none`).
+    #[serde(default)]
+    pub collision_response: CollisionResponse,
 }
 
 impl TrialRecord {
+    /// Whether this is a trial of `task`'s `plan` run with `response`.
+    pub fn is_of(&self, task: Task, plan: &str, response: CollisionResponse) -> bool {
+        self.result.task == task && self.result.plan == plan && self.collision_response == response
+    }
+
     /// Pieces (debridement) or throws (MTS) done.
     pub fn units_done(&self) -> u32 {
         match self.result.task {

@@ -10,9 +10,10 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
 use super::output::{write_outputs, ExperimentOutcome, Timing};
+use super::trial_timelines::{self, TIMELINE_TRIAL};
 use super::{
-    ExperimentConfig, ExperimentError, ProgressMode, TrialRecord, TrialResult, TrialRunner,
-    TrialSpec,
+    CollisionResponse, ExperimentConfig, ExperimentError, ProgressMode, TrialRecord, TrialResult,
+    TrialRunner, TrialSpec,
 };
 
 /// Runs the trials of `config` (its shard's slice, if any) and writes the results folder `out_dir`:
@@ -24,7 +25,10 @@ pub fn run_experiment(
     out_dir: &Path,
 ) -> Result<ExperimentOutcome, ExperimentError> {
     let started = Instant::now();
-    let records = run_trials(runner, config)?;
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| ExperimentError::io("creating folder", out_dir, e))?;
+    trial_timelines::remove_stale(out_dir)?;
+    let records = run_specs(runner, config, Some(out_dir))?;
     let timing = Timing::of_run(config.jobs, &records, started.elapsed());
     write_outputs(out_dir, config, records, timing)
 }
@@ -33,6 +37,16 @@ pub fn run_experiment(
 pub fn run_trials(
     runner: &dyn TrialRunner,
     config: &ExperimentConfig,
+) -> Result<Vec<TrialRecord>, ExperimentError> {
+    run_specs(runner, config, None)
+}
+
+/// As [`run_trials`]; with `timelines_dir`, the first trial of each plan (with the experiment's
+/// collision response) is logged and its timeline drawn there.
+fn run_specs(
+    runner: &dyn TrialRunner,
+    config: &ExperimentConfig,
+    timelines_dir: Option<&Path>,
 ) -> Result<Vec<TrialRecord>, ExperimentError> {
     if config.jobs == 0 {
         return Err(ExperimentError::config("jobs", 0, "need at least one job"));
@@ -48,7 +62,13 @@ pub fn run_trials(
     let records: Result<Vec<TrialRecord>, ExperimentError> = pool.install(|| {
         specs
             .par_iter()
-            .map(|spec| run_one(runner, spec, &progress))
+            .map(|spec| {
+                let timeline_dir = timelines_dir.filter(|_| {
+                    spec.trial == TIMELINE_TRIAL
+                        && spec.collision_response == config.collision_response
+                });
+                run_one(runner, spec, &progress, timeline_dir)
+            })
             .collect()
     });
     progress.finish();
@@ -59,9 +79,22 @@ fn run_one(
     runner: &dyn TrialRunner,
     spec: &TrialSpec,
     progress: &Progress,
+    timeline_dir: Option<&Path>,
 ) -> Result<TrialRecord, ExperimentError> {
     let started = Instant::now();
-    let mut result = catch_unwind(AssertUnwindSafe(|| runner.run(spec))).unwrap_or_else(|panic| {
+    let log = timeline_dir.map(|dir| trial_timelines::log_path(dir, &spec.plan));
+    let mut logged = false;
+    let attempt = || match &log {
+        Some(log) => match runner.run_logged(spec, log) {
+            Some(result) => {
+                logged = true;
+                result
+            }
+            None => runner.run(spec),
+        },
+        None => runner.run(spec),
+    };
+    let mut result = catch_unwind(AssertUnwindSafe(attempt)).unwrap_or_else(|panic| {
         let message = panic
             .downcast_ref::<&str>()
             .map(|s| (*s).to_owned())
@@ -72,9 +105,18 @@ fn run_one(
     });
     result.wall_time_s = started.elapsed().as_secs_f64();
     result.check_answers(spec)?;
+    if let (Some(dir), Some(log), true) = (timeline_dir, &log, logged) {
+        // A trial whose log holds no timeline (it failed before the plan ran) gets no picture.
+        if let Err(message) =
+            trial_timelines::draw_from_log(dir, &spec.plan, spec.trial, spec.seed, log)
+        {
+            tracing::warn!(plan = %spec.plan, trial = spec.trial, %message, "no timeline drawn");
+        }
+    }
     let record = TrialRecord {
         trial: spec.trial,
         result,
+        collision_response: spec.collision_response,
     };
     progress.done(&record);
     Ok(record)
@@ -128,8 +170,12 @@ impl Progress {
                 r.failure.as_deref().unwrap_or("no reason given")
             )
         };
+        let response = match record.collision_response {
+            CollisionResponse::None => String::new(),
+            other => format!(" ({other})"),
+        };
         let line = format!(
-            "{} {} trial {}: {outcome}, {} collisions ({:.1} s wall)",
+            "{} {}{response} trial {}: {outcome}, {} collisions ({:.1} s wall)",
             r.task, r.plan, record.trial, r.collisions, r.wall_time_s
         );
         if let Some(bar) = &self.bar {

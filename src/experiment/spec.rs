@@ -73,6 +73,9 @@ pub struct TrialSpec {
     pub task: Task,
     /// Plan name, e.g. `hcsm` (see [`super::PLANS`]).
     pub plan: String,
+    /// The plan's SCXML file when it is not parsurg's own (`None`: `models/plans/PLAN.scxml`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_file: Option<std::path::PathBuf>,
     /// Index of the randomized layout, `0..trials`; the same index means the same layout for every plan.
     pub trial: u32,
     /// The seed of the trial's one RNG (tissue positions, wound rotation…), from [`trial_seed`].

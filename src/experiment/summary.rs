@@ -9,7 +9,7 @@ use super::paper::{fidelity_checks, FidelityCheck};
 use super::plans::EXTRA_COMPARISONS;
 use super::stats::{percent_change, Descriptive};
 use super::wilcoxon::{signed_rank_paired, SignedRankTest, EXACT_BELOW_N};
-use super::{ExperimentConfig, Manifest, Task, TrialRecord};
+use super::{CollisionResponse, ExperimentConfig, Manifest, RunPlan, Task, TrialRecord};
 
 /// What `summary.json` holds. Computed from the trial records alone, in canonical order, so a merged
 /// set of shards gives the same bytes as one unsharded run.
@@ -57,6 +57,21 @@ pub struct TaskSummary {
     pub plans: Vec<PlanSummary>,
     pub comparisons: Vec<Comparison>,
     pub fidelity: Vec<FidelityCheck>,
+    /// The same plans on the same layouts with consequences for collisions, when that run was made.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub with_consequences: Option<ConsequenceSummary>,
+}
+
+/// The plans run again with a collision response that has consequences (`stop:1`: each collision
+/// halts both arms 1 s), on the same layouts as the free run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ConsequenceSummary {
+    pub collision_response: CollisionResponse,
+    /// Per plan statistics of the trials with consequences.
+    pub plans: Vec<PlanSummary>,
+    /// Each plan with consequences (`plan`) against itself in the free run (`baseline`, the same
+    /// name), trial by trial.
+    pub against_free: Vec<Comparison>,
 }
 
 /// One plan's results over its trials.
@@ -152,18 +167,17 @@ impl TaskSummary {
     }
 }
 
-fn summarise_task(config: &ExperimentConfig, task: Task, records: &[TrialRecord]) -> TaskSummary {
-    let plans = config.plans_of(task);
-    let of_plan = |name: &str| -> Vec<&TrialRecord> {
-        records
-            .iter()
-            .filter(|r| r.result.task == task && r.result.plan == name)
-            .collect()
-    };
-    let plan_summaries: Vec<PlanSummary> = plans
+/// Per plan statistics of `task`'s trials run with `response`.
+fn summarise_plans(
+    plans: &[RunPlan],
+    task: Task,
+    response: CollisionResponse,
+    records: &[TrialRecord],
+) -> Vec<PlanSummary> {
+    plans
         .iter()
         .map(|info| {
-            let rows = of_plan(info.name);
+            let rows = rows_of(records, task, &info.name, response);
             let successes = rows.iter().filter(|r| r.result.success).count();
             let times: Vec<f64> = rows
                 .iter()
@@ -182,8 +196,8 @@ fn summarise_task(config: &ExperimentConfig, task: Task, records: &[TrialRecord]
                 }
             }
             PlanSummary {
-                plan: info.name.to_owned(),
-                label: info.label.to_owned(),
+                plan: info.name.clone(),
+                label: info.label.clone(),
                 trials: rows.len(),
                 successes,
                 success_rate: if rows.is_empty() {
@@ -211,12 +225,32 @@ fn summarise_task(config: &ExperimentConfig, task: Task, records: &[TrialRecord]
                 failures,
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The trials of `task`'s `plan` run with `response`, in canonical order.
+fn rows_of<'a>(
+    records: &'a [TrialRecord],
+    task: Task,
+    plan: &str,
+    response: CollisionResponse,
+) -> Vec<&'a TrialRecord> {
+    records
+        .iter()
+        .filter(|r| r.is_of(task, plan, response))
+        .collect()
+}
+
+fn summarise_task(config: &ExperimentConfig, task: Task, records: &[TrialRecord]) -> TaskSummary {
+    let plans = config.plans_of(task);
+    let free = config.collision_response;
+    let of_plan = |name: &str| rows_of(records, task, name, free);
+    let plan_summaries = summarise_plans(&plans, task, free, records);
 
     let mut pairs_to_compare: Vec<(&str, &str)> = Vec::new();
     for (b_pos, baseline) in plans.iter().enumerate().filter(|(_, p)| p.baseline) {
         for plan in &plans[b_pos + 1..] {
-            pairs_to_compare.push((plan.name, baseline.name));
+            pairs_to_compare.push((&plan.name, &baseline.name));
         }
     }
     let selected = |name: &str| plans.iter().any(|p| p.name == name);
@@ -229,11 +263,30 @@ fn summarise_task(config: &ExperimentConfig, task: Task, records: &[TrialRecord]
         .into_iter()
         .map(|(plan, baseline)| compare(&of_plan(plan), &of_plan(baseline), plan, baseline))
         .collect();
+    let with_consequences = config.consequences_of(task).map(|response| {
+        let against_free = plans
+            .iter()
+            .map(|p| {
+                compare(
+                    &rows_of(records, task, &p.name, response),
+                    &of_plan(&p.name),
+                    &p.name,
+                    &p.name,
+                )
+            })
+            .collect();
+        ConsequenceSummary {
+            collision_response: response,
+            plans: summarise_plans(&plans, task, response, records),
+            against_free,
+        }
+    });
     let mut summary = TaskSummary {
         task,
         plans: plan_summaries,
         comparisons,
         fidelity: Vec::new(),
+        with_consequences,
     };
     summary.fidelity = fidelity_checks(&summary);
     summary

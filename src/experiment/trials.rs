@@ -6,10 +6,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{ExperimentError, Task, TrialRecord};
+use super::{CollisionResponse, ExperimentError, Task, TrialRecord};
 
-/// The columns of `trials.csv`, in order.
-pub const CSV_COLUMNS: [&str; 11] = [
+/// The columns of `trials.csv`, in order (`collision_response` last: files written before it had the
+/// first eleven, which [`read_csv`] still reads).
+pub const CSV_COLUMNS: [&str; 12] = [
     "task",
     "plan",
     "trial",
@@ -21,6 +22,7 @@ pub const CSV_COLUMNS: [&str; 11] = [
     "throws_done",
     "failure_reason",
     "wall_time_s",
+    "collision_response",
 ];
 
 /// One row of `trials.csv`. `failure_reason` is empty for a successful trial.
@@ -37,6 +39,9 @@ pub struct CsvRow {
     pub throws_done: u32,
     pub failure_reason: String,
     pub wall_time_s: f64,
+    /// `none` or `stop:SECONDS`: the trial's collision response.
+    #[serde(default)]
+    pub collision_response: CollisionResponse,
 }
 
 impl From<&TrialRecord> for CsvRow {
@@ -54,6 +59,7 @@ impl From<&TrialRecord> for CsvRow {
             throws_done: t.throws_completed,
             failure_reason: t.failure.clone().unwrap_or_default(),
             wall_time_s: t.wall_time_s,
+            collision_response: r.collision_response,
         }
     }
 }
@@ -79,7 +85,7 @@ pub fn read_csv(path: &Path) -> Result<Vec<CsvRow>, ExperimentError> {
     let mut r = csv::Reader::from_path(path)
         .map_err(|e| ExperimentError::io("reading", path, std::io::Error::other(e)))?;
     let header = r.headers().map_err(|e| bad(path, e.to_string()))?.clone();
-    if header.iter().ne(CSV_COLUMNS) {
+    if header.iter().ne(CSV_COLUMNS) && header.iter().ne(CSV_COLUMNS[..11].iter().copied()) {
         return Err(bad(
             path,
             format!(

@@ -1,7 +1,7 @@
 //! The experiment's trial runner: each `TrialSpec` becomes one in-process trial over `memq://` (its own
 //! LCM handle, so parallel trials never share a queue) and its summary a `TrialResult`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use super::run::{run_in_process, TrialConfig};
 use crate::experiment::{self, TrialResult, TrialRunner, TrialSpec};
@@ -13,15 +13,16 @@ pub struct SimTrialRunner {
     pub models: PathBuf,
 }
 
-impl TrialRunner for SimTrialRunner {
-    fn run(&self, spec: &TrialSpec) -> TrialResult {
+impl SimTrialRunner {
+    fn run_with_log(&self, spec: &TrialSpec, log: Option<&Path>) -> TrialResult {
         let task = spec.task.as_str();
         let config = TrialConfig {
             scene: self.models.join("scenes").join(format!("{task}.toml")),
-            plan: self
-                .models
-                .join("plans")
-                .join(format!("{}.scxml", spec.plan)),
+            plan: spec.plan_file.clone().unwrap_or_else(|| {
+                self.models
+                    .join("plans")
+                    .join(format!("{}.scxml", spec.plan))
+            }),
             seed: spec.seed,
             collision_response: match spec.collision_response {
                 experiment::CollisionResponse::None => CollisionResponse::None,
@@ -30,7 +31,7 @@ impl TrialRunner for SimTrialRunner {
                 },
             },
             url: "memq://".into(),
-            log: None,
+            log: log.map(Path::to_path_buf),
             realtime: false,
             frame_rate_hz: None,
             models: self.models.clone(),
@@ -54,5 +55,16 @@ impl TrialRunner for SimTrialRunner {
             },
             Err(e) => TrialResult::failed(spec, e.to_string()),
         }
+    }
+}
+
+impl TrialRunner for SimTrialRunner {
+    fn run(&self, spec: &TrialSpec) -> TrialResult {
+        self.run_with_log(spec, None)
+    }
+
+    /// The same trial, its every message also written to `log` (logging changes no result).
+    fn run_logged(&self, spec: &TrialSpec, log: &Path) -> Option<TrialResult> {
+        Some(self.run_with_log(spec, Some(log)))
     }
 }

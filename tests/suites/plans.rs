@@ -14,12 +14,16 @@ mod exec_plan_sizes;
 mod exec_plans;
 #[path = "../exec_semantics.rs"]
 mod exec_semantics;
+#[path = "../experiment_consequences.rs"]
+mod experiment_consequences;
 #[path = "../experiment_csv.rs"]
 mod experiment_csv;
 #[path = "../experiment_e2e.rs"]
 mod experiment_e2e;
 #[path = "../experiment_out.rs"]
 mod experiment_out;
+#[path = "../experiment_plan_files.rs"]
+mod experiment_plan_files;
 #[path = "../experiment_stats.rs"]
 mod experiment_stats;
 #[path = "../readme.rs"]
