@@ -7,7 +7,7 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use super::plan_set::{resolve_plan_args, PlanFile, RunPlan};
-use super::{trial_seed, CollisionResponse, ExperimentError, Suite, Task, TrialSpec};
+use super::{trial_seed, CollisionResponse, ExperimentError, Suite, Task, TaskPlans, TrialSpec};
 
 /// The collision response the debridement plans also run with by default, on the same layouts, for
 /// the report's table of collisions with consequences: each collision halts both arms 1 s.

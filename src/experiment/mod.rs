@@ -32,7 +32,7 @@ pub use output::{
 pub use plan_set::{
     load_plan_file, other_plans_in, plan_label, resolve_plan_args, PlanFile, RunPlan,
 };
-pub use plans::{plan_info, PlanInfo, Suite, Task, PLANS};
+pub use plans::{plan_info, PlanInfo, Suite, Task, TaskPlans, PLANS};
 pub use report::{comparison_table, fmt_p, plan_table, render as render_report};
 pub use report_trade::consequence_table;
 pub use result::{TrialRecord, TrialResult, TrialRunner};

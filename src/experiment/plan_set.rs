@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{plan_info, ExperimentError, PlanInfo, Suite, Task};
+use super::{plan_info, ExperimentError, PlanInfo, Suite, Task, TaskPlans};
 
 /// A plan that is not one of [`super::PLANS`]: its name in the tables (the SCXML `name`, else the file
 /// stem), its subtask (`ps:task`) and its file.
@@ -89,7 +89,9 @@ pub fn load_plan_file(suite: Suite, arg: &str, file: &Path) -> Result<PlanFile, 
             ),
         ));
     };
-    let task: Task = task_text.parse()?;
+    let task: Task = task_text
+        .parse()
+        .map_err(|e| ExperimentError::config("plan", arg, format!("`{shown}`: ps:task: {e}")))?;
     if !suite.tasks().contains(&task) {
         return Err(ExperimentError::config(
             "plan",

@@ -4,8 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::run::{run_in_process, TrialConfig};
-use crate::experiment::{self, TrialResult, TrialRunner, TrialSpec};
-use crate::world::collision::CollisionResponse;
+use crate::experiment::{TrialResult, TrialRunner, TrialSpec};
 
 /// Runs trials with the scenes and plans of one models folder.
 #[derive(Debug, Clone)]
@@ -24,35 +23,17 @@ impl SimTrialRunner {
                     .join(format!("{}.scxml", spec.plan))
             }),
             seed: spec.seed,
-            collision_response: match spec.collision_response {
-                experiment::CollisionResponse::None => CollisionResponse::None,
-                experiment::CollisionResponse::Stop { pause_secs } => CollisionResponse::Stop {
-                    seconds: pause_secs,
-                },
-            },
+            collision_response: spec.collision_response,
             url: "memq://".into(),
             log: log.map(Path::to_path_buf),
             realtime: false,
             frame_rate_hz: None,
             models: self.models.clone(),
         };
+        // The outcome names the scene's task, the plan file's stem and the seed: the spec's
+        // (the experiment checks that it answers the spec).
         match run_in_process(&config) {
-            Ok(s) => TrialResult {
-                task: spec.task,
-                plan: spec.plan.clone(),
-                seed: spec.seed,
-                success: s.success,
-                completion_time_s: s.completion_time_s,
-                collisions: s.collisions as u32,
-                pieces_in_bowl: s.pieces_in_bowl as u32,
-                pieces_total: s.pieces_total as u32,
-                throws_completed: s.throws_completed as u32,
-                throws_total: s.throws_total as u32,
-                max_concurrent_moving_arms: s.max_concurrent_moving_arms as u32,
-                failure: s.failure,
-                wall_time_s: 0.0,
-                sim_time_s: s.sim_time_s,
-            },
+            Ok(result) => result,
             Err(e) => TrialResult::failed(spec, e.to_string()),
         }
     }
