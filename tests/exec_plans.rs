@@ -1,6 +1,6 @@
-//! The seven plans in models/plans: each loads and checks, runs to `done` against the engine's test
+//! The plans in models/plans: each loads and checks, runs to `done` against the engine's test
 //! double (FakeSkills, not the sim) for several scripted worlds, and keeps its model's promises
-//! (FSMs never move two arms at once; the HCSM never has two arms in the bowl area). Malformed
+//! (FSMs never move two arms at once; hcsm_clear never has two arms in the bowl area). Malformed
 //! plans give file:line:column errors.
 
 use std::collections::BTreeSet;
@@ -13,11 +13,12 @@ use parsurg::exec::{
     load_plan, load_plan_str, max_concurrent_moving_arms, Arm, Document, Status, TraceStep,
 };
 
-const DEBRIDEMENT: [&str; 4] = [
+const DEBRIDEMENT: [&str; 5] = [
     "case1_one_arm",
     "case2_sequential",
     "case3_parallel",
     "hcsm",
+    "hcsm_clear",
 ];
 const MTS: [&str; 3] = ["caseA_single", "caseB_two_arm", "parallel"];
 const FSM_PLANS: [&str; 4] = [
@@ -69,7 +70,7 @@ fn mts(throws: u32, seed: u64) -> FakeScript {
 }
 
 #[test]
-fn the_seven_plans_are_there_and_load() {
+fn the_plans_are_there_and_load() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/plans");
     let found: BTreeSet<String> = std::fs::read_dir(&dir)
         .unwrap()
@@ -154,18 +155,23 @@ fn fsm_plans_never_move_two_arms_at_once_and_parallel_plans_do() {
     }
 }
 
+/// The HCSM that lets go of the bowl only clear of it never has two arms in the bowl area; the one
+/// that lets go at the drop (Figs. 4-5) lets the next arm in while the first is still over the bowl,
+/// as Case III's uncoordinated arms meet there.
 #[test]
-fn the_hcsm_never_has_two_arms_in_the_bowl_area_and_case_three_does() {
-    let mut case3_max = 0;
+fn hcsm_clear_never_has_two_arms_in_the_bowl_area_and_hcsm_and_case_three_do() {
+    let (mut hcsm_max, mut case3_max) = (0, 0);
     for seed in 0..8 {
-        let r = run("hcsm", debridement(6, seed));
-        assert_eq!(r.skills.max_in_bowl_area, 1, "hcsm seed {seed}");
-        case3_max = case3_max.max(
-            run("case3_parallel", debridement(6, seed))
-                .skills
-                .max_in_bowl_area,
-        );
+        let r = run("hcsm_clear", debridement(6, seed));
+        assert_eq!(r.skills.max_in_bowl_area, 1, "hcsm_clear seed {seed}");
+        let max_of = |plan| run(plan, debridement(6, seed)).skills.max_in_bowl_area;
+        hcsm_max = hcsm_max.max(max_of("hcsm"));
+        case3_max = case3_max.max(max_of("case3_parallel"));
     }
+    assert_eq!(
+        hcsm_max, 2,
+        "the next arm comes in at the drop in some trial"
+    );
     assert_eq!(
         case3_max, 2,
         "uncoordinated arms should meet at the bowl in some trial"
@@ -331,7 +337,7 @@ fn plan_check_and_export_on_the_command_line() {
             .lines()
             .filter(|l| l.contains(": ok ("))
             .count(),
-        7
+        files.len()
     );
 
     let dir = tempfile::tempdir().unwrap();

@@ -31,9 +31,15 @@ impl SimTrialRunner {
             models: self.models.clone(),
         };
         // The outcome names the scene's task, the plan file's stem and the seed: the spec's
-        // (the experiment checks that it answers the spec).
+        // (the experiment checks that it answers the spec). A user's plan file is named in the
+        // tables by its SCXML name, which may differ from its stem.
         match run_in_process(&config) {
-            Ok(result) => result,
+            Ok(mut result) => {
+                if spec.plan_file.is_some() {
+                    result.plan = spec.plan.clone();
+                }
+                result
+            }
             Err(e) => TrialResult::failed(spec, e.to_string()),
         }
     }
