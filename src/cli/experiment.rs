@@ -30,7 +30,8 @@ pub struct ExperimentArgs {
     force: bool,
     /// Only these plans (comma-separated): names (parsurg's plans and the others in models/plans/) or
     /// plan files by path, e.g. hcsm,case3_parallel,my_plans/try.scxml; a file's name in the tables is
-    /// its <scxml name> (else its file stem). Default: parsurg's plans of the suite and the other plans
+    /// its <scxml name>, else its file stem (also when the name is a shipped plan's, as in a copy of
+    /// one). Default: parsurg's plans of the suite and the other plans
     /// in models/plans/ written for its subtasks (ps:task)
     #[arg(long, value_delimiter = ',', value_name = "PLAN|FILE,..")]
     plans: Option<Vec<String>>,

@@ -203,7 +203,7 @@ pub fn resolve_plan_args<S: AsRef<str>>(
                 }
             }
         };
-        let plan = load_plan_file(suite, arg, &file)?;
+        let mut plan = load_plan_file(suite, arg, &file)?;
         if let Some(p) = plan_info(&plan.name) {
             // `models/plans/hcsm.scxml` given by its path is parsurg's hcsm.
             let own = plans_dir.map(|d| d.join(format!("{}.scxml", p.name)));
@@ -213,15 +213,24 @@ pub fn resolve_plan_args<S: AsRef<str>>(
                 }
                 continue;
             }
-            return Err(ExperimentError::config(
-                "plan",
-                arg,
-                format!(
-                    "`{}` is named `{}`, the name of parsurg's plan; give it another <scxml name>",
-                    file.display(),
-                    plan.name
-                ),
-            ));
+            // A copy of a shipped plan keeps its <scxml name>: the file stem names it instead.
+            let stem = file
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            if !valid_name(&stem) || plan_info(&stem).is_some() {
+                return Err(ExperimentError::config(
+                    "plan",
+                    arg,
+                    format!(
+                        "`{}` is named `{}` (its <scxml name> and file stem), the name of parsurg's \
+                         plan; give it another <scxml name>",
+                        file.display(),
+                        plan.name
+                    ),
+                ));
+            }
+            plan.name = stem;
         }
         if let Some(other) = files.iter().find(|f| f.name == plan.name) {
             if same_file(&other.file, &plan.file) {
@@ -338,7 +347,13 @@ mod tests {
     fn bad_plan_files_are_refused_naming_them() {
         let dir = tempfile::tempdir().unwrap();
         let mts = write(dir.path(), "mts_plan.scxml", Some("stitch"), "mts");
-        let taken = write(dir.path(), "copy.scxml", Some("hcsm"), "debridement");
+        std::fs::create_dir(dir.path().join("mine")).unwrap();
+        let taken = write(
+            &dir.path().join("mine"),
+            "hcsm.scxml",
+            Some("hcsm"),
+            "debridement",
+        );
         let spaced = write(dir.path(), "spaced.scxml", Some("my plan"), "debridement");
         let missing = dir.path().join("nope.scxml");
         for (arg, needle) in [
@@ -354,6 +369,17 @@ mod tests {
                 .to_string();
             assert!(err.contains(&arg) && err.contains(needle), "{arg}: {err}");
         }
+    }
+
+    #[test]
+    fn a_copy_of_a_shipped_plan_is_named_by_its_file_stem() {
+        let dir = tempfile::tempdir().unwrap();
+        let copy = write(dir.path(), "my_hcsm.scxml", Some("hcsm"), "debridement");
+        let args = ["hcsm".to_owned(), copy.display().to_string()];
+        let (builtin, files) =
+            resolve_plan_args(Suite::Debridement, Some(dir.path()), &args).unwrap();
+        assert_eq!(builtin.len(), 1);
+        assert_eq!(files[0].name, "my_hcsm");
     }
 
     #[test]
