@@ -204,10 +204,13 @@ pub fn render(summary: &Summary, timelines: &[TimelineFacts]) -> String {
         s.push_str(&plan_table(t));
         s.push_str("\nCompletion time over successful trials; collisions over all trials.\n\n");
         if !t.comparisons.is_empty() {
-            s.push_str(
-                "### Against the baselines (paired; and the HCSM's readings against Case III and \
-                 each other)\n\n",
-            );
+            s.push_str(match t.task {
+                Task::Debridement => {
+                    "### Against the baselines (paired; and the HCSM's readings against Case III \
+                     and each other)\n\n"
+                }
+                Task::Mts => "### Against the baselines (paired)\n\n",
+            });
             s.push_str(&comparison_table(t));
             s.push('\n');
         }
