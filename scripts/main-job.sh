@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The main job: the paper's experiment suite (debridement Cases I, II, III and the HCSM; MTS Cases A, B
-# and the parallel plan), 20 paired randomized trials each, in-process, into results/.
+# The main job: the paper's experiment suite (debridement Cases I, II, III and the HCSM in both readings,
+# again with stop:1; MTS Cases A, B and the parallel plan), 20 paired randomized trials each, in-process,
+# into results/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=target/release/parsurg

@@ -87,12 +87,15 @@ fn unsharded() -> &'static Path {
     })
 }
 
-/// `trials.csv` without its last column (wall_time_s).
+/// The rows of `trials.csv` with their wall_time_s zeroed.
 fn trials_without_wall_time(dir: &Path) -> Vec<String> {
-    let csv = std::fs::read_to_string(dir.join("trials.csv")).unwrap();
-    assert!(csv.lines().next().unwrap().ends_with(",wall_time_s"));
-    csv.lines()
-        .map(|l| l.rsplit_once(',').unwrap().0.to_owned())
+    parsurg::experiment::trials::read_csv(&dir.join("trials.csv"))
+        .unwrap()
+        .into_iter()
+        .map(|mut row| {
+            row.wall_time_s = 0.0;
+            format!("{row:?}")
+        })
         .collect()
 }
 
