@@ -257,10 +257,19 @@ fn case_iii_parallel_succeeds_on_20_seeds_moving_both_arms_at_once() {
 }
 
 #[test]
-fn the_hcsm_succeeds_on_20_seeds_moving_both_arms_with_one_at_the_bowl() {
+fn the_hcsm_succeeds_on_20_seeds_moving_both_arms_at_once() {
     let trials = run_seeds("hcsm");
     assert_all_succeed("hcsm", &trials);
     assert_both_arms_move_at_once("hcsm", &trials);
+}
+
+/// The HCSM that lets go of the bowl only clear of it (`hcsm` lets go at the drop, so the next arm
+/// may come in while the first is still over the bowl).
+#[test]
+fn hcsm_clear_succeeds_on_20_seeds_moving_both_arms_with_one_at_the_bowl() {
+    let trials = run_seeds("hcsm_clear");
+    assert_all_succeed("hcsm_clear", &trials);
+    assert_both_arms_move_at_once("hcsm_clear", &trials);
     let scene = SceneConfig::load(&scene_file()).expect("the scene loads");
     let bowl = scene.bowl.as_ref().expect("a bowl");
     // Over the bowl: the tool tip inside the rim's circle, where the drop spots are. (Arms going to
