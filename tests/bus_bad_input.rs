@@ -113,6 +113,7 @@ fn strings_must_be_terminated_ascii() {
         utime: 1,
         tick: 2,
         peer: "exec".into(),
+        run_id: 3,
     };
     let good = ack.encode();
     let nul = good.len() - 1;

@@ -9,7 +9,7 @@ use std::process::{Command, Output, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use parsurg::bus::{msg, registry, EventLogReader, Lcm, LcmMessage};
+use parsurg::bus::{msg, EventLogReader, Lcm, LcmMessage};
 
 fn parsurg() -> Command {
     Command::new(env!("CARGO_BIN_EXE_parsurg"))
@@ -260,6 +260,7 @@ fn log_record_as_a_lockstep_peer_ends_with_the_trial() {
         tick: -1,
         period_us: 10_000,
         real_time: false,
+        run_id: 42,
     };
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
@@ -276,11 +277,12 @@ fn log_record_as_a_lockstep_peer_ends_with_the_trial() {
             break;
         }
     }
-    let summary = registry::all()
-        .iter()
-        .find(|t| t.type_name == "parsurg.trial_summary_t")
-        .unwrap();
-    bus.publish("sim/trial", &(summary.sample)()).unwrap();
+    // The summary of the run the recorder joined (42) ends it.
+    let summary = msg::TrialSummary {
+        run_id: tick.run_id,
+        ..Default::default()
+    };
+    bus.publish("sim/trial", &summary.encode()).unwrap();
     let deadline = Instant::now() + Duration::from_secs(10);
     let status = loop {
         if let Some(status) = recorder.try_wait().unwrap() {

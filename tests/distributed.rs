@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use parsurg::bus::{msg, EventLogReader, Lcm, LcmMessage};
 
 /// A udpm URL on a free port (never LCM's 7667), this host only, with room for stereo frames.
-fn private_url() -> String {
+pub(crate) fn private_url() -> String {
     let port = std::net::UdpSocket::bind("0.0.0.0:0")
         .unwrap()
         .local_addr()
@@ -27,10 +27,10 @@ fn parsurg() -> Command {
 
 /// Child processes, killed if the test fails before they end.
 #[derive(Default)]
-struct Procs(Vec<Child>);
+pub(crate) struct Procs(Vec<Child>);
 
 impl Procs {
-    fn spawn(&mut self, args: &[&str]) -> usize {
+    pub(crate) fn spawn(&mut self, args: &[&str]) -> usize {
         let child = parsurg()
             .args(args)
             .stdout(Stdio::piped())
@@ -47,7 +47,7 @@ impl Procs {
     }
 
     /// Waits for one process (at most `limit`) and takes its output.
-    fn wait(&mut self, k: usize, limit: Duration) -> Output {
+    pub(crate) fn wait(&mut self, k: usize, limit: Duration) -> Output {
         let deadline = Instant::now() + limit;
         while self.0[k].try_wait().unwrap().is_none() {
             assert!(
@@ -71,7 +71,13 @@ impl Drop for Procs {
 }
 
 /// The logger, sim, executive and perception of one trial on `url`; the logger is a lockstep peer.
-fn start_trial(procs: &mut Procs, url: &str, seed: &str, log: &Path, sim_extra: &[&str]) -> usize {
+pub(crate) fn start_trial(
+    procs: &mut Procs,
+    url: &str,
+    seed: &str,
+    log: &Path,
+    sim_extra: &[&str],
+) -> usize {
     let logger = procs.spawn(&[
         "log",
         "record",
@@ -121,7 +127,7 @@ fn start_trial(procs: &mut Procs, url: &str, seed: &str, log: &Path, sim_extra: 
     sim
 }
 
-fn in_process(seed: &str, log: Option<&Path>) -> String {
+pub(crate) fn in_process(seed: &str, log: Option<&Path>) -> String {
     let mut cmd = parsurg();
     cmd.args([
         "run",
@@ -146,37 +152,54 @@ fn in_process(seed: &str, log: Option<&Path>) -> String {
 
 /// A log's messages by channel (acks by channel and peer), in order, each with its event time (sim
 /// time), without the join handshake and the logger's own acks (which a one-process run has no logger
-/// to send). liblcm's self-test traffic must not be in the log at all.
+/// to send), and with the run id (random, one per trial) of clocks, acks and the summary set to 0,
+/// after checking that each log has one run id throughout. liblcm's self-test traffic must not be in
+/// the log at all.
 fn messages(path: &Path) -> BTreeMap<String, Vec<(i64, Vec<u8>)>> {
     let mut by_channel: BTreeMap<String, Vec<(i64, Vec<u8>)>> = BTreeMap::new();
+    let mut run_ids = std::collections::BTreeSet::new();
     for event in EventLogReader::open(path).unwrap() {
         let event = event.unwrap();
         let mut key = event.channel.clone();
+        let mut data = event.data;
         match event.channel.as_str() {
             "LCM_SELF_TEST" => panic!("{}: liblcm's self test was logged", path.display()),
-            "sim/clock" if msg::ClockTick::decode(&event.data).unwrap().tick < 0 => continue,
+            "sim/clock" => {
+                let mut tick = msg::ClockTick::decode(&data).unwrap();
+                run_ids.insert(std::mem::take(&mut tick.run_id));
+                if tick.tick < 0 {
+                    continue;
+                }
+                data = tick.encode();
+            }
             "sim/ack" => {
-                let ack = msg::ClockAck::decode(&event.data).unwrap();
+                let mut ack = msg::ClockAck::decode(&data).unwrap();
+                run_ids.insert(std::mem::take(&mut ack.run_id));
                 if ack.tick < 0 || ack.peer == "logger" {
                     continue;
                 }
                 key = format!("sim/ack {}", ack.peer);
+                data = ack.encode();
+            }
+            "sim/trial" => {
+                let mut summary = msg::TrialSummary::decode(&data).unwrap();
+                run_ids.insert(std::mem::take(&mut summary.run_id));
+                data = summary.encode();
             }
             _ => {}
         }
-        by_channel
-            .entry(key)
-            .or_default()
-            .push((event.utime, event.data));
+        by_channel.entry(key).or_default().push((event.utime, data));
     }
+    assert_eq!(run_ids.len(), 1, "{}: run ids {run_ids:x?}", path.display());
+    assert!(!run_ids.contains(&0), "{}: no run id", path.display());
     by_channel
 }
 
-fn stdout(out: &Output) -> String {
+pub(crate) fn stdout(out: &Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-fn stderr(out: &Output) -> String {
+pub(crate) fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
@@ -382,6 +405,7 @@ fn a_lost_tick_is_published_again_and_the_trial_is_unchanged() {
                     utime: tick.utime,
                     tick: tick.tick,
                     peer: "probe".into(),
+                    run_id: tick.run_id,
                 };
                 bus.publish("sim/ack", &ack.encode()).unwrap();
             }

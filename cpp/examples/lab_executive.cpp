@@ -95,11 +95,19 @@ class LabExecutive {
         ack.utime = clock.utime;
         ack.tick = clock.tick;
         ack.peer = kPeer;
+        ack.run_id = clock.run_id;
         bus_->publish("sim/ack", &ack);
     }
 
   private:
+    // Follows the run of the first join tick heard; ticks of other runs, or older than the last one
+    // run, are ignored (LCM has no authentication: anything on the bus arrives here).
     void on_clock(const lcm::ReceiveBuffer*, const std::string&, const parsurg::clock_tick_t* m) {
+        if (!has_run_ && m->tick == -1) {
+            run_id_ = m->run_id;
+            has_run_ = true;
+        }
+        if (!has_run_ || m->run_id != run_id_ || (m->tick >= 0 && m->tick < last_tick_)) return;
         clock_ = *m;
         has_clock_ = true;
         last_heard_ = std::chrono::steady_clock::now();
@@ -118,6 +126,7 @@ class LabExecutive {
         detections_.push_back(*m);
     }
     void on_trial(const lcm::ReceiveBuffer*, const std::string&, const parsurg::trial_summary_t* m) {
+        if (!has_run_ || m->run_id != run_id_) return;
         summary_ = *m;
         trial_over_ = true;
         last_heard_ = std::chrono::steady_clock::now();
@@ -258,6 +267,8 @@ class LabExecutive {
     parsurg::clock_tick_t clock_{};
     bool has_clock_ = false;
     int64_t last_tick_ = -1;
+    bool has_run_ = false;
+    int64_t run_id_ = 0;
     int64_t utime_ = 0;
     parsurg::operating_state_t state_{};
     Point tip_{0, 0, 0};

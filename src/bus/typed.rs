@@ -12,6 +12,10 @@ use super::message::{DecodeError, EncodeError, LcmMessage};
 use super::transport::{checked_channel, Lcm, SubscriptionId};
 use super::transport_error::TransportError;
 
+/// Messages that do not decode warned about one by one, per subscription; past these only every
+/// power of two (each is counted).
+const WARN_FIRST: u64 = 10;
+
 /// Why a typed publish failed.
 #[derive(Debug, thiserror::Error)]
 pub enum PublishError {
@@ -128,7 +132,7 @@ pub struct TypedSubscription {
 }
 
 /// Calls `handler` with each decoded `T` on channels matching `pattern`; bad messages are counted,
-/// logged once each at `warn`, and dropped.
+/// logged at `warn` (the first ten, then every power of two), and dropped.
 pub fn subscribe<T, F>(
     bus: &Lcm,
     pattern: &str,
@@ -159,8 +163,11 @@ where
             handler(Delivered { channel: raw.channel.to_owned(), recv_utime: raw.recv_utime, message });
         }
         Err(error) => {
-            shared.dropped.fetch_add(1, Ordering::Relaxed);
-            tracing::warn!(channel = raw.channel, type_name = T::NAME, %error, "dropped a bad message");
+            let dropped = shared.dropped.fetch_add(1, Ordering::Relaxed) + 1;
+            // The first few, then every power of two: a flood of junk must not flood the log.
+            if dropped <= WARN_FIRST || dropped.is_power_of_two() {
+                tracing::warn!(channel = raw.channel, type_name = T::NAME, %error, dropped, "dropped a message that does not decode");
+            }
             *shared.last_error.lock().unwrap_or_else(PoisonError::into_inner) = Some((raw.channel.to_owned(), error));
         }
     })?;

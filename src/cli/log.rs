@@ -14,6 +14,7 @@ use parsurg::bus::{msg, LcmMessage};
 use parsurg::bus::{EventLogError, EventLogWriter, Lcm, TransportError};
 use parsurg::trial::channels::{ACK, CLOCK, TRIAL};
 use parsurg::trial::logger::Stamping;
+use parsurg::trial::run_filter::RunFilter;
 
 /// How often the recorder pushes events to disk (as `lcm-logger --flush-interval`'s default).
 const FLUSH_INTERVAL: Duration = Duration::from_millis(100);
@@ -145,8 +146,11 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
     let writer = Arc::new(Mutex::new(EventLogWriter::create(out)?));
     let failure: Arc<Mutex<Option<EventLogError>>> = Arc::default();
     let (sink, failed) = (Arc::clone(&writer), Arc::clone(&failure));
-    // The last `sim/clock` written and not yet acknowledged (lockstep peer only).
-    let clock: Arc<Mutex<Option<(i64, i64)>>> = Arc::default();
+    // The last `sim/clock` of the run followed, written and not yet acknowledged (lockstep peer only).
+    let clock: Arc<Mutex<Option<msg::ClockTick>>> = Arc::default();
+    // A lockstep peer follows the run of the first join tick it hears; other runs' ticks, ticks out of
+    // order and summaries of other runs (or bytes that are not one) are recorded but not acted on.
+    let mut filter = RunFilter::new("logger", None);
     let heard_clock = Arc::clone(&clock);
     let acking = ack_as.is_some();
     let mut stamping = if acking {
@@ -158,18 +162,24 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
     let trial_over = Arc::new(AtomicBool::new(false));
     let heard_end = Arc::clone(&trial_over);
     let subscription = bus.subscribe(channels, move |m| {
-        let Some(stamp) = stamping.stamp(m.channel, m.data, m.recv_utime) else {
-            return;
-        };
         if acking && m.channel == TRIAL {
-            heard_end.store(true, Ordering::SeqCst);
+            if let Ok(summary) = msg::TrialSummary::decode(m.data) {
+                if filter.admit_summary(m.channel, &summary) {
+                    heard_end.store(true, Ordering::SeqCst);
+                }
+            }
         }
         if acking && m.channel == CLOCK {
             if let Ok(tick) = msg::ClockTick::decode(m.data) {
-                *heard_clock.lock().unwrap_or_else(PoisonError::into_inner) =
-                    Some((tick.utime, tick.tick));
+                if filter.admit_tick(m.channel, &tick) {
+                    stamping.follow_run(tick.run_id);
+                    *heard_clock.lock().unwrap_or_else(PoisonError::into_inner) = Some(tick);
+                }
             }
         }
+        let Some(stamp) = stamping.stamp(m.channel, m.data, m.recv_utime) else {
+            return;
+        };
         let mut w = sink.lock().unwrap_or_else(PoisonError::into_inner);
         if let Err(e) = w.write(stamp, m.channel, m.data) {
             failed
@@ -199,12 +209,8 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
         match bus.handle_timeout(FLUSH_INTERVAL) {
             Ok(_) => {
                 let heard = clock.lock().unwrap_or_else(PoisonError::into_inner).take();
-                if let (Some(peer), Some((utime, tick))) = (ack_as, heard) {
-                    let ack = msg::ClockAck {
-                        utime,
-                        tick,
-                        peer: peer.to_owned(),
-                    };
+                if let (Some(peer), Some(tick)) = (ack_as, heard) {
+                    let ack = parsurg::trial::convert::clock_ack(&tick, peer);
                     bus.publish(ACK, &ack.encode())?;
                 }
             }

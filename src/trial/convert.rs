@@ -187,21 +187,23 @@ pub fn stereo_frame(
 }
 
 /// `sim/clock` of tick `tick` at sim time `utime`.
-pub fn clock_tick(utime: i64, tick: i64, real_time: bool) -> msg::ClockTick {
+pub fn clock_tick(utime: i64, tick: i64, real_time: bool, run_id: i64) -> msg::ClockTick {
     msg::ClockTick {
         utime,
         tick,
         period_us: CONTROL_PERIOD_UTIME as i32,
         real_time,
+        run_id,
     }
 }
 
-/// `sim/ack`: `peer` has handled tick `tick` (at `utime`).
-pub fn clock_ack(utime: i64, tick: i64, peer: &str) -> msg::ClockAck {
+/// `sim/ack`: `peer` has handled the tick `clock` (echoing its time, index and run id).
+pub fn clock_ack(clock: &msg::ClockTick, peer: &str) -> msg::ClockAck {
     msg::ClockAck {
-        utime,
-        tick,
+        utime: clock.utime,
+        tick: clock.tick,
         peer: peer.into(),
+        run_id: clock.run_id,
     }
 }
 
@@ -398,7 +400,7 @@ pub fn exec_event_kind(m: &msg::ExecEvent) -> ExecEventKind {
 }
 
 /// The `sim/trial` message: the end of the trial for every peer.
-pub fn trial_summary(summary: &TrialSummary, utime: i64) -> msg::TrialSummary {
+pub fn trial_summary(summary: &TrialSummary, utime: i64, run_id: i64) -> msg::TrialSummary {
     let (items_total, items_done) = if summary.task == "mts" {
         (summary.throws_total, summary.throws_completed)
     } else {
@@ -416,6 +418,7 @@ pub fn trial_summary(summary: &TrialSummary, utime: i64) -> msg::TrialSummary {
         items_total: items_total as i32,
         items_done: items_done as i32,
         failure_reason: summary.failure.clone().unwrap_or_default(),
+        run_id,
     }
 }
 

@@ -119,7 +119,7 @@ impl ExecNode {
                 self.run_tick(utime, publish);
             }
         }
-        let ack = convert::clock_ack(utime, clock.tick, PEER);
+        let ack = convert::clock_ack(&clock, PEER);
         publish(ACK, ack.encode());
         true
     }

@@ -45,7 +45,8 @@ pub fn finish_trial<E: Endoscope>(
         },
     );
     let utime = sim_node.sim.utime();
-    lcm.publish(TRIAL, &convert::trial_summary(&summary, utime).encode())?;
+    let message = convert::trial_summary(&summary, utime, sim_node.run_id);
+    lcm.publish(TRIAL, &message.encode())?;
     if let Some(mut log) = log {
         // Over udpm the summary comes back through the network: wait for it (a second at most).
         let until = Instant::now() + Duration::from_secs(1);

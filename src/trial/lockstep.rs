@@ -13,9 +13,7 @@ use super::sim_node::{Endoscope, Input, SimNode};
 pub use super::summary::Ending;
 use crate::bus::{Inbox, Lcm, LcmMessage};
 
-/// The tick index of the join handshake: the sim publishes it until every peer has acknowledged it,
-/// so no peer misses tick 0.
-pub const JOIN_TICK: i64 = -1;
+pub use super::run_filter::JOIN_TICK;
 
 /// Sim time of the tick a wall-clock-paced (`realtime`) trial is at, µs (−1 before one starts): what
 /// the command line shows as progress while the trial runs at human speed.
@@ -78,6 +76,7 @@ pub fn run_lockstep<E: Endoscope>(
     lockstep: &Lockstep,
 ) -> Result<Ending, TrialError> {
     let mut publish_error = None;
+    sim_node.set_capture_peers(&lockstep.peers);
     if let Some(remote) = &lockstep.remote {
         join(lcm, sim_node, sim_inbox, local, lockstep, remote)?;
     }
@@ -229,7 +228,13 @@ fn join<E: Endoscope>(
     lockstep: &Lockstep,
     remote: &RemotePeers,
 ) -> Result<(), TrialError> {
-    let clock = convert::clock_tick(sim_node.sim.utime(), JOIN_TICK, lockstep.realtime).encode();
+    let clock = convert::clock_tick(
+        sim_node.sim.utime(),
+        JOIN_TICK,
+        lockstep.realtime,
+        sim_node.run_id,
+    )
+    .encode();
     let start = Instant::now();
     // Chosen: 20 join ticks a second; joining takes one round trip once a peer is up.
     let every = remote.retry.min(Duration::from_millis(50));

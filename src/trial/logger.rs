@@ -17,15 +17,29 @@ pub enum Stamping {
     /// Sim time: the `utime` of the tick in force. The sim opens tick t with the messages it
     /// publishes for it (each carries the tick's `utime`; `sim/collision` carries its episode's start
     /// instead and does not count), and every message after them, whoever sent it, belongs to that
-    /// tick until the sim publishes the next; 0 before the sim's first message.
-    SimTime { in_force_utime: i64 },
+    /// tick until the sim publishes the next; 0 before the sim's first message. Once `run_id` is
+    /// known, `sim/clock` ticks of other runs do not move the stamp.
+    SimTime {
+        in_force_utime: i64,
+        run_id: Option<i64>,
+    },
     /// liblcm's receive time (wall clock, µs), as `lcm-logger`: for a bus that is not a trial's.
     Received,
 }
 
 impl Stamping {
     pub fn sim_time() -> Self {
-        Stamping::SimTime { in_force_utime: 0 }
+        Stamping::SimTime {
+            in_force_utime: 0,
+            run_id: None,
+        }
+    }
+
+    /// From now on, let only `sim/clock` ticks of `run` move the stamp.
+    pub fn follow_run(&mut self, run: i64) {
+        if let Stamping::SimTime { run_id, .. } = self {
+            *run_id = Some(run);
+        }
     }
 
     /// The event time of a message heard on `channel` (at wall-clock `recv_utime`), or `None` to
@@ -36,8 +50,11 @@ impl Stamping {
         }
         match self {
             Stamping::Received => Some(recv_utime),
-            Stamping::SimTime { in_force_utime } => {
-                if let Some(utime) = tick_utime(channel, data) {
+            Stamping::SimTime {
+                in_force_utime,
+                run_id,
+            } => {
+                if let Some(utime) = tick_utime(channel, data, *run_id) {
                     *in_force_utime = utime;
                 }
                 Some(*in_force_utime)
@@ -46,14 +63,15 @@ impl Stamping {
     }
 }
 
-/// The sim time of the tick a message of the sim opens, if it is one.
-fn tick_utime(channel: &str, data: &[u8]) -> Option<i64> {
+/// The sim time of the tick a message of the sim opens, if it is one (a clock tick only of `run_id`,
+/// when known).
+fn tick_utime(channel: &str, data: &[u8], run_id: Option<i64>) -> Option<i64> {
     use super::channels::ArmMessage as A;
     if channel == COLLISION {
         return None;
     }
     Some(match Message::decode_from(channel, data).ok()? {
-        Message::Clock(m) => m.utime,
+        Message::Clock(m) if run_id.is_none_or(|id| id == m.run_id) => m.utime,
         Message::Stereo(m) => m.utime,
         Message::GroundTruth(m) => m.utime,
         Message::Trial(m) => m.utime,
@@ -82,6 +100,11 @@ impl TrialLog {
             writer: EventLogWriter::create(path)?,
             stamping: Stamping::sim_time(),
         })
+    }
+
+    /// Stamps only with `sim/clock` ticks of `run_id` from now on.
+    pub fn follow_run(&mut self, run_id: i64) {
+        self.stamping.follow_run(run_id);
     }
 
     /// Writes what arrived; returns whether it held the trial's end (`sim/trial`).

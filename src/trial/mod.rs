@@ -14,6 +14,7 @@ pub mod peer;
 pub mod perception_cv;
 pub mod perception_node;
 pub mod run;
+pub mod run_filter;
 pub mod runner;
 pub mod setup;
 pub mod sim_node;

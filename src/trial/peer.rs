@@ -1,5 +1,7 @@
 //! The executive and perception as processes of their own: each joins the sim's lockstep over the
 //! bus, answers every tick, and ends when the sim publishes `sim/trial` (or goes silent, or Ctrl-C).
+//! A peer follows the run of the first join tick it hears (`run_filter`): traffic of other runs,
+//! ticks out of order and messages that do not decode are counted and ignored, never fatal.
 
 use std::time::{Duration, Instant};
 
@@ -8,6 +10,7 @@ use super::error::TrialError;
 use super::exec_node::ExecNode;
 use super::interrupt;
 use super::perception_node::{Perceive, PerceptionNode};
+use super::run_filter::RunFilter;
 use super::setup::TrialSetup;
 use super::wiring::Wiring;
 use crate::bus::{msg, Inbox, Queueing};
@@ -77,11 +80,37 @@ fn peer_loop(
     wiring: &Wiring,
     inbox: &Inbox<Message>,
     sim_timeout: Duration,
-    who: &str,
+    who: &'static str,
     mut component: impl FnMut(Option<&Message>, &mut dyn FnMut(&str, Vec<u8>)),
 ) -> Result<PeerEnd, TrialError> {
-    let lcm = &wiring.lcm;
     let trial = wiring.peer_end()?;
+    let mut filter = RunFilter::new(who, None);
+    let end = peer_steps(
+        wiring,
+        inbox,
+        &trial,
+        &mut filter,
+        sim_timeout,
+        who,
+        &mut component,
+    );
+    filter
+        .ignored
+        .report(who, inbox.counts().dropped() + trial.counts().dropped());
+    end
+}
+
+/// [`peer_loop`]'s loop.
+fn peer_steps(
+    wiring: &Wiring,
+    inbox: &Inbox<Message>,
+    trial: &Inbox<msg::TrialSummary>,
+    filter: &mut RunFilter,
+    sim_timeout: Duration,
+    who: &'static str,
+    component: &mut impl FnMut(Option<&Message>, &mut dyn FnMut(&str, Vec<u8>)),
+) -> Result<PeerEnd, TrialError> {
+    let lcm = &wiring.lcm;
     let mut publish_error = None;
     let mut last_heard = Instant::now();
     loop {
@@ -96,20 +125,25 @@ fn peer_loop(
             }
         };
         for d in inbox.drain() {
-            last_heard = Instant::now();
-            component(Some(&d.message), &mut publish);
+            if filter.admit(&d.channel, &d.message) {
+                // The sim is heard by its ticks (other programs' traffic does not count).
+                if matches!(d.message, Message::Clock(_)) {
+                    last_heard = Instant::now();
+                }
+                component(Some(&d.message), &mut publish);
+            }
         }
         component(None, &mut publish);
         if let Some(e) = publish_error.take() {
             return Err(TrialError::Setup(format!("{who}: publishing failed: {e}")));
         }
-        if let Some(d) = trial.drain().into_iter().next() {
+        // A summary of another run, or bytes that are not one (counted by the inbox), end nothing.
+        if let Some(d) = trial
+            .drain()
+            .into_iter()
+            .find(|d| filter.admit_summary(&d.channel, &d.message))
+        {
             return Ok(PeerEnd::TrialOver(d.message));
-        }
-        if let Some((_, e)) = trial.counts().last_error() {
-            return Err(TrialError::Setup(format!(
-                "{who}: bad sim/trial message: {e}"
-            )));
         }
         if last_heard.elapsed() >= sim_timeout {
             return Err(TrialError::Setup(format!(

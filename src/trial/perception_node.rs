@@ -47,7 +47,7 @@ impl<P: Perceive> PerceptionNode<P> {
                 }
             },
             Message::Clock(tick) => {
-                let ack = convert::clock_ack(tick.utime, tick.tick, PEER);
+                let ack = convert::clock_ack(tick, PEER);
                 publish(ACK, ack.encode());
             }
             _ => self.bad_messages += 1,

@@ -13,6 +13,7 @@ use super::lockstep::{run_lockstep, LocalComponents, Lockstep, RemotePeers};
 use super::logger::TrialLog;
 pub use super::perception_cv::opencv_perception;
 use super::perception_node::{self, Perceive, PerceptionNode};
+use super::run_filter::RunFilter;
 use super::setup::TrialSetup;
 use super::sim_node::{Endoscope, SimNode};
 use super::summary::{SummaryInputs, TrialSummary};
@@ -46,6 +47,8 @@ struct InProcess<'a, P: Perceive> {
     perception: PerceptionNode<P>,
     exec_inbox: Inbox<Message>,
     exec: ExecNode,
+    /// The run each component follows (the sim's; memq:// has no other, a network transport may).
+    filters: [RunFilter; 2],
 }
 
 impl<P: Perceive> LocalComponents for InProcess<'_, P> {
@@ -57,11 +60,16 @@ impl<P: Perceive> LocalComponents for InProcess<'_, P> {
         if let Some(log) = self.log.as_mut() {
             log.drain()?;
         }
+        let [perception_filter, exec_filter] = &mut self.filters;
         for d in self.perception_inbox.drain() {
-            self.perception.handle(&d.message, publish);
+            if perception_filter.admit(&d.channel, &d.message) {
+                self.perception.handle(&d.message, publish);
+            }
         }
         for d in self.exec_inbox.drain() {
-            self.exec.handle(&d.message);
+            if exec_filter.admit(&d.channel, &d.message) {
+                self.exec.handle(&d.message);
+            }
         }
         Ok(self.exec.step(publish))
     }
@@ -87,6 +95,9 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
     let mut log = wiring.log(config.log.as_deref())?;
 
     let mut sim_node = SimNode::new(sim, endoscope);
+    if let Some(log) = log.as_mut() {
+        log.follow_run(sim_node.run_id);
+    }
     if let Some(hz) = config.frame_rate_hz {
         sim_node.set_frame_rate_hz(hz).map_err(TrialError::Setup)?;
     }
@@ -96,6 +107,10 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
         perception: PerceptionNode::new(perceive),
         exec_inbox,
         exec: ExecNode::new(plan_name.clone(), document, skills),
+        filters: [
+            RunFilter::new(perception_node::PEER, Some(sim_node.run_id)),
+            RunFilter::new(exec_node::PEER, Some(sim_node.run_id)),
+        ],
     };
     let lockstep = Lockstep {
         peers: [exec_node::PEER, perception_node::PEER]
@@ -110,6 +125,15 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
     };
     let lcm = &wiring.lcm;
     let ending = run_lockstep(lcm, &mut sim_node, &sim_inbox, &mut local, &lockstep)?;
+    let [perception_filter, exec_filter] = &local.filters;
+    perception_filter.ignored.report(
+        perception_node::PEER,
+        local.perception_inbox.counts().dropped(),
+    );
+    exec_filter
+        .ignored
+        .report(exec_node::PEER, local.exec_inbox.counts().dropped());
+    sim_node.ignored.report("sim", sim_inbox.counts().dropped());
     let active_states = local.exec.active_states();
     finish_trial(
         lcm,

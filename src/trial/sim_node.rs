@@ -2,10 +2,11 @@
 //! period publishes the arm channels (CRTK names), new collisions, ground truth, rendered frames and
 //! `sim/clock`.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
-use super::channels::{ArmVerb, Message, CLOCK, COLLISION, GROUND_TRUTH, STEREO};
+use super::channels::{ArmVerb, Message, ACK, CAPTURE, CLOCK, COLLISION, GROUND_TRUTH, STEREO};
 use super::convert::{self, ExecEventKind};
+use super::run_filter::{new_run_id, reason, Ignored};
 use super::summary::RunEnd;
 use crate::arm_api::OperatingState;
 use crate::bus::LcmMessage;
@@ -75,6 +76,14 @@ pub struct SimNode<E: Endoscope> {
     pub plan_heard: Option<String>,
     /// The executive's active states as its `enter`/`exit` events tell them, in entry order.
     pub exec_active_states: Vec<String>,
+    /// This trial's run id (drawn from the OS; carried by its clock, acks and summary).
+    pub run_id: i64,
+    /// Who may ask for a capture: the lockstep peers (at most one request each per tick).
+    capture_peers: BTreeSet<String>,
+    /// Who asked for a capture at this tick.
+    captured_this_tick: BTreeSet<String>,
+    /// Messages of other runs, stale or past the per-tick limits (counted, ignored).
+    pub ignored: Ignored,
 }
 
 impl<E: Endoscope> SimNode<E> {
@@ -98,7 +107,16 @@ impl<E: Endoscope> SimNode<E> {
             republished_ticks: 0,
             plan_heard: None,
             exec_active_states: Vec::new(),
+            run_id: new_run_id(),
+            capture_peers: BTreeSet::new(),
+            captured_this_tick: BTreeSet::new(),
+            ignored: Ignored::default(),
         }
+    }
+
+    /// The peers whose capture requests are taken (one each per tick; others are ignored).
+    pub fn set_capture_peers(&mut self, peers: &BTreeSet<String>) {
+        self.capture_peers = peers.clone();
     }
 
     /// Streams a stereo pair on `ECM/stereo` at `hz` (rounded to whole control periods, at most one a
@@ -122,9 +140,16 @@ impl<E: Endoscope> SimNode<E> {
     pub fn handle(&mut self, message: &Message) -> Input {
         match self.try_handle(message) {
             Ok(input) => input,
-            Err(reason) => {
+            Err(detail) => {
                 self.bad_messages += 1;
-                tracing::warn!(%reason, "sim dropped a message");
+                let channel = match message {
+                    Message::Arm { arm, message } => message.verb().channel(arm),
+                    Message::Capture(_) => CAPTURE.to_owned(),
+                    Message::ExecEvent(_) => super::channels::EXEC_EVENT.to_owned(),
+                    _ => "?".to_owned(),
+                };
+                self.ignored
+                    .count("sim", &channel, reason::UNUSABLE, &detail);
                 Input::None
             }
         }
@@ -132,12 +157,17 @@ impl<E: Endoscope> SimNode<E> {
 
     fn try_handle(&mut self, message: &Message) -> Result<Input, String> {
         match message {
+            Message::Ack(ack) if ack.run_id != self.run_id => {
+                let detail = format!("{} of run {:016x}", ack.peer, ack.run_id);
+                self.ignored.count("sim", ACK, reason::OTHER_RUN, &detail);
+                Ok(Input::None)
+            }
             Message::Ack(ack) => Ok(Input::Ack {
                 tick: ack.tick,
                 peer: ack.peer.clone(),
             }),
             Message::Capture(req) => {
-                self.capture_pending = Some(req.utime);
+                self.capture(req);
                 Ok(Input::None)
             }
             Message::ExecEvent(ev) => {
@@ -178,6 +208,22 @@ impl<E: Endoscope> SimNode<E> {
             }
             other => Err(format!("unexpected message {other:?}")),
         }
+    }
+
+    /// Takes a capture request from a peer, for the current tick, the first of that peer this tick.
+    fn capture(&mut self, req: &crate::bus::msg::CaptureRequest) {
+        let why = if !self.capture_peers.contains(&req.requester) {
+            reason::CAPTURE_NOT_A_PEER
+        } else if req.utime != self.sim.utime() {
+            reason::CAPTURE_STALE
+        } else if !self.captured_this_tick.insert(req.requester.clone()) {
+            reason::CAPTURE_OVER_LIMIT
+        } else {
+            self.capture_pending = Some(req.utime);
+            return;
+        };
+        let detail = format!("`{}` at {} µs", req.requester, req.utime);
+        self.ignored.count("sim", CAPTURE, why, &detail);
     }
 
     /// Publishes this control period's messages; `sim/clock` goes last, so a peer that has it has the
@@ -236,8 +282,9 @@ impl<E: Endoscope> SimNode<E> {
             let frame = convert::stereo_frame(utime, request_utime, (width, height), left, right);
             publish(STEREO, frame.encode());
         }
-        let clock = convert::clock_tick(utime, self.tick, false);
+        let clock = convert::clock_tick(utime, self.tick, false, self.run_id);
         publish(CLOCK, clock.encode());
+        self.captured_this_tick.clear();
     }
 }
 
@@ -263,10 +310,20 @@ mod tests {
             .unwrap()
             .layout(1)
             .unwrap();
-        SimNode::new(
+        let mut node = SimNode::new(
             Sim::new(&layout, SimOptions::default()).unwrap(),
             CountingEndoscope(0),
-        )
+        );
+        node.set_capture_peers(&["executive".to_owned()].into());
+        node
+    }
+
+    /// A capture request of the executive for the sim's current tick.
+    fn capture(n: &SimNode<CountingEndoscope>, requester: &str) -> Message {
+        Message::Capture(msg::CaptureRequest {
+            utime: n.sim.utime(),
+            requester: requester.into(),
+        })
     }
 
     /// Publishes `ticks` control periods; returns the `request_utime` of every frame sent.
@@ -287,12 +344,37 @@ mod tests {
     fn frames_go_out_only_when_asked_unless_a_rate_is_set() {
         let mut n = node();
         assert!(frames(&mut n, 50).is_empty());
-        let request = msg::CaptureRequest {
-            utime: 1234,
+        n.handle(&capture(&n, "executive"));
+        assert_eq!(frames(&mut n, 50), vec![n.sim.utime()]);
+    }
+
+    #[test]
+    fn captures_are_limited_to_one_per_peer_per_tick_and_acks_to_the_run() {
+        let mut n = node();
+        n.sim.step().unwrap();
+        for _ in 0..100 {
+            n.handle(&capture(&n, "executive"));
+        }
+        n.handle(&capture(&n, "flooder"));
+        n.handle(&Message::Capture(msg::CaptureRequest {
+            utime: 0,
+            requester: "executive".into(),
+        }));
+        let other_run = msg::ClockAck {
+            tick: 0,
+            peer: "executive".into(),
+            run_id: n.run_id.wrapping_add(1),
             ..Default::default()
         };
-        n.handle(&Message::Capture(request));
-        assert_eq!(frames(&mut n, 50), vec![1234]);
+        assert_eq!(n.handle(&Message::Ack(other_run)), Input::None);
+        assert_eq!(frames(&mut n, 3), vec![n.sim.utime()], "one frame");
+        assert_eq!(n.ignored.of(reason::CAPTURE_OVER_LIMIT), 99);
+        assert_eq!(n.ignored.of(reason::CAPTURE_NOT_A_PEER), 1);
+        assert_eq!(n.ignored.of(reason::CAPTURE_STALE), 1);
+        assert_eq!(n.ignored.of(reason::OTHER_RUN), 1);
+        // The limit is per tick: the next tick takes a request again.
+        n.handle(&capture(&n, "executive"));
+        assert_eq!(frames(&mut n, 1).len(), 1);
     }
 
     #[test]
@@ -301,14 +383,10 @@ mod tests {
         n.set_frame_rate_hz(10.0).unwrap();
         let sent = frames(&mut n, 100);
         assert_eq!(sent, vec![STREAMED_FRAME; 10]);
-        let request = msg::CaptureRequest {
-            utime: 99,
-            ..Default::default()
-        };
-        n.handle(&Message::Capture(request));
+        n.handle(&capture(&n, "executive"));
         // The asked-for frame goes out at once; the stream goes on at its own ticks.
         let sent = frames(&mut n, 20);
-        assert_eq!(sent[0], 99);
+        assert_eq!(sent[0], n.sim.utime());
         assert_eq!(sent.iter().filter(|&&r| r == STREAMED_FRAME).count(), 1);
         assert_eq!(n.endoscope.0, 12);
         for bad in [0.0, -1.0, f64::NAN, 1000.0] {

@@ -61,6 +61,9 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialSummary, TrialError> {
     let sim_inbox = wiring.inbox(Component::Sim)?;
     let mut log = wiring.log(config.log.as_deref())?;
     let mut sim_node = SimNode::new(sim, endoscope);
+    if let Some(log) = log.as_mut() {
+        log.follow_run(sim_node.run_id);
+    }
     if let Some(hz) = config.frame_rate_hz {
         sim_node.set_frame_rate_hz(hz).map_err(TrialError::Setup)?;
     }
@@ -82,6 +85,7 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialSummary, TrialError> {
         &mut LogOnly(log.as_mut()),
         &lockstep,
     )?;
+    sim_node.ignored.report("sim", sim_inbox.counts().dropped());
     if sim_node.republished_ticks > 0 {
         tracing::warn!(
             ticks = sim_node.republished_ticks,

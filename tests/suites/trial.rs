@@ -6,6 +6,8 @@
 mod distributed;
 #[path = "../distributed_cpp.rs"]
 mod distributed_cpp;
+#[path = "../distributed_hostile.rs"]
+mod distributed_hostile;
 #[path = "../distributed_spy.rs"]
 mod distributed_spy;
 #[path = "../trial_debridement.rs"]
