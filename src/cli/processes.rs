@@ -6,7 +6,8 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use parsurg::trial::{TrialConfig, TrialSummary};
+use parsurg::experiment::TrialResult;
+use parsurg::trial::TrialConfig;
 
 /// One `ECM/stereo` message at the endoscope's 640×480 (models/ecm.toml): two packed BGR images of
 /// 921,600 bytes each, plus a few dozen bytes of header — about 1.84 MB.
@@ -50,7 +51,7 @@ pub fn run_processes(
     task: &str,
     plan: &str,
     config: &TrialConfig,
-) -> anyhow::Result<TrialSummary> {
+) -> anyhow::Result<TrialResult> {
     let url = if config.url.starts_with("memq://") {
         private_udpm_url()?
     } else {
@@ -93,7 +94,7 @@ pub fn run_processes(
             plan,
         ]);
         sim.arg("--collision-response")
-            .arg(collision_response_arg(config))
+            .arg(config.collision_response.to_string())
             .stdout(Stdio::piped());
         if config.realtime {
             sim.arg("--realtime");
@@ -122,7 +123,7 @@ pub fn run_processes(
             .context("reading the sim's summary")?;
         let status = sim.wait().context("waiting for the sim")?;
         let line = out.lines().last().unwrap_or_default();
-        serde_json::from_str::<TrialSummary>(line)
+        serde_json::from_str::<TrialResult>(line)
             .with_context(|| format!("the sim ({status}) printed no summary (its error is above)"))
     })();
     let deadline = Instant::now() + PEER_EXIT;
@@ -138,13 +139,6 @@ pub fn run_processes(
         let _ = std::fs::remove_file(&temp_log);
     }
     run
-}
-
-fn collision_response_arg(config: &TrialConfig) -> String {
-    match config.collision_response {
-        parsurg::world::collision::CollisionResponse::None => "none".into(),
-        parsurg::world::collision::CollisionResponse::Stop { seconds } => format!("stop:{seconds}"),
-    }
 }
 
 /// Reads the logger's stderr until it says it is recording (then passes the rest through).

@@ -9,8 +9,9 @@ use super::error::TrialError;
 use super::lockstep::Ending;
 use super::logger::TrialLog;
 use super::sim_node::{Endoscope, SimNode};
-use super::summary::{summarize, SummaryInputs, TrialSummary};
+use super::summary::{summarize, SummaryInputs};
 use crate::bus::{Lcm, LcmMessage};
+use crate::experiment::TrialResult;
 use crate::world::sim::CONTROL_PERIOD_UTIME;
 
 /// Sim time after the plan ends during which dropped pieces may come to rest. Chosen: 2 s, several
@@ -25,7 +26,7 @@ pub fn finish_trial<E: Endoscope>(
     mut log: Option<TrialLog>,
     ending: &Ending,
     inputs: SummaryInputs<'_>,
-) -> Result<TrialSummary, TrialError> {
+) -> Result<TrialResult, TrialError> {
     if let Some(log) = log.as_mut() {
         lcm.handle_pending()?;
         log.drain()?;
