@@ -62,6 +62,9 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialResult, TrialError> {
     let sim_inbox = wiring.inbox(Component::Sim)?;
     let mut log = wiring.log(config.log.as_deref())?;
     let mut sim_node = SimNode::new(sim, endoscope);
+    if let Some(log) = log.as_mut() {
+        log.follow_run(sim_node.run_id);
+    }
     if let Some(hz) = config.frame_rate_hz {
         sim_node.set_frame_rate_hz(hz)?;
     }
@@ -83,6 +86,7 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialResult, TrialError> {
         &mut LogOnly(log.as_mut()),
         &lockstep,
     )?;
+    sim_node.ignored.report("sim", sim_inbox.counts().dropped());
     if sim_node.republished_ticks > 0 {
         tracing::warn!(
             ticks = sim_node.republished_ticks,
