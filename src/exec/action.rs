@@ -292,6 +292,10 @@ pub enum Action {
     Acquire { resource: String, arm: Arm },
     /// `<ps:release resource=".." arm=".."/>`: free the resource (or withdraw a queued request).
     Release { resource: String, arm: Arm },
+    /// `<ps:coordinate arms=".."/>`: from now on every motion of these arms is predicted and
+    /// reserved in space and time before it is sent (held until its swept volume keeps clear of
+    /// the other coordinated arms'); see [`crate::exec::Skills::coordinate`].
+    Coordinate { arms: Vec<Arm> },
     /// A skill, started on [`crate::exec::Skills`].
     Skill(SkillAction),
 }
@@ -302,6 +306,13 @@ impl fmt::Display for Action {
             Action::Raise { event } => write!(f, "raise {event}"),
             Action::Acquire { resource, arm } => write!(f, "acquire {resource} {arm}"),
             Action::Release { resource, arm } => write!(f, "release {resource} {arm}"),
+            Action::Coordinate { arms } => {
+                write!(f, "coordinate")?;
+                for arm in arms {
+                    write!(f, " {arm}")?;
+                }
+                Ok(())
+            }
             Action::Skill(skill) => write!(f, "{skill}"),
         }
     }

@@ -38,13 +38,14 @@ impl Loader<'_, '_> {
             (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
             (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
             (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
+            (Some(PS_NS), "coordinate") => Some((&["arms"], &[])),
             _ => None,
         };
         let Some((required, optional)) = spec else {
             self.error(
                 node.range().start,
                 format!(
-                    "unknown action <{}> in <{}> (allowed: raise, ps:move, ps:jaw, ps:look, ps:assign, ps:pick, ps:next_throw, ps:insert, ps:extract, ps:acquire, ps:release)",
+                    "unknown action <{}> in <{}> (allowed: raise, ps:move, ps:jaw, ps:look, ps:assign, ps:pick, ps:next_throw, ps:insert, ps:extract, ps:acquire, ps:release, ps:coordinate)",
                     qname(node),
                     qname(parent)
                 ),
@@ -128,6 +129,13 @@ impl Loader<'_, '_> {
                 resource: resource(),
                 arm: arm()?,
             },
+            "coordinate" => Action::Coordinate {
+                arms: node
+                    .attribute("arms")?
+                    .split_whitespace()
+                    .filter_map(|a| a.parse().ok())
+                    .collect(),
+            },
             other => Action::Skill(match other {
                 "move" => SkillAction::Move {
                     arm: arm()?,
@@ -167,7 +175,7 @@ impl Loader<'_, '_> {
                 Action::Acquire { resource, arm } => {
                     known.insert(format!("{resource}.granted.{arm}"));
                 }
-                Action::Release { .. } => {}
+                Action::Release { .. } | Action::Coordinate { .. } => {}
                 Action::Skill(skill) => known.extend(skill.possible_events()),
             }
         }

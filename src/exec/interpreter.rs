@@ -11,6 +11,7 @@ use super::document::{Document, StateIdx, StateKind, TransitionIdx};
 use super::event::{any_matches, is_valid_event_name};
 use super::guard::Guard;
 use super::locks::{LockChange, LockError, Locks};
+use super::reach::MotionReach;
 use super::skills::{ActionId, SkillError, Skills};
 use super::trace::{TraceEntry, TraceStep};
 
@@ -55,6 +56,8 @@ pub enum ExecError {
     Guard { guard: String, source: SkillError },
     #[error("in state `{state}`: {source}")]
     Lock { state: String, source: LockError },
+    #[error("in state `{state}`: cannot coordinate: {source}")]
+    Coordinate { state: String, source: SkillError },
     #[error("no stable configuration after {MAX_MICROSTEPS} microsteps (an eventless loop?); active: {active:?}")]
     Livelock { active: Vec<String> },
     #[error("sim time went back from {from_utime} to {to_utime} µs")]
@@ -75,11 +78,18 @@ pub struct Interpreter {
     trace: Vec<TraceEntry>,
     status: Status,
     utime: i64,
+    /// For a plan that coordinates arms: which arms can still move (see [`Self::arms_that_may_move`]).
+    reach: Option<Arc<MotionReach>>,
 }
 
 impl Interpreter {
     pub fn new(doc: Arc<Document>) -> Self {
+        let coordinates = doc
+            .all_actions()
+            .any(|a| matches!(a, Action::Coordinate { .. }));
+        let reach = coordinates.then(|| Arc::new(MotionReach::new(&doc)));
         Self {
+            reach,
             doc,
             config: BTreeSet::new(),
             internal: VecDeque::new(),
@@ -126,6 +136,23 @@ impl Interpreter {
     /// The started actions not yet completed, in start order.
     pub fn pending(&self) -> impl Iterator<Item = (ActionId, &SkillAction)> {
         self.pending.iter().map(|(id, a)| (*id, a))
+    }
+
+    /// The arms a motion of which may still start: those with a motion pending, and those whose
+    /// motions a transition from the active configuration can lead to (guards not evaluated).
+    /// Every arm the plan names, for a plan without `<ps:coordinate>` (not analysed).
+    pub fn arms_that_may_move(&self) -> BTreeSet<super::action::Arm> {
+        let Some(reach) = &self.reach else {
+            return super::arms::plan_arms(&self.doc).into_keys().collect();
+        };
+        let mut arms = reach.may_move(self.config.iter().copied());
+        arms.extend(
+            self.pending
+                .values()
+                .filter(|a| a.is_motion())
+                .filter_map(SkillAction::arm),
+        );
+        arms
     }
 
     pub fn locks(&self) -> &Locks {
@@ -610,6 +637,15 @@ impl Interpreter {
                     for change in changes {
                         self.lock_changed(resource, *arm, change);
                     }
+                }
+                Action::Coordinate { arms } => {
+                    skills
+                        .coordinate(arms)
+                        .map_err(|source| ExecError::Coordinate {
+                            state: self.doc.display_id(state).to_owned(),
+                            source,
+                        })?;
+                    self.record(TraceStep::Coordinate { arms: arms.clone() });
                 }
                 Action::Skill(skill) => {
                     let id = self.next_id;

@@ -262,6 +262,11 @@ impl Loader<'_, '_> {
         doc.states = std::mem::take(&mut self.states);
         doc.transitions = std::mem::take(&mut self.transitions);
         self.check_events(&doc);
+        if self.errors.is_empty() {
+            for (pos, message) in super::reach::coordination_deadlocks(&doc) {
+                self.push_at(pos, message);
+            }
+        }
         doc
     }
 

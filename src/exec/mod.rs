@@ -12,6 +12,7 @@ pub mod guard;
 pub mod interpreter;
 pub mod loader;
 pub mod locks;
+pub mod reach;
 pub mod skills;
 pub mod trace;
 

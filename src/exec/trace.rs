@@ -55,6 +55,25 @@ pub enum TraceStep {
         resource: String,
         arm: Arm,
     },
+    /// `<ps:coordinate>`: these arms' motions are reserved in space and time from now on.
+    Coordinate {
+        arms: Vec<Arm>,
+    },
+    /// A coordinated arm's command is held (not sent) while its reservation waits: `reason` says
+    /// until when, or which arm's standing volume blocks it.
+    MotionHeld {
+        id: ActionId,
+        arm: Arm,
+        action: String,
+        reason: String,
+    },
+    /// A held command was sent, `delay_utime` after it was asked for.
+    MotionSent {
+        id: ActionId,
+        arm: Arm,
+        action: String,
+        delay_utime: i64,
+    },
     /// A top-level `<final>` was reached: the run is over.
     Finished {
         state: String,
@@ -111,6 +130,34 @@ impl TraceEntry {
                 resource.clone(),
                 arm.to_string(),
                 String::new(),
+            ),
+            TraceStep::Coordinate { arms } => (
+                "coordinate",
+                String::new(),
+                arms.iter()
+                    .map(Arm::to_string)
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                String::new(),
+            ),
+            TraceStep::MotionHeld {
+                id, action, reason, ..
+            } => (
+                "motion_held",
+                id.to_string(),
+                action.clone(),
+                reason.clone(),
+            ),
+            TraceStep::MotionSent {
+                id,
+                action,
+                delay_utime,
+                ..
+            } => (
+                "motion_sent",
+                id.to_string(),
+                action.clone(),
+                format!("after {} ms", delay_utime / 1000),
             ),
             TraceStep::Finished { state } => {
                 ("finished", String::new(), state.clone(), String::new())

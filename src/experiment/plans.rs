@@ -33,7 +33,7 @@ pub struct PlanInfo {
 }
 
 /// Every plan of the paper, in the order of its figures (Figs. 7–9).
-pub const PLANS: [PlanInfo; 7] = [
+pub const PLANS: [PlanInfo; 8] = [
     PlanInfo {
         name: "case1_one_arm",
         task: Task::Debridement,
@@ -61,6 +61,14 @@ pub const PLANS: [PlanInfo; 7] = [
         label: "HCSM (proposed)",
         description:
             "two arms in parallel, coordinated by the hierarchical concurrent state machine",
+        baseline: false,
+    },
+    PlanInfo {
+        name: "coordinated",
+        task: Task::Debridement,
+        label: "Parallel FSMs, motions coordinated",
+        description:
+            "Case III's two FSMs with every motion reserved in space and time (no bowl lock)",
         baseline: false,
     },
     PlanInfo {
@@ -190,7 +198,8 @@ mod tests {
                 "case1_one_arm",
                 "case2_sequential",
                 "case3_parallel",
-                "hcsm"
+                "hcsm",
+                "coordinated"
             ]
         );
         assert_eq!(

@@ -259,6 +259,19 @@ impl TimelineBuilder {
                 let i = self.open(&e.arm, SpanKind::Hold, e.utime, e.source.clone());
                 self.open_holds.insert(key, i);
             }
+            // A coordinated arm's command held at its reservation, until it is sent.
+            "motion_held" => {
+                let label = format!("hold {}", e.target.replace(&format!("{} ", e.arm), ""));
+                let i = self.open(&e.arm, SpanKind::Wait, e.utime, label);
+                self.open_waits
+                    .insert((e.arm.clone(), format!("motion {}", e.source)), i);
+            }
+            "motion_sent" => {
+                let key = (e.arm.clone(), format!("motion {}", e.source));
+                if let Some(i) = self.open_waits.remove(&key) {
+                    self.close(&e.arm, i, e.utime);
+                }
+            }
             "lock_released" => {
                 if let Some(i) = self.open_holds.remove(&(e.arm.clone(), e.source.clone())) {
                     self.close(&e.arm, i, e.utime);

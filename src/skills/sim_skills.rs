@@ -2,15 +2,19 @@
 //! `move_jp`) or a capture request, and ends when the arm's operating state or perception says so.
 //! Targets come from perception (detections) and the scene's reach heights, never from ground truth.
 
+use std::path::PathBuf;
+
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use super::coordination::gate::{GatedCommand, MotionGate};
 use super::drop_spots::DropSpots;
 use super::suture_params::SutureParams;
 use super::suturing::Suturing;
 use super::view::{ArmView, DetectionSet, ExecCommand};
 use crate::arm_api::{ArmCommand, OperatingState};
+use crate::exec::trace::TraceEntry;
 use crate::exec::{
     ActionId, Arm, JawTarget, MoveTarget, NamedGuard, Outcome, SkillAction, SkillError, Skills,
 };
@@ -53,6 +57,9 @@ pub struct SkillParams {
     /// The scene's home pose of the tool tip, by arm name (`move to=home`); an arm without one goes
     /// back to where it started.
     pub home_poses: Vec<(String, Isometry3<f64>)>,
+    /// Each arm's dVRK arm file and RCM placement (for `<ps:coordinate>`'s motion prediction: the
+    /// executive's model of its own robot, not the sim's state).
+    pub arm_models: Vec<(String, PathBuf, Isometry3<f64>)>,
 }
 
 impl SkillParams {
@@ -92,6 +99,11 @@ impl SkillParams {
                 .arms
                 .iter()
                 .filter_map(|a| a.world_from_home.map(|home| (a.name.clone(), home)))
+                .collect(),
+            arm_models: layout
+                .arms
+                .iter()
+                .map(|a| (a.name.clone(), a.arm_file.clone(), a.world_from_rcm))
                 .collect(),
         }
     }
@@ -152,7 +164,15 @@ pub struct SimSkills {
     suturing: Option<Suturing>,
     /// Moves to the bowl started so far, by any arm: the next one aims at drop spot `drops`.
     drops: usize,
+    /// Motion coordination (`<ps:coordinate>`), once a plan asks for it (`sim_skills/coordinated.rs`).
+    gate: Option<MotionGate>,
+    /// Trace entries of the gate (held and sent commands), for `exec/event`.
+    notes: Vec<TraceEntry>,
+    /// The action being started, as the trace writes it (the label of its motion).
+    starting: String,
 }
+
+mod coordinated;
 
 impl SimSkills {
     /// Skills for the arms named in `params.rcm_positions`; `rng` is the trial's seeded RNG.
@@ -196,6 +216,9 @@ impl SimSkills {
             tie: None,
             suturing,
             drops: 0,
+            gate: None,
+            notes: Vec::new(),
+            starting: String::new(),
         })
     }
 
@@ -237,6 +260,7 @@ impl SimSkills {
             }
             self.detections = Some(d);
         }
+        self.gate_tick();
         let mut still = Vec::new();
         for flight in std::mem::take(&mut self.in_flight) {
             match self.check(&flight) {
@@ -472,11 +496,6 @@ impl SimSkills {
     fn send(&mut self, id: ActionId, i: usize, command: ArmCommand, closing_jaw: bool) {
         let command_id = self.next_command_id;
         self.next_command_id += 1;
-        self.outbox.push(ExecCommand::Arm {
-            arm: self.arms[i].0.to_string(),
-            command_id,
-            command,
-        });
         self.in_flight.push(InFlight {
             id,
             waiting: Waiting::Arm {
@@ -484,6 +503,22 @@ impl SimSkills {
                 closing_jaw,
             },
             arm: Some(i),
+        });
+        let arm = self.arms[i].0.to_string();
+        if self.gate.as_ref().is_some_and(|g| g.coordinates(&arm)) {
+            let gated = GatedCommand {
+                action_id: id,
+                label: self.starting.clone(),
+                command_id,
+                command,
+            };
+            self.submit_gated(&arm, gated);
+            return;
+        }
+        self.outbox.push(ExecCommand::Arm {
+            arm,
+            command_id,
+            command,
         });
     }
 }
@@ -542,6 +577,8 @@ fn xy_distance(a: &Point3<f64>, b: &Point3<f64>) -> f64 {
 
 impl Skills for SimSkills {
     fn start(&mut self, id: ActionId, action: &SkillAction) -> Result<(), SkillError> {
+        self.starting = action.to_string();
+        self.refuse_uncoordinated_stream(action)?;
         if let Some(mut suturing) = self.suturing.take() {
             let handled = self.start_suturing(&mut suturing, id, action);
             self.suturing = Some(suturing);
@@ -652,5 +689,9 @@ impl Skills for SimSkills {
                 Ok(first == *arm)
             }
         }
+    }
+
+    fn coordinate(&mut self, arms: &[Arm]) -> Result<(), SkillError> {
+        self.start_coordinating(arms)
     }
 }

@@ -4,8 +4,10 @@
 use nalgebra::{Isometry3, Point3};
 
 use crate::arm_api::{ArmCommand, OperatingState};
+use crate::kinematics::JointPositions;
 
-/// One arm as its published state shows it (`PSM*/operating_state`, `measured_cp`, `jaw/measured_js`).
+/// One arm as its published state shows it (`PSM*/operating_state`, `measured_cp`, `jaw/measured_js`,
+/// `measured_js`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmView {
     pub name: String,
@@ -16,6 +18,8 @@ pub struct ArmView {
     /// Tool tip in the world frame.
     pub measured_cp: Isometry3<f64>,
     pub jaw_measured_rad: f64,
+    /// The arm's joints (`measured_js`), if heard.
+    pub measured_js: Option<JointPositions>,
 }
 
 /// One object perception reported (`perception/detections`), world frame.

@@ -185,7 +185,7 @@ macro_rules! arm_row {
 
 /// Every channel of a trial, in the order the sim publishes a tick (then the others').
 pub static CHANNELS: &[Channel] = &[
-    arm_row!(MeasuredJs, msg::JointState, Sim, []),
+    arm_row!(MeasuredJs, msg::JointState, Sim, [Executive]),
     arm_row!(MeasuredCp, msg::CartesianState, Sim, [Executive]),
     arm_row!(SetpointCp, msg::CartesianState, Sim, []),
     arm_row!(JawMeasuredJs, msg::JointState, Sim, [Executive]),

@@ -108,6 +108,7 @@ pub fn arm_view(
     state: &msg::OperatingState,
     cp: &msg::CartesianState,
     jaw: &msg::JointState,
+    js: Option<&msg::JointState>,
 ) -> Option<ArmView> {
     Some(ArmView {
         name: name.to_owned(),
@@ -116,6 +117,7 @@ pub fn arm_view(
         fault: (!state.reason.is_empty()).then(|| state.reason.clone()),
         measured_cp: pose_from_msg(&cp.pose)?,
         jaw_measured_rad: *jaw.position.first()?,
+        measured_js: js.and_then(|m| m.position.get(..6)?.try_into().ok()),
     })
 }
 
@@ -310,7 +312,9 @@ pub fn exec_event(plan: &str, entry: &TraceEntry) -> msg::ExecEvent {
         TraceStep::ActionStarted { arm: Some(a), .. }
         | TraceStep::LockGranted { arm: a, .. }
         | TraceStep::LockQueued { arm: a, .. }
-        | TraceStep::LockReleased { arm: a, .. } => a.to_string(),
+        | TraceStep::LockReleased { arm: a, .. }
+        | TraceStep::MotionHeld { arm: a, .. }
+        | TraceStep::MotionSent { arm: a, .. } => a.to_string(),
         _ => String::new(),
     };
     let code = match &entry.step {
@@ -324,6 +328,9 @@ pub fn exec_event(plan: &str, entry: &TraceEntry) -> msg::ExecEvent {
         TraceStep::LockReleased { .. } => msg::ExecEvent::LOCK_RELEASED,
         TraceStep::Finished { .. } => msg::ExecEvent::FINISHED,
         TraceStep::Deadlock { .. } => msg::ExecEvent::DEADLOCK,
+        TraceStep::Coordinate { .. } => msg::ExecEvent::COORDINATE,
+        TraceStep::MotionHeld { .. } => msg::ExecEvent::MOTION_HELD,
+        TraceStep::MotionSent { .. } => msg::ExecEvent::MOTION_SENT,
     };
     msg::ExecEvent {
         utime: entry.utime,
@@ -390,7 +397,9 @@ pub fn exec_event_kind(m: &msg::ExecEvent) -> ExecEventKind {
         msg::ExecEvent::RUN_FAILED => ExecEventKind::RunEnd(RunEnd::Failed),
         msg::ExecEvent::RUN_DEADLOCK => ExecEventKind::RunEnd(RunEnd::Deadlock),
         msg::ExecEvent::RUN_STOPPED => ExecEventKind::RunEnd(RunEnd::Stopped),
-        k if (msg::ExecEvent::TRANSITION..=msg::ExecEvent::DEADLOCK).contains(&k) => {
+        k if (msg::ExecEvent::TRANSITION..=msg::ExecEvent::DEADLOCK).contains(&k)
+            || (msg::ExecEvent::COORDINATE..=msg::ExecEvent::MOTION_SENT).contains(&k) =>
+        {
             ExecEventKind::Other
         }
         k => ExecEventKind::Unknown(k),

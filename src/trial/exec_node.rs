@@ -21,6 +21,7 @@ struct ArmMessages {
     state: Option<msg::OperatingState>,
     cp: Option<msg::CartesianState>,
     jaw: Option<msg::JointState>,
+    js: Option<msg::JointState>,
 }
 
 /// The executive component's bus side.
@@ -76,6 +77,7 @@ impl ExecNode {
                     ArmMessage::OperatingState(m) => slot.state = Some(m.clone()),
                     ArmMessage::MeasuredCp(m) => slot.cp = Some(m.clone()),
                     ArmMessage::JawMeasuredJs(m) => slot.jaw = Some(m.clone()),
+                    ArmMessage::MeasuredJs(m) => slot.js = Some(m.clone()),
                     other => self.unexpected(other),
                 }
             }
@@ -129,7 +131,8 @@ impl ExecNode {
             .arms
             .iter()
             .filter_map(|(name, m)| {
-                convert::arm_view(name, m.state.as_ref()?, m.cp.as_ref()?, m.jaw.as_ref()?)
+                let (state, cp, jaw) = (m.state.as_ref()?, m.cp.as_ref()?, m.jaw.as_ref()?);
+                convert::arm_view(name, state, cp, jaw, m.js.as_ref())
             })
             .collect();
         // Detections answering the outstanding look: the first frame after the request.
@@ -172,7 +175,20 @@ impl ExecNode {
         for entry in self.interpreter.drain_trace() {
             publish(EXEC_EVENT, convert::exec_event(&self.plan, &entry).encode());
         }
-        if let Some((end, final_state, reason)) = run_end(result, self.interpreter.status()) {
+        let mut run_end = run_end(result, self.interpreter.status());
+        if self.skills.coordinating() {
+            for entry in self.skills.take_notes() {
+                publish(EXEC_EVENT, convert::exec_event(&self.plan, &entry).encode());
+            }
+            if run_end.is_none() && *self.interpreter.status() == Status::Running {
+                self.skills
+                    .finish_arms(&self.interpreter.arms_that_may_move());
+                if let Some(deadlock) = self.skills.coordination_deadlock() {
+                    run_end = Some((RunEnd::Deadlock, String::new(), deadlock.to_string()));
+                }
+            }
+        }
+        if let Some((end, final_state, reason)) = run_end {
             self.ended = true;
             let m = convert::run_end_event(utime, &self.plan, end, final_state, reason);
             publish(EXEC_EVENT, m.encode());

@@ -55,6 +55,7 @@ pub use capsule::Capsule;
 pub use predict::{
     ArmKinematics, ArmStart, InstrumentVolume, JawRange, MotionGoal, PredictError, PredictedMotion,
 };
+pub mod gate;
 pub use reservations::{
     Blocked, Blocker, Deadlock, Decision, Grant, ReservationError, Reservations, Wait,
 };

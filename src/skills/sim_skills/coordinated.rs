@@ -1,0 +1,204 @@
+//! The skills' side of `<ps:coordinate>`: the arms' motion commands go through the
+//! [`MotionGate`] (predicted from the measured joints and jaw, reserved, held until their start),
+//! its events become trace entries for `exec/event`, and the run learns when a coordinated arm has
+//! finished and when reservations can never be granted.
+//!
+//! Where a prediction starts: the arm's `measured_js` and `jaw/measured_js` as last heard (the
+//! executive subscribes to both), the jaw setpoint the executive last commanded, or — while the arm
+//! still runs a granted motion, or has one granted and not yet sent — that motion's predicted end.
+
+use std::collections::BTreeSet;
+
+use super::{ArmSkill, SimSkills, Waiting};
+use crate::exec::trace::{TraceEntry, TraceStep};
+use crate::exec::{Arm, Outcome, SkillAction, SkillError};
+use crate::kinematics::Psm;
+use crate::skills::coordination::gate::{GateEvent, GatedCommand, MotionGate};
+use crate::skills::coordination::{ArmKinematics, ArmStart, Deadlock, MARGIN_M};
+use crate::skills::view::ExecCommand;
+
+/// Where the arm named `name` was last measured (joints and jaw; the setpoint is the gate's).
+fn measured(arms: &[(Arm, ArmSkill)], name: &str) -> Option<ArmStart> {
+    let (_, slot) = arms.iter().find(|(a, _)| a.to_string() == name)?;
+    let view = slot.view.as_ref()?;
+    Some(ArmStart {
+        joints: view.measured_js?,
+        jaw_setpoint_rad: view.jaw_measured_rad,
+        jaw_measured_rad: view.jaw_measured_rad,
+    })
+}
+
+impl SimSkills {
+    /// Whether a plan asked for motion coordination.
+    pub fn coordinating(&self) -> bool {
+        self.gate.is_some()
+    }
+
+    /// The gate's trace entries since the last call (commands held, sent).
+    pub fn take_notes(&mut self) -> Vec<TraceEntry> {
+        std::mem::take(&mut self.notes)
+    }
+
+    pub(super) fn start_coordinating(&mut self, arms: &[Arm]) -> Result<(), SkillError> {
+        let mut added = Vec::new();
+        for arm in arms {
+            let name = arm.to_string();
+            self.arm_index(*arm)?;
+            let (_, file, world_from_rcm) = self
+                .params
+                .arm_models
+                .iter()
+                .find(|(n, ..)| *n == name)
+                .ok_or_else(|| {
+                    SkillError::new(format!("the scene gives no arm model of {name}"))
+                })?;
+            let psm = Psm::load(file).map_err(|e| SkillError::new(format!("{name}: {e}")))?;
+            let at = measured(&self.arms, &name).ok_or_else(|| {
+                SkillError::new(format!("no measured joints of {name} yet to coordinate it"))
+            })?;
+            added.push((ArmKinematics::new(&name, psm, *world_from_rcm), at));
+        }
+        let gate = self.gate.get_or_insert_with(|| MotionGate::new(MARGIN_M));
+        for (kinematics, at) in added {
+            gate.add_arm(kinematics, at);
+        }
+        Ok(())
+    }
+
+    /// `insert` and `extract` stream `servo_cp` setpoints, which the gate does not predict: a
+    /// coordinated arm refuses them (the action faults) rather than move unreserved.
+    pub(super) fn refuse_uncoordinated_stream(
+        &self,
+        action: &SkillAction,
+    ) -> Result<(), SkillError> {
+        let stream = matches!(
+            action,
+            SkillAction::Insert { .. } | SkillAction::Extract { .. }
+        );
+        match (stream, action.arm(), &self.gate) {
+            (true, Some(arm), Some(gate)) if gate.coordinates(&arm.to_string()) => {
+                Err(SkillError::new(format!(
+                    "`{action}`: {arm} is coordinated, and its servo_cp streams are not predicted"
+                )))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    pub(super) fn submit_gated(&mut self, arm: &str, command: GatedCommand) {
+        if let Some(gate) = self.gate.as_mut() {
+            let arms = &self.arms;
+            gate.submit(self.utime, arm, command, |n| measured(arms, n));
+        }
+        self.drain_gate();
+    }
+
+    pub(super) fn gate_tick(&mut self) {
+        if let Some(gate) = self.gate.as_mut() {
+            let arms = &self.arms;
+            gate.tick(self.utime, |n| measured(arms, n));
+        }
+        self.drain_gate();
+    }
+
+    /// Sends what is due, records what was held or sent, and faults what the arm would refuse.
+    fn drain_gate(&mut self) {
+        let Some(gate) = self.gate.as_mut() else {
+            return;
+        };
+        for (arm, c) in gate.take_due() {
+            self.outbox.push(ExecCommand::Arm {
+                arm,
+                command_id: c.command_id,
+                command: c.command,
+            });
+        }
+        for event in gate.take_events() {
+            let utime = self.utime;
+            let arm_of = |name: &str| name.parse::<Arm>().ok();
+            match event {
+                GateEvent::Held {
+                    arm,
+                    command,
+                    reason,
+                } => {
+                    if let Some(arm) = arm_of(&arm) {
+                        self.notes.push(TraceEntry {
+                            utime,
+                            step: TraceStep::MotionHeld {
+                                id: command.action_id,
+                                arm,
+                                action: command.label,
+                                reason,
+                            },
+                        });
+                    }
+                }
+                GateEvent::Sent {
+                    arm,
+                    command,
+                    delay_utime,
+                } => {
+                    if let Some(arm) = arm_of(&arm) {
+                        self.notes.push(TraceEntry {
+                            utime,
+                            step: TraceStep::MotionSent {
+                                id: command.action_id,
+                                arm,
+                                action: command.label,
+                                delay_utime,
+                            },
+                        });
+                    }
+                }
+                GateEvent::Refused {
+                    arm,
+                    command,
+                    reason,
+                } => {
+                    self.in_flight.retain(|f| {
+                        !matches!(f.waiting, Waiting::Arm { command_id, .. } if command_id == command.command_id)
+                    });
+                    let reason = format!("{arm}: `{}` refused: {reason}", command.label);
+                    self.completions
+                        .push((command.action_id, Outcome::Fault(reason)));
+                }
+            }
+        }
+    }
+
+    /// Declares finished every coordinated arm the plan can never move again (not in `may_move`)
+    /// and that has nothing in flight: its standing volume is then held for good.
+    pub fn finish_arms(&mut self, may_move: &BTreeSet<Arm>) {
+        let Some(gate) = self.gate.as_mut() else {
+            return;
+        };
+        for (i, (arm, _)) in self.arms.iter().enumerate() {
+            let busy = self.in_flight.iter().any(|f| f.arm == Some(i));
+            if !busy && !may_move.contains(arm) && gate.coordinates(&arm.to_string()) {
+                gate.finish(&arm.to_string());
+            }
+        }
+    }
+
+    /// Reservations that can never be granted: waiting on finished arms or on each other, or —
+    /// when everything the plan waits for is a blocked motion — all of them (nothing else can
+    /// ever happen to unblock them).
+    pub fn coordination_deadlock(&self) -> Option<Deadlock> {
+        let gate = self.gate.as_ref()?;
+        if let Some(d) = gate.deadlock() {
+            return Some(d);
+        }
+        let stalled = !self.in_flight.is_empty()
+            && self.completions.is_empty()
+            && self.in_flight.iter().all(|f| match f.waiting {
+                Waiting::Arm { command_id, .. } => gate.is_blocked(command_id),
+                Waiting::Look { .. } => false,
+            });
+        if stalled {
+            gate.all_blocked()
+        } else {
+            None
+        }
+    }
+}
