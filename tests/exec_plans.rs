@@ -79,9 +79,11 @@ fn the_seven_plans_are_there_and_load() {
                 .then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
         })
         .collect();
+    // `coordinated` needs skills that coordinate motions (tests/exec_coordinate.rs, tests/trial_coordinated.rs).
     let expected: BTreeSet<String> = DEBRIDEMENT
         .iter()
         .chain(&MTS)
+        .chain(&["coordinated"])
         .map(|s| s.to_string())
         .collect();
     assert_eq!(found, expected);

@@ -5,7 +5,8 @@
 //! the bowl — where another coordinated arm moves: once it has finished there, that motion's
 //! reservation can never be granted).
 //!
-//! Guards are not evaluated: a transition counts if it exists. Both answers are therefore
+//! Guards are not evaluated (but for `In(final state)`, which pins another region where it is): a
+//! transition counts if it exists. Both answers are therefore
 //! conservative in the safe direction for their use: an arm is declared finished only when no
 //! transition at all can lead to a motion of it, and the static check reports every path on which
 //! an arm's last move can end at the shared place.
@@ -14,6 +15,7 @@ use std::collections::{BTreeSet, VecDeque};
 
 use super::action::{Action, Arm, MoveTarget, SkillAction};
 use super::document::{Document, SourcePos, StateIdx, StateKind, TransitionIdx};
+use super::guard::Guard;
 
 /// A set of arms as bits (bit n: `PSMn`).
 type Arms = u16;
@@ -182,21 +184,41 @@ fn moves_arm(actions: &[Action], arm: Arm) -> bool {
 }
 
 /// The arms that may move while atomic state `z` is active: its chain's, and those of the other
-/// regions of each parallel state around it (active in some unknown state of theirs).
-fn concurrent(doc: &Document, reach: &MotionReach, z: StateIdx) -> Arms {
+/// regions of each parallel state around it — active in some unknown state of theirs, unless the
+/// transition into `z` required `In(x)` of a final state `x` in that region (then the region
+/// stays there: only `x`'s and its ancestors' transitions in the region count).
+fn concurrent(doc: &Document, reach: &MotionReach, z: StateIdx, pinned: &[StateIdx]) -> Arms {
     let mut m = reach.chain(doc, z);
     let mut inner = z;
     for anc in doc.proper_ancestors(z, None) {
         if doc.kind(anc) == StateKind::Parallel {
             for &c in &doc.state(anc).children {
-                if c != inner {
-                    m |= reach.entered[c];
+                if c == inner {
+                    continue;
                 }
+                let pin = pinned.iter().find(|&&x| {
+                    doc.kind(x) == StateKind::Final && (x == c || doc.is_descendant(x, c))
+                });
+                m |= match pin {
+                    Some(&x) => std::iter::once(x)
+                        .chain(doc.proper_ancestors(x, Some(anc)))
+                        .fold(0, |m, s| m | reach.leaving[s]),
+                    None => reach.entered[c],
+                };
             }
         }
         inner = anc;
     }
     m
+}
+
+/// The states a transition's guard requires active (`In(x)`, alone or in a conjunction).
+fn required_states(guard: Option<&Guard>) -> Vec<StateIdx> {
+    match guard {
+        Some(Guard::In(x)) => vec![*x],
+        Some(Guard::And(gs)) => gs.iter().flat_map(|g| required_states(Some(g))).collect(),
+        _ => Vec::new(),
+    }
 }
 
 /// Whether, after `arm`'s move in the entry of `from`, a path without another move of that arm
@@ -210,11 +232,12 @@ fn can_finish_after(
 ) -> bool {
     let mut start = Vec::new();
     entry_atoms(doc, from, &mut start);
-    let mut seen: BTreeSet<StateIdx> = start.iter().copied().collect();
-    let mut todo: VecDeque<StateIdx> = start.into();
-    while let Some(z) = todo.pop_front() {
+    let mut seen: BTreeSet<(StateIdx, Vec<StateIdx>)> =
+        start.iter().map(|&z| (z, Vec::new())).collect();
+    let mut todo: VecDeque<(StateIdx, Vec<StateIdx>)> = seen.iter().cloned().collect();
+    while let Some((z, pinned)) = todo.pop_front() {
         if reach.chain(doc, z) & bit(arm) == 0 {
-            if concurrent(doc, reach, z) & bit(other) != 0 {
+            if concurrent(doc, reach, z, &pinned) & bit(other) != 0 {
                 return true;
             }
             continue;
@@ -225,13 +248,14 @@ fn can_finish_after(
                 if moves_arm(&tr.actions, arm) {
                     continue;
                 }
+                let pinned = required_states(tr.cond.as_ref());
                 for &target in &tr.targets {
                     let mut atoms = Vec::new();
                     entry_atoms(doc, target, &mut atoms);
                     for a in atoms {
                         let moves_again = doc.state(a).onentry.iter().any(|b| moves_arm(b, arm));
-                        if !moves_again && seen.insert(a) {
-                            todo.push_back(a);
+                        if !moves_again && seen.insert((a, pinned.clone())) {
+                            todo.push_back((a, pinned.clone()));
                         }
                     }
                 }
@@ -359,6 +383,22 @@ mod tests {
         load_plan_str(&ok, Path::new("x.scxml")).unwrap();
         let free = plan(&(region("PSM1", "end") + &region("PSM2", "end")), "");
         load_plan_str(&free, Path::new("x.scxml")).unwrap();
+        // Staying at the bowl only once the other arm has finished is fine too.
+        let last = |arm: &str, other: &str| {
+            region(arm, "leave").replace(
+                &format!(r#"<transition event="{arm}.opened" target="{arm}_leave"/>"#),
+                &format!(
+                    r#"<transition event="{arm}.opened" cond="In({other}_end)" target="{arm}_end"/>
+                       <transition event="{arm}.opened" target="{arm}_leave"/>"#
+                ),
+            )
+        };
+        let skip = plan(
+            &(last("PSM1", "PSM2") + &last("PSM2", "PSM1")),
+            r#"<ps:coordinate arms="PSM1 PSM2"/>"#,
+        );
+        assert!(skip.contains("cond=\"In(PSM2_end)\""));
+        load_plan_str(&skip, Path::new("x.scxml")).unwrap();
     }
 
     #[test]

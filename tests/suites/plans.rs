@@ -8,6 +8,8 @@ mod cli_output;
 mod cli_usability;
 #[path = "../cluster.rs"]
 mod cluster;
+#[path = "../exec_coordinate.rs"]
+mod exec_coordinate;
 #[path = "../exec_plan_sizes.rs"]
 mod exec_plan_sizes;
 #[path = "../exec_plans.rs"]

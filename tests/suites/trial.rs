@@ -8,6 +8,8 @@ mod distributed;
 mod distributed_cpp;
 #[path = "../distributed_spy.rs"]
 mod distributed_spy;
+#[path = "../trial_coordinated.rs"]
+mod trial_coordinated;
 #[path = "../trial_debridement.rs"]
 mod trial_debridement;
 #[path = "../trial_mts.rs"]
