@@ -17,8 +17,14 @@ fn plan_path(name: &str) -> PathBuf {
 fn finishing_in_the_bowl() -> String {
     std::fs::read_to_string(plan_path("coordinated"))
         .unwrap()
-        .replace(r#"<transition target="PSM1_park"/>"#, r#"<transition target="PSM1_finished"/>"#)
-        .replace(r#"<transition target="PSM2_park"/>"#, r#"<transition target="PSM2_finished"/>"#)
+        .replace(
+            r#"<transition target="PSM1_park"/>"#,
+            r#"<transition target="PSM1_finished"/>"#,
+        )
+        .replace(
+            r#"<transition target="PSM2_park"/>"#,
+            r#"<transition target="PSM2_finished"/>"#,
+        )
 }
 
 #[test]

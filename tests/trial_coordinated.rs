@@ -80,7 +80,10 @@ fn the_coordinated_plan_never_collides_on_seeds_1_to_20() {
             .iter()
             .any(|e| e.kind == msg::ExecEvent::COORDINATE && e.target_state == "PSM1 PSM2"));
         // Every held command is sent later, in order, for the same action.
-        for h in events.iter().filter(|e| e.kind == msg::ExecEvent::MOTION_HELD) {
+        for h in events
+            .iter()
+            .filter(|e| e.kind == msg::ExecEvent::MOTION_HELD)
+        {
             held += 1;
             let sent = events.iter().find(|e| {
                 e.kind == msg::ExecEvent::MOTION_SENT

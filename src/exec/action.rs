@@ -294,8 +294,12 @@ pub enum Action {
     Release { resource: String, arm: Arm },
     /// `<ps:coordinate arms=".."/>`: from now on every motion of these arms is predicted and
     /// reserved in space and time before it is sent (held until its swept volume keeps clear of
-    /// the other coordinated arms'); see [`crate::exec::Skills::coordinate`].
-    Coordinate { arms: Vec<Arm> },
+    /// the other coordinated arms'); see [`crate::exec::Skills::coordinate`]. With `yield="T"`, a
+    /// waits-for cycle of blocked motions is broken by first sending one arm of it to target `T`.
+    Coordinate {
+        arms: Vec<Arm>,
+        yield_to: Option<MoveTarget>,
+    },
     /// A skill, started on [`crate::exec::Skills`].
     Skill(SkillAction),
 }
@@ -306,12 +310,15 @@ impl fmt::Display for Action {
             Action::Raise { event } => write!(f, "raise {event}"),
             Action::Acquire { resource, arm } => write!(f, "acquire {resource} {arm}"),
             Action::Release { resource, arm } => write!(f, "release {resource} {arm}"),
-            Action::Coordinate { arms } => {
+            Action::Coordinate { arms, yield_to } => {
                 write!(f, "coordinate")?;
                 for arm in arms {
                     write!(f, " {arm}")?;
                 }
-                Ok(())
+                match yield_to {
+                    Some(to) => write!(f, " yield {}", snake(to)),
+                    None => Ok(()),
+                }
             }
             Action::Skill(skill) => write!(f, "{skill}"),
         }

@@ -38,7 +38,7 @@ impl Loader<'_, '_> {
             (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
             (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
             (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
-            (Some(PS_NS), "coordinate") => Some((&["arms"], &[])),
+            (Some(PS_NS), "coordinate") => Some((&["arms"], &["yield"])),
             _ => None,
         };
         let Some((required, optional)) = spec else {
@@ -106,6 +106,9 @@ impl Loader<'_, '_> {
         let to = node.attribute("to").unwrap_or("");
         match name {
             "move" => value(self, "to", &|s| parse_keyword(s, &MOVE_TARGETS).map(|_| ())),
+            "coordinate" => value(self, "yield", &|s| {
+                parse_keyword(s, &MOVE_TARGETS).map(|_| ())
+            }),
             "jaw" => value(self, "to", &|s| parse_keyword(s, &JAW_TARGETS).map(|_| ())),
             "extract" => value(self, "until", &|s| {
                 parse_keyword(s, &EXTRACT_UNTIL).map(|_| ())
@@ -135,6 +138,9 @@ impl Loader<'_, '_> {
                     .split_whitespace()
                     .filter_map(|a| a.parse().ok())
                     .collect(),
+                yield_to: node
+                    .attribute("yield")
+                    .and_then(|y| parse_keyword(y, &MOVE_TARGETS).ok()),
             },
             other => Action::Skill(match other {
                 "move" => SkillAction::Move {

@@ -638,9 +638,9 @@ impl Interpreter {
                         self.lock_changed(resource, *arm, change);
                     }
                 }
-                Action::Coordinate { arms } => {
+                Action::Coordinate { arms, yield_to } => {
                     skills
-                        .coordinate(arms)
+                        .coordinate(arms, *yield_to)
                         .map_err(|source| ExecError::Coordinate {
                             state: self.doc.display_id(state).to_owned(),
                             source,

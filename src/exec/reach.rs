@@ -273,7 +273,7 @@ const SHARED_TARGETS: [MoveTarget; 1] = [MoveTarget::AboveBowl];
 pub fn coordinated_arms(doc: &Document) -> BTreeSet<Arm> {
     doc.all_actions()
         .filter_map(|a| match a {
-            Action::Coordinate { arms } => Some(arms.iter().copied()),
+            Action::Coordinate { arms, .. } => Some(arms.iter().copied()),
             _ => None,
         })
         .flatten()

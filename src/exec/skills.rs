@@ -1,7 +1,7 @@
 //! The interface between the engine and the arms: the engine starts skills and asks named guards; the
 //! integration (against the sim) later reports each skill's [`Outcome`] to the interpreter.
 
-use super::action::{Arm, SkillAction};
+use super::action::{Arm, MoveTarget, SkillAction};
 use super::guard::NamedGuard;
 
 /// Names one started skill; unique within a run, increasing in start order.
@@ -40,10 +40,12 @@ pub trait Skills {
     /// Answers a named guard. An `Err` stops the run (the guard cannot be decided).
     fn guard(&mut self, guard: &NamedGuard) -> Result<bool, SkillError>;
 
-    /// `<ps:coordinate arms=".."/>`: from now on, predict and reserve every motion of these arms
-    /// before sending it (arms already coordinated stay so). An `Err` stops the run; skills that
-    /// cannot coordinate motions say so (the default).
-    fn coordinate(&mut self, arms: &[Arm]) -> Result<(), SkillError> {
+    /// `<ps:coordinate arms=".." yield="T"/>`: from now on, predict and reserve every motion of these
+    /// arms before sending it (arms already coordinated stay so); with `yield_to`, break a waits-for
+    /// cycle of blocked motions by first moving one of its arms to that target. An `Err` stops the
+    /// run; skills that cannot coordinate motions say so (the default).
+    fn coordinate(&mut self, arms: &[Arm], yield_to: Option<MoveTarget>) -> Result<(), SkillError> {
+        let _ = yield_to;
         let arms: Vec<String> = arms.iter().map(Arm::to_string).collect();
         Err(SkillError::new(format!(
             "these skills cannot coordinate motions (asked for {})",

@@ -261,10 +261,13 @@ impl TimelineBuilder {
             }
             // A coordinated arm's command held at its reservation, until it is sent.
             "motion_held" => {
+                let key = (e.arm.clone(), format!("motion {}", e.source));
+                if let Some(i) = self.open_waits.remove(&key) {
+                    self.close(&e.arm, i, e.utime);
+                }
                 let label = format!("hold {}", e.target.replace(&format!("{} ", e.arm), ""));
                 let i = self.open(&e.arm, SpanKind::Wait, e.utime, label);
-                self.open_waits
-                    .insert((e.arm.clone(), format!("motion {}", e.source)), i);
+                self.open_waits.insert(key, i);
             }
             "motion_sent" => {
                 let key = (e.arm.clone(), format!("motion {}", e.source));

@@ -170,6 +170,8 @@ pub struct SimSkills {
     notes: Vec<TraceEntry>,
     /// The action being started, as the trace writes it (the label of its motion).
     starting: String,
+    /// `<ps:coordinate yield=..>`: where an arm goes to break a waits-for cycle.
+    yield_to: Option<MoveTarget>,
 }
 
 mod coordinated;
@@ -219,6 +221,7 @@ impl SimSkills {
             gate: None,
             notes: Vec::new(),
             starting: String::new(),
+            yield_to: None,
         })
     }
 
@@ -691,7 +694,7 @@ impl Skills for SimSkills {
         }
     }
 
-    fn coordinate(&mut self, arms: &[Arm]) -> Result<(), SkillError> {
-        self.start_coordinating(arms)
+    fn coordinate(&mut self, arms: &[Arm], yield_to: Option<MoveTarget>) -> Result<(), SkillError> {
+        self.start_coordinating(arms, yield_to)
     }
 }

@@ -169,24 +169,27 @@ impl ExecNode {
                 self.deliver(utime, more)?;
             }
         });
+        let mut run_end = run_end(result, self.interpreter.status());
+        // Coordinated arms: which can no longer move, and reservations that can never be granted
+        // (a detour the plan allows may still break them: its command goes out with this tick's).
+        if self.skills.coordinating()
+            && run_end.is_none()
+            && *self.interpreter.status() == Status::Running
+        {
+            self.skills
+                .finish_arms(&self.interpreter.arms_that_may_move());
+            if let Some(deadlock) = self.skills.coordination_deadlock() {
+                run_end = Some((RunEnd::Deadlock, String::new(), deadlock.to_string()));
+            }
+        }
         for command in self.skills.take_outbox() {
             self.publish_command(utime, command, publish);
         }
         for entry in self.interpreter.drain_trace() {
             publish(EXEC_EVENT, convert::exec_event(&self.plan, &entry).encode());
         }
-        let mut run_end = run_end(result, self.interpreter.status());
-        if self.skills.coordinating() {
-            for entry in self.skills.take_notes() {
-                publish(EXEC_EVENT, convert::exec_event(&self.plan, &entry).encode());
-            }
-            if run_end.is_none() && *self.interpreter.status() == Status::Running {
-                self.skills
-                    .finish_arms(&self.interpreter.arms_that_may_move());
-                if let Some(deadlock) = self.skills.coordination_deadlock() {
-                    run_end = Some((RunEnd::Deadlock, String::new(), deadlock.to_string()));
-                }
-            }
+        for entry in self.skills.take_notes() {
+            publish(EXEC_EVENT, convert::exec_event(&self.plan, &entry).encode());
         }
         if let Some((end, final_state, reason)) = run_end {
             self.ended = true;

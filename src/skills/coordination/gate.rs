@@ -49,6 +49,7 @@ pub enum GateEvent {
 struct Requested {
     command: GatedCommand,
     asked_utime: i64,
+    motion: PredictedMotion,
     blocked_by: Vec<Blocker>,
 }
 
@@ -76,6 +77,8 @@ pub struct MotionGate {
     /// Commands due now, per arm name, in the order they became due.
     due: Vec<(String, GatedCommand)>,
     events: Vec<GateEvent>,
+    /// Commands that already made a detour (one each: a second would not change what blocks them).
+    detoured: Vec<i64>,
 }
 
 fn goal_of(command: &ArmCommand) -> Option<MotionGoal> {
@@ -95,6 +98,7 @@ impl MotionGate {
             reservations: Reservations::new(margin_m),
             due: Vec::new(),
             events: Vec::new(),
+            detoured: Vec::new(),
         }
     }
 
@@ -220,6 +224,86 @@ impl MotionGate {
         (!waits.is_empty()).then_some(Deadlock { waits })
     }
 
+    /// The arms whose requests are blocked, in the order of the arms.
+    pub fn blocked_arms(&self) -> Vec<String> {
+        self.arms
+            .iter()
+            .filter(|a| a.blocked.is_some())
+            .map(|a| a.kinematics.name.clone())
+            .collect()
+    }
+
+    /// Breaks a waits-for cycle: the blocked `arm` first makes `detour` (a motion to somewhere out of
+    /// the way, not an action of the plan), then asks again for its blocked command from there.
+    /// False (and nothing changed) if the detour itself cannot be granted.
+    pub fn detour(
+        &mut self,
+        now_utime: i64,
+        arm: &str,
+        detour: GatedCommand,
+        measured: impl Fn(&str) -> Option<ArmStart>,
+    ) -> bool {
+        let Some(i) = self.index(arm) else {
+            return false;
+        };
+        let (Some(goal), Some(at)) = (goal_of(&detour.command), measured(arm)) else {
+            return false;
+        };
+        let Some(blocked) = self.arms[i].blocked.take() else {
+            return false;
+        };
+        if self.detoured.contains(&blocked.command.command_id) {
+            self.arms[i].blocked = Some(blocked);
+            return false;
+        }
+        let detour = GatedCommand {
+            action_id: blocked.command.action_id,
+            ..detour
+        };
+        let start = ArmStart {
+            jaw_setpoint_rad: self.arms[i].jaw_setpoint_rad,
+            ..at
+        };
+        let granted = match self.arms[i]
+            .kinematics
+            .predict(&start, &goal, &detour.label)
+        {
+            Ok(motion) => match self.reservations.request(&motion, now_utime) {
+                Ok(Decision::Granted(g)) => Some((motion, g)),
+                _ => None,
+            },
+            Err(_) => None,
+        };
+        let Some((motion, grant)) = granted else {
+            // Put the blocked request back as it was.
+            let _ = self.reservations.request(&blocked.motion, now_utime);
+            self.arms[i].blocked = Some(blocked);
+            return false;
+        };
+        self.events.push(GateEvent::Held {
+            arm: arm.to_owned(),
+            command: blocked.command.clone(),
+            reason: format!(
+                "yields: `{}` first, to break a waits-for cycle with {}",
+                detour.label,
+                blocked
+                    .blocked_by
+                    .iter()
+                    .map(|b| b.arm.clone())
+                    .collect::<Vec<_>>()
+                    .join(" and ")
+            ),
+        });
+        self.detoured.push(blocked.command.command_id);
+        self.arms[i].last_end = Some((motion.end, grant.end_utime));
+        self.granted(i, detour, now_utime, grant, now_utime, true);
+        self.arms[i]
+            .queue
+            .push_front((blocked.command, blocked.asked_utime));
+        self.release(now_utime);
+        true
+    }
+
     /// Asks for the arm's next queued command if nothing of it is blocked.
     fn pump(&mut self, i: usize, now: i64, measured: &dyn Fn(&str) -> Option<ArmStart>) {
         while self.arms[i].blocked.is_none() {
@@ -288,6 +372,7 @@ impl MotionGate {
                     self.arms[i].blocked = Some(Requested {
                         command,
                         asked_utime: asked,
+                        motion,
                         blocked_by: b.by,
                     });
                 }

@@ -10,8 +10,9 @@
 use std::collections::BTreeSet;
 
 use super::{ArmSkill, SimSkills, Waiting};
+use crate::arm_api::ArmCommand;
 use crate::exec::trace::{TraceEntry, TraceStep};
-use crate::exec::{Arm, Outcome, SkillAction, SkillError};
+use crate::exec::{Arm, MoveTarget, Outcome, SkillAction, SkillError};
 use crate::kinematics::Psm;
 use crate::skills::coordination::gate::{GateEvent, GatedCommand, MotionGate};
 use crate::skills::coordination::{ArmKinematics, ArmStart, Deadlock, MARGIN_M};
@@ -28,6 +29,14 @@ fn measured(arms: &[(Arm, ArmSkill)], name: &str) -> Option<ArmStart> {
     })
 }
 
+/// The target's keyword (`home`), as plans write it.
+fn snake_target(to: MoveTarget) -> String {
+    serde_json::to_value(to)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .unwrap_or_default()
+}
+
 impl SimSkills {
     /// Whether a plan asked for motion coordination.
     pub fn coordinating(&self) -> bool {
@@ -39,7 +48,14 @@ impl SimSkills {
         std::mem::take(&mut self.notes)
     }
 
-    pub(super) fn start_coordinating(&mut self, arms: &[Arm]) -> Result<(), SkillError> {
+    pub(super) fn start_coordinating(
+        &mut self,
+        arms: &[Arm],
+        yield_to: Option<MoveTarget>,
+    ) -> Result<(), SkillError> {
+        if yield_to.is_some() {
+            self.yield_to = yield_to;
+        }
         let mut added = Vec::new();
         for arm in arms {
             let name = arm.to_string();
@@ -181,10 +197,47 @@ impl SimSkills {
         }
     }
 
+    /// Reservations that can never be granted (see [`Self::deadlock_now`]), unless the plan's
+    /// `yield` target lets one of the waiting arms make way: the last of them in arm order whose
+    /// move there can be granted goes there first, and asks again from there (once per command).
+    pub fn coordination_deadlock(&mut self) -> Option<Deadlock> {
+        let deadlock = self.deadlock_now()?;
+        let Some(to) = self.yield_to else {
+            return Some(deadlock);
+        };
+        for wait in deadlock.waits.iter().rev() {
+            let Ok(arm) = wait.arm.parse::<Arm>() else {
+                continue;
+            };
+            let Ok(goal) = self.arm_index(arm).and_then(|i| self.move_goal(i, to)) else {
+                continue;
+            };
+            let detour = GatedCommand {
+                action_id: 0,
+                label: format!("move {arm} {}", snake_target(to)),
+                command_id: self.next_command_id,
+                command: ArmCommand::MoveCp(goal),
+            };
+            let made = match self.gate.as_mut() {
+                Some(gate) => {
+                    let arms = &self.arms;
+                    gate.detour(self.utime, &wait.arm, detour, |n| measured(arms, n))
+                }
+                None => false,
+            };
+            if made {
+                self.next_command_id += 1;
+                self.drain_gate();
+                return None;
+            }
+        }
+        Some(deadlock)
+    }
+
     /// Reservations that can never be granted: waiting on finished arms or on each other, or —
     /// when everything the plan waits for is a blocked motion — all of them (nothing else can
     /// ever happen to unblock them).
-    pub fn coordination_deadlock(&self) -> Option<Deadlock> {
+    fn deadlock_now(&self) -> Option<Deadlock> {
         let gate = self.gate.as_ref()?;
         if let Some(d) = gate.deadlock() {
             return Some(d);
