@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{
     plan_info, trial_seed, CollisionResponse, ExperimentError, PlanInfo, Suite, Task, TrialSpec,
+    BEYOND_THE_PAPER,
 };
 
 /// `--shard i/n`: the `i`-th of `n` slices of the trials, `1 ≤ i ≤ n`.
@@ -92,10 +93,12 @@ impl ExperimentConfig {
                 "need at least one trial",
             ));
         }
+        // `experiment paper` is the paper's comparison: plans beyond it run when named or per subtask.
         let plans = suite
             .tasks()
             .iter()
             .flat_map(|t| t.plans())
+            .filter(|p| suite != Suite::Paper || !BEYOND_THE_PAPER.contains(&p.name))
             .map(|p| p.name.to_owned())
             .collect();
         Ok(Self {

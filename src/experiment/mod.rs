@@ -26,7 +26,7 @@ pub use output::{
     ExperimentOutcome, Timing, EXPERIMENT_JSON, REPORT_MD, SUMMARY_JSON, TIMING_JSON, TRIALS_CSV,
     TRIALS_JSONL,
 };
-pub use plans::{plan_info, PlanInfo, Suite, Task, PLANS};
+pub use plans::{plan_info, PlanInfo, Suite, Task, BEYOND_THE_PAPER, PLANS};
 pub use report::{comparison_table, fmt_p, plan_table, render as render_report};
 pub use result::{TrialRecord, TrialResult, TrialRunner};
 pub use runner::{run_experiment, run_trials};

@@ -95,6 +95,9 @@ pub const PLANS: [PlanInfo; 8] = [
     },
 ];
 
+/// Plans that are not the paper's (`experiment paper` leaves them out unless `--plans` names them).
+pub const BEYOND_THE_PAPER: [&str; 1] = ["coordinated"];
+
 /// Pairs compared besides those against the baselines: the proposed HCSM against the uncoordinated
 /// parallel FSMs, the comparison of the paper's collision result (Sec. V-A).
 pub const EXTRA_COMPARISONS: [(&str, &str); 1] = [("hcsm", "case3_parallel")];
