@@ -7,7 +7,10 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use super::plan_set::{resolve_plan_args, PlanFile, RunPlan};
-use super::{trial_seed, CollisionResponse, ExperimentError, Suite, Task, TaskPlans, TrialSpec};
+use super::{
+    trial_seed, CollisionResponse, ExperimentError, Suite, Task, TaskPlans, TrialSpec,
+    BEYOND_THE_PAPER,
+};
 
 /// The collision response the debridement plans also run with by default, on the same layouts, for
 /// the report's table of collisions with consequences: each collision halts both arms 1 s.
@@ -101,10 +104,12 @@ impl ExperimentConfig {
                 "need at least one trial",
             ));
         }
+        // `experiment paper` is the paper's comparison: plans beyond it run when named or per subtask.
         let plans = suite
             .tasks()
             .iter()
             .flat_map(|t| t.plans())
+            .filter(|p| suite != Suite::Paper || !BEYOND_THE_PAPER.contains(&p.name))
             .map(|p| p.name.to_owned())
             .collect();
         Ok(Self {

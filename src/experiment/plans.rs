@@ -21,8 +21,9 @@ pub struct PlanInfo {
     pub baseline: bool,
 }
 
-/// Every plan of the paper, in the order of its figures (Figs. 7–9), and the HCSM's second reading.
-pub const PLANS: [PlanInfo; 8] = [
+/// Every plan of the paper, in the order of its figures (Figs. 7–9), the HCSM's second reading, and
+/// the plans beyond the paper (BEYOND_THE_PAPER).
+pub const PLANS: [PlanInfo; 9] = [
     PlanInfo {
         name: "case1_one_arm",
         task: Task::Debridement,
@@ -61,6 +62,14 @@ pub const PLANS: [PlanInfo; 8] = [
         baseline: false,
     },
     PlanInfo {
+        name: "coordinated",
+        task: Task::Debridement,
+        label: "Parallel FSMs, motions coordinated",
+        description:
+            "Case III's two FSMs with every motion reserved in space and time (no bowl lock)",
+        baseline: false,
+    },
+    PlanInfo {
         name: "caseA_single",
         task: Task::Mts,
         label: "Case A: single arm",
@@ -83,6 +92,9 @@ pub const PLANS: [PlanInfo; 8] = [
         baseline: false,
     },
 ];
+
+/// Plans that are not the paper's (`experiment paper` leaves them out unless `--plans` names them).
+pub const BEYOND_THE_PAPER: [&str; 1] = ["coordinated"];
 
 /// Pairs compared besides those against the baselines: the proposed HCSM (both readings) against the
 /// uncoordinated parallel FSMs, the comparison of the paper's collision result (Sec. V-A), and the two
@@ -180,7 +192,8 @@ mod tests {
                 "case2_sequential",
                 "case3_parallel",
                 "hcsm",
-                "hcsm_clear"
+                "hcsm_clear",
+                "coordinated"
             ]
         );
         assert_eq!(

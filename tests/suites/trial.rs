@@ -10,6 +10,8 @@ mod distributed_cpp;
 mod distributed_hostile;
 #[path = "../distributed_spy.rs"]
 mod distributed_spy;
+#[path = "../trial_coordinated.rs"]
+mod trial_coordinated;
 #[path = "../trial_debridement.rs"]
 mod trial_debridement;
 #[path = "../trial_mts.rs"]
