@@ -5,7 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use parsurg::bus::{msg, EventLogReader, LcmMessage};
-use parsurg::trial::{run_in_process, TrialConfig, TrialSummary};
+use parsurg::experiment::TrialResult;
+use parsurg::trial::{run_in_process, TrialConfig};
 use parsurg::world::collision::CollisionResponse;
 
 const SEEDS: std::ops::RangeInclusive<u64> = 1..=20;
@@ -43,7 +44,7 @@ fn exec_events(log: &Path) -> Vec<msg::ExecEvent> {
 fn the_coordinated_plan_never_collides_on_seeds_1_to_20() {
     let plan = root().join("models/plans/coordinated.scxml");
     let dir = tempfile::tempdir().unwrap();
-    let mut trials: Vec<(TrialSummary, Vec<msg::ExecEvent>)> = std::thread::scope(|scope| {
+    let mut trials: Vec<(TrialResult, Vec<msg::ExecEvent>)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..THREADS)
             .map(|t| {
                 let (plan, dir) = (&plan, dir.path());
