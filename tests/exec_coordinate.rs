@@ -52,7 +52,8 @@ fn plan_check_reports_arms_that_can_finish_in_the_bowl_as_a_deadlock() {
     );
     assert!(lines[1].contains("coordinated PSM2 can finish"), "{stderr}");
     // Without <ps:coordinate> the same plan is Case III: no reservation, nothing to deadlock.
-    let free = finishing_in_the_bowl().replace(r#"<ps:coordinate arms="PSM1 PSM2"/>"#, "");
+    let free =
+        finishing_in_the_bowl().replace(r#"<ps:coordinate arms="PSM1 PSM2" yield="home"/>"#, "");
     load_plan_str(&free, Path::new("free.scxml")).unwrap();
 
     let out = Command::new(bin)
