@@ -9,6 +9,7 @@
 pub mod arm_api;
 pub mod bus;
 pub mod camera;
+pub mod exact_array;
 pub mod exec;
 pub mod experiment;
 pub mod files;

@@ -397,3 +397,62 @@ fn malformed_model_files_name_the_file_and_field() {
         .to_string();
     assert!(absent.contains("/nonexistent/arm.json"), "{absent}");
 }
+
+/// The shipped PSM1 arm file edited by `edit`, in a tree with valid kinematic and tool files.
+fn arm_error(edit: impl Fn(String) -> String) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let kinematic = std::fs::read_to_string(models().join("dvrk/kinematic/PSM.json")).unwrap();
+    tree_with_kinematic(dir.path(), &kinematic);
+    let shipped = std::fs::read_to_string(models().join("dvrk/arm/PSM1.json")).unwrap();
+    let edited = edit(shipped.clone());
+    assert_ne!(edited, shipped, "the edit must change the file");
+    let arm = write(dir.path(), "arm/PSM1.json", &edited);
+    PsmModel::load(&arm).unwrap_err().to_string()
+}
+
+#[test]
+fn move_limits_that_are_not_positive_and_finite_are_refused_naming_the_limit() {
+    for (from, to, field) in [
+        (
+            "[1.5707963, 1.5707963, 0.2,",
+            "[1.5707963, 1.5707963, 0.0,",
+            "move_limits.velocity[2]",
+        ),
+        (
+            "[1.5707963, 1.5707963, 0.2,",
+            "[-1.5707963, 1.5707963, 0.2,",
+            "move_limits.velocity[0]",
+        ),
+        (
+            "\"jaw_acceleration\": 12.566371",
+            "\"jaw_acceleration\": -1",
+            "move_limits.jaw_acceleration",
+        ),
+    ] {
+        let e = arm_error(|t| t.replacen(from, to, 1));
+        assert!(
+            e.contains("arm/PSM1.json") && e.contains(field) && e.contains("positive, finite"),
+            "{e}"
+        );
+    }
+    // A wrong number of joints' limits is named with the field and line.
+    let e = arm_error(|t| {
+        t.replacen(
+            "0.2, 18.849556, 18.849556, 18.849556]",
+            "0.2, 18.849556, 18.849556]",
+            1,
+        )
+    });
+    assert!(
+        e.contains("move_limits.velocity") && e.contains("invalid length 5"),
+        "{e}"
+    );
+    let e = arm_error(|t| {
+        t.replacen(
+            "0.2, 18.849556, 18.849556, 18.849556]",
+            "0.2, 18.849556, 18.849556, 18.849556, 1.0]",
+            1,
+        )
+    });
+    assert!(e.contains("move_limits.velocity"), "{e}");
+}

@@ -204,3 +204,42 @@ fn a_missing_arm_file_names_every_path_tried() {
     }
     assert!(message.contains("arms.PSM2.arm_file"), "{message}");
 }
+
+#[test]
+fn arrays_of_the_wrong_length_are_refused_naming_the_field() {
+    for (from, to, field) in [
+        (
+            "rcm_position_m = [0.08, 0.0, 0.10]",
+            "rcm_position_m = [0.08, 0.0, 0.10, 0.5]",
+            "arms.PSM1.rcm_position_m",
+        ),
+        (
+            "rcm_position_m = [0.08, 0.0, 0.10]",
+            "rcm_position_m = [0.08, 0.0]",
+            "arms.PSM1.rcm_position_m",
+        ),
+    ] {
+        let (file, result) = load_edited("debridement", |t| t.replacen(from, to, 1));
+        let length = to.matches(',').count() + 1;
+        assert_error(
+            &file,
+            result,
+            &[
+                field,
+                &format!("invalid length {length}"),
+                "an array of 3 values",
+            ],
+        );
+    }
+}
+
+#[test]
+fn nan_and_infinity_are_refused_naming_the_field() {
+    for value in ["nan", "inf", "-inf"] {
+        let to = format!("rcm_position_m = [0.08, {value}, 0.10]");
+        let (file, result) = load_edited("debridement", |t| {
+            t.replacen("rcm_position_m = [0.08, 0.0, 0.10]", &to, 1)
+        });
+        assert_error(&file, result, &["arms.PSM1.rcm_position_m", "finite"]);
+    }
+}

@@ -15,6 +15,15 @@ pub enum CameraError {
         "{path}: cannot read as an image (missing, not an image, or a format OpenCV cannot decode)"
     )]
     UnreadableImage { path: PathBuf },
+    #[error("{path}: {what}; parsurg reads 8-bit colour images (OpenCV's BGR) only")]
+    NotBgr8 { path: PathBuf, what: String },
+    #[error("{path}: the image is {width}×{height} pixels, more than {max} on a side: refused from its header, before decoding")]
+    ImageTooLarge {
+        path: PathBuf,
+        width: u64,
+        height: u64,
+        max: u32,
+    },
     #[error("{path}: cannot write image")]
     UnwritableImage { path: PathBuf },
     #[error("image pair of different sizes: left {left_width}×{left_height}, right {right_width}×{right_height}")]

@@ -13,7 +13,7 @@ use super::CameraError;
 use crate::files::FileError;
 
 /// Largest image side accepted from a file (a sanity bound, not a limit of the renderer).
-const MAX_SIDE_PX: u32 = 8192;
+pub(crate) const MAX_SIDE_PX: u32 = 8192;
 
 /// One of the two eyes of the stereo pair.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -94,9 +94,13 @@ impl StereoCamera {
                 return Err(invalid(field, value.to_string(), "must be finite and > 0"));
             }
         }
-        for (field, value) in [("cx", file.cx), ("cy", file.cy)] {
-            if !value.is_finite() {
-                return Err(invalid(field, value.to_string(), "must be finite"));
+        // The principal point is where the optical axis meets the image: on it, between the centres of
+        // the first and last pixels (a point outside puts every triangulated position far off).
+        for (field, value, side) in [("cx", file.cx, file.width), ("cy", file.cy, file.height)] {
+            let last = f64::from(side - 1);
+            if !(value.is_finite() && (0.0..=last).contains(&value)) {
+                let message = format!("must be a pixel position in the image, 0..={last}");
+                return Err(invalid(field, value.to_string(), &message));
             }
         }
         let world_from_camera =
@@ -288,6 +292,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("`fx`") && err.contains("-1"), "{err}");
+        for (from, to, field) in [
+            ("cx = 319.5", "cx = 99999", "`cx` = 99999"),
+            ("cx = 319.5", "cx = -0.5", "`cx` = -0.5"),
+            ("cy = 239.5", "cy = 480", "`cy` = 480"),
+            ("cy = 239.5", "cy = nan", "`cy` = NaN"),
+        ] {
+            let err = StereoCamera::from_toml(&good.replace(from, to), Path::new("e.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains(field) && err.contains("in the image, 0..="),
+                "{err}"
+            );
+        }
         let bad_pose = good.replace("0.0, -1.0,  0.0, 0.0,", "0.0, -2.0,  0.0, 0.0,");
         let err = StereoCamera::from_toml(&bad_pose, Path::new("e.toml"))
             .unwrap_err()

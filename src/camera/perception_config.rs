@@ -13,7 +13,9 @@ use crate::world::Task;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HsvRange {
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub lower: [u8; 3],
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub upper: [u8; 3],
 }
 
@@ -216,6 +218,18 @@ mod tests {
         let debridement = config.for_task(Task::Debridement);
         assert!(
             debridement.class("needle").is_none() && debridement.class("piece_green").is_some()
+        );
+    }
+
+    #[test]
+    fn an_hsv_bound_of_the_wrong_length_is_refused() {
+        let text = default_text().replacen("lower = [0, 140, 40]", "lower = [0, 140, 40, 7]", 1);
+        let err = PerceptionConfig::from_toml(&text, Path::new("p.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("p.toml") && err.contains("lower") && err.contains("invalid length 4"),
+            "{err}"
         );
     }
 

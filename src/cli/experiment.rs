@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::Args;
 use parsurg::experiment::{
-    comparison_table, plan_table, run_experiment, CollisionResponse, ExperimentConfig,
+    comparison_table, plan_table, run_experiment_resumable, CollisionResponse, ExperimentConfig,
     ExperimentOutcome, Shard, Suite, TrialRunner,
 };
 
@@ -26,8 +26,12 @@ pub struct ExperimentArgs {
     #[arg(long, value_name = "DIR", default_value = "results")]
     out: PathBuf,
     /// Write into a --out folder that already holds files (those of the same name are replaced)
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resume")]
     force: bool,
+    /// Go on with a stopped run in --out: keep the trials it finished (in its trials.csv), run the
+    /// rest, write the whole report; refused if the folder holds another experiment's settings
+    #[arg(long)]
+    resume: bool,
     /// Only these plans (comma-separated), e.g. hcsm,case3_parallel
     #[arg(long, value_delimiter = ',', value_name = "PLAN,..")]
     plans: Option<Vec<String>>,
@@ -99,7 +103,7 @@ fn check_out(out: &Path, force: bool) -> anyhow::Result<()> {
 
 pub fn run(ctx: &super::Context, args: ExperimentArgs) -> anyhow::Result<ExitCode> {
     let config = args.config()?;
-    check_out(&args.out, args.force)?;
+    check_out(&args.out, args.force || args.resume)?;
     let Some(runner) = trial_runner(ctx) else {
         anyhow::bail!(
             "trials cannot run yet: this build has no trial runner (the sim, perception and executive are \
@@ -108,7 +112,7 @@ pub fn run(ctx: &super::Context, args: ExperimentArgs) -> anyhow::Result<ExitCod
             args.out.display()
         );
     };
-    let outcome = run_experiment(runner.as_ref(), &config, &args.out)?;
+    let outcome = run_experiment_resumable(runner.as_ref(), &config, &args.out, args.resume)?;
     print_outcome(&outcome, &args.out)?;
     Ok(ExitCode::SUCCESS)
 }

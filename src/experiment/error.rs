@@ -26,6 +26,9 @@ pub enum ExperimentError {
     /// The shard folders given to `report merge` do not add up to one experiment.
     #[error("cannot merge: {0}")]
     Merge(String),
+    /// `experiment --resume` into a folder it cannot resume (none there, or another experiment's).
+    #[error("cannot resume: {0}")]
+    Resume(String),
     /// A trial runner returned a result for another trial than it was asked for.
     #[error("trial runner answered {task} `{plan}` trial {trial} with {message}")]
     RunnerContract {

@@ -10,6 +10,7 @@ mod plans;
 pub mod plots;
 mod report;
 mod result;
+mod resume;
 mod runner;
 mod spec;
 pub mod stats;
@@ -29,6 +30,7 @@ pub use output::{
 pub use plans::{plan_info, PlanInfo, Suite, Task, TaskPlans, PLANS};
 pub use report::{comparison_table, fmt_p, plan_table, render as render_report};
 pub use result::{TrialRecord, TrialResult, TrialRunner};
+pub use resume::run_experiment_resumable;
 pub use runner::{run_experiment, run_trials};
 pub use spec::{trial_seed, CollisionResponse, TrialSpec};
 pub use summary::Summary;

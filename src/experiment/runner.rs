@@ -34,10 +34,23 @@ pub fn run_trials(
     runner: &dyn TrialRunner,
     config: &ExperimentConfig,
 ) -> Result<Vec<TrialRecord>, ExperimentError> {
+    run_specs(runner, config, &config.specs_to_run(), &|_| Ok(()))
+}
+
+/// What is done with each record as its trial ends (on the thread that ran it).
+pub(crate) type OnDone<'a> = dyn Fn(&TrialRecord) -> Result<(), ExperimentError> + Sync + 'a;
+
+/// Runs `specs` with `config`'s jobs and progress, handing each record to `on_done` as its trial
+/// ends; returns them in the order of `specs`.
+pub(crate) fn run_specs(
+    runner: &dyn TrialRunner,
+    config: &ExperimentConfig,
+    specs: &[TrialSpec],
+    on_done: &OnDone<'_>,
+) -> Result<Vec<TrialRecord>, ExperimentError> {
     if config.jobs == 0 {
         return Err(ExperimentError::config("jobs", 0, "need at least one job"));
     }
-    let specs = config.specs_to_run();
     let progress = Progress::new(config.progress, specs.len());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(config.jobs)
@@ -48,7 +61,11 @@ pub fn run_trials(
     let records: Result<Vec<TrialRecord>, ExperimentError> = pool.install(|| {
         specs
             .par_iter()
-            .map(|spec| run_one(runner, spec, &progress))
+            .map(|spec| {
+                let record = run_one(runner, spec, &progress)?;
+                on_done(&record)?;
+                Ok(record)
+            })
             .collect()
     });
     progress.finish();

@@ -177,12 +177,26 @@ impl PsmModel {
         let m = tool.tooltip_offset;
         let tooltip_offset = Matrix4::from_fn(|r, c| m[r][c]);
         check_rigid(&tool_path, "tooltip_offset", &tooltip_offset)?;
+        for (field, value) in [("jaw.qmin", tool.jaw.qmin), ("jaw.qmax", tool.jaw.qmax)] {
+            if !value.is_finite() {
+                let message = "must be a finite number";
+                return Err(FileError::invalid(
+                    &tool_path,
+                    field,
+                    value.to_string(),
+                    message,
+                ));
+            }
+        }
         if tool.jaw.qmin >= tool.jaw.qmax {
             return Err(FileError::invalid_field(
                 &tool_path,
                 "jaw",
                 format!("qmin {} is not below qmax {}", tool.jaw.qmin, tool.jaw.qmax),
             ));
+        }
+        if let Some(limits) = &arm.move_limits {
+            check_move_limits(arm_file, limits)?;
         }
         let mut joints = kinematic.dh.joints;
         joints.extend(tool.dh.joints);
@@ -194,6 +208,31 @@ impl PsmModel {
             move_limits: arm.move_limits.unwrap_or_default(),
         })
     }
+}
+
+/// Every limit a positive, finite number (a zero or negative one would make every motion fail or
+/// never end).
+fn check_move_limits(path: &Path, limits: &MoveLimits) -> Result<(), FileError> {
+    let joints = |name: &'static str, values: [f64; 6]| {
+        (0..6).map(move |i| (format!("move_limits.{name}[{i}]"), values[i]))
+    };
+    let jaw = [
+        ("move_limits.jaw_velocity".to_owned(), limits.jaw_velocity),
+        (
+            "move_limits.jaw_acceleration".to_owned(),
+            limits.jaw_acceleration,
+        ),
+    ];
+    for (field, value) in joints("velocity", limits.velocity)
+        .chain(joints("acceleration", limits.acceleration))
+        .chain(jaw)
+    {
+        if !(value.is_finite() && value > 0.0) {
+            let message = "must be a positive, finite number";
+            return Err(FileError::invalid(path, field, value.to_string(), message));
+        }
+    }
+    Ok(())
 }
 
 fn check_dh(path: &Path, dh: &DhSection, expected: usize) -> Result<(), FileError> {

@@ -27,12 +27,14 @@ pub struct ArmConfig {
     /// dVRK arm file, relative to the scene file's folder.
     pub arm_file: PathBuf,
     /// RCM origin in the world (m).
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub rcm_position_m: [f64; 3],
     /// RCM frame orientation: roll, pitch, yaw (deg) about world x, y, z, applied in that order.
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub rcm_rpy_deg: [f64; 3],
     /// Optional: the tool tip's home in the world (m), tool pointing down: where an arm holding
     /// nothing starts and where `move to=home` takes it. Absent: the sim's default start joints.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::exact_array::exact_opt")]
     pub home_tip_m: Option<[f64; 3]>,
 }
 
@@ -42,10 +44,13 @@ pub struct ArmConfig {
 pub struct TissueConfig {
     pub surface_height_m: f64,
     /// Centre of the top face, x and y (m).
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub centre_m: [f64; 2],
     /// Size along x and y (m).
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub extent_m: [f64; 2],
     pub thickness_m: f64,
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub color_rgb: [u8; 3],
     /// Each layout turns the tissue (and wound, throws) about the vertical by U(−this, this).
     pub random_rotation_deg: f64,
@@ -56,6 +61,7 @@ pub struct TissueConfig {
 #[serde(deny_unknown_fields)]
 pub struct PieceColor {
     pub name: String,
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub rgb: [u8; 3],
 }
 
@@ -65,11 +71,14 @@ pub struct PieceColor {
 pub struct PiecesConfig {
     pub count: usize,
     /// Box size x, y, z (m).
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub size_m: [f64; 3],
     /// Colours given to pieces in turn.
     pub colors: Vec<PieceColor>,
     /// Randomisation area on the tissue (tissue frame): centre and half extents (m).
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub area_centre_m: [f64; 2],
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub area_half_extent_m: [f64; 2],
     /// Smallest centre-to-centre distance between two pieces (m).
     pub min_spacing_m: f64,
@@ -80,10 +89,12 @@ pub struct PiecesConfig {
 #[serde(deny_unknown_fields)]
 pub struct BowlConfig {
     /// Centre of the bowl's bottom, x and y (m); it stands on the surface.
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub position_m: [f64; 2],
     pub bottom_radius_m: f64,
     pub top_radius_m: f64,
     pub height_m: f64,
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub color_rgb: [u8; 3],
 }
 
@@ -92,9 +103,11 @@ pub struct BowlConfig {
 #[serde(deny_unknown_fields)]
 pub struct WoundConfig {
     /// Wound midpoint in the tissue frame (m).
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub centre_m: [f64; 2],
     pub length_m: f64,
     pub width_m: f64,
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub color_rgb: [u8; 3],
 }
 
@@ -111,6 +124,7 @@ pub struct ThrowsConfig {
     pub first_at_x_sign: f64,
     /// Radius of the marks drawn at entry and exit points (m).
     pub mark_radius_m: f64,
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub mark_color_rgb: [u8; 3],
 }
 
@@ -130,10 +144,14 @@ pub struct SuturingConfig {
 pub struct NeedleConfig {
     pub radius_m: f64,
     pub wire_radius_m: f64,
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub color_rgb: [u8; 3],
     /// Start pose: circle centre (m), circle normal, and the direction from the centre to the tail.
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub centre_m: [f64; 3],
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub axis: [f64; 3],
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub tail_direction: [f64; 3],
     /// The arm whose jaws hold it at the start (a key of `[arms]`).
     pub held_by: String,
@@ -156,9 +174,12 @@ pub struct ReachConfig {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraConfig {
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub position_m: [f64; 3],
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub look_at_m: [f64; 3],
     /// World direction that appears up in the image.
+    #[serde(deserialize_with = "crate::exact_array::exact")]
     pub image_up: [f64; 3],
 }
 

@@ -20,6 +20,8 @@ mod experiment_csv;
 mod experiment_e2e;
 #[path = "../experiment_out.rs"]
 mod experiment_out;
+#[path = "../experiment_resume.rs"]
+mod experiment_resume;
 #[path = "../experiment_stats.rs"]
 mod experiment_stats;
 #[path = "../readme.rs"]
