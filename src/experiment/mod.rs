@@ -12,6 +12,7 @@ pub mod plots;
 mod report;
 mod report_trade;
 mod result;
+mod resume;
 mod runner;
 mod spec;
 pub mod stats;
@@ -36,6 +37,7 @@ pub use plans::{plan_info, PlanInfo, Suite, Task, TaskPlans, BEYOND_THE_PAPER, P
 pub use report::{comparison_table, fmt_p, plan_table, render as render_report};
 pub use report_trade::consequence_table;
 pub use result::{TrialRecord, TrialResult, TrialRunner};
+pub use resume::run_experiment_resumable;
 pub use runner::{run_experiment, run_trials};
 pub use spec::{trial_seed, CollisionResponse, TrialSpec};
 pub use summary::Summary;

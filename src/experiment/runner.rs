@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use super::output::{write_outputs, ExperimentOutcome, Timing};
+use super::output::ExperimentOutcome;
 use super::trial_timelines::{self, TIMELINE_TRIAL};
 use super::{
     CollisionResponse, ExperimentConfig, ExperimentError, ProgressMode, TrialRecord, TrialResult,
@@ -24,13 +24,7 @@ pub fn run_experiment(
     config: &ExperimentConfig,
     out_dir: &Path,
 ) -> Result<ExperimentOutcome, ExperimentError> {
-    let started = Instant::now();
-    std::fs::create_dir_all(out_dir)
-        .map_err(|e| ExperimentError::io("creating folder", out_dir, e))?;
-    trial_timelines::remove_stale(out_dir)?;
-    let records = run_specs(runner, config, Some(out_dir))?;
-    let timing = Timing::of_run(config.jobs, &records, started.elapsed());
-    write_outputs(out_dir, config, records, timing)
+    super::resume::run_experiment_resumable(runner, config, out_dir, false)
 }
 
 /// Runs the trials of `config` (its shard's slice, if any) and returns them in canonical order.
@@ -38,20 +32,25 @@ pub fn run_trials(
     runner: &dyn TrialRunner,
     config: &ExperimentConfig,
 ) -> Result<Vec<TrialRecord>, ExperimentError> {
-    run_specs(runner, config, None)
+    run_specs(runner, config, &config.specs_to_run(), None, &|_| Ok(()))
 }
 
-/// As [`run_trials`]; with `timelines_dir`, the first trial of each plan (with the experiment's
-/// collision response) is logged and its timeline drawn there.
-fn run_specs(
+/// What is done with each record as its trial ends (on the thread that ran it).
+pub(crate) type OnDone<'a> = dyn Fn(&TrialRecord) -> Result<(), ExperimentError> + Sync + 'a;
+
+/// Runs `specs` with `config`'s jobs and progress, handing each record to `on_done` as its trial
+/// ends; returns them in the order of `specs`. With `timelines_dir`, the first trial of each plan
+/// (with the experiment's collision response) is logged and its timeline drawn there.
+pub(crate) fn run_specs(
     runner: &dyn TrialRunner,
     config: &ExperimentConfig,
+    specs: &[TrialSpec],
     timelines_dir: Option<&Path>,
+    on_done: &OnDone<'_>,
 ) -> Result<Vec<TrialRecord>, ExperimentError> {
     if config.jobs == 0 {
         return Err(ExperimentError::config("jobs", 0, "need at least one job"));
     }
-    let specs = config.specs_to_run();
     let progress = Progress::new(config.progress, specs.len());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(config.jobs)
@@ -67,7 +66,9 @@ fn run_specs(
                     spec.trial == TIMELINE_TRIAL
                         && spec.collision_response == config.collision_response
                 });
-                run_one(runner, spec, &progress, timeline_dir)
+                let record = run_one(runner, spec, &progress, timeline_dir)?;
+                on_done(&record)?;
+                Ok(record)
             })
             .collect()
     });

@@ -26,6 +26,8 @@ mod experiment_e2e;
 mod experiment_out;
 #[path = "../experiment_plan_files.rs"]
 mod experiment_plan_files;
+#[path = "../experiment_resume.rs"]
+mod experiment_resume;
 #[path = "../experiment_stats.rs"]
 mod experiment_stats;
 #[path = "../readme.rs"]
