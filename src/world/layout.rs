@@ -201,8 +201,62 @@ impl SceneConfig {
         );
         let on_tissue = |x: f64, y: f64| world_from_tissue * Point3::new(x, y, 0.0);
 
-        let arms = self
-            .arms
+        let arms = self.arm_placements();
+        let surfaces = vec![Surface {
+            name: "tissue".into(),
+            world_from_surface: world_from_tissue,
+            extent_m: t.extent_m,
+            thickness_m: t.thickness_m,
+            color_rgb: t.color_rgb,
+        }];
+
+        let pieces = self.place_pieces(seed, &mut rng, rotation_rad, &world_from_tissue)?;
+
+        let bowl = self.bowl.as_ref().map(|b| Bowl {
+            position: Point3::new(b.position_m[0], b.position_m[1], t.surface_height_m),
+            bottom_radius_m: b.bottom_radius_m,
+            top_radius_m: b.top_radius_m,
+            height_m: b.height_m,
+            color_rgb: b.color_rgb,
+        });
+        let wound = self.wound.as_ref().map(|w| Wound {
+            start: on_tissue(w.centre_m[0] - w.length_m / 2.0, w.centre_m[1]),
+            end: on_tissue(w.centre_m[0] + w.length_m / 2.0, w.centre_m[1]),
+            width_m: w.width_m,
+            color_rgb: w.color_rgb,
+        });
+        let throws = self.throw_layout(&world_from_tissue);
+        let needles = self
+            .needles
+            .iter()
+            .enumerate()
+            .map(|(i, n)| needle_layout(i, n))
+            .collect();
+
+        Ok(Layout {
+            scene: self.scene.name.clone(),
+            task: self.scene.task,
+            seed,
+            arms,
+            surfaces,
+            tissue_rotation_rad: rotation_rad,
+            pieces,
+            bowl,
+            wound,
+            throws,
+            throw_mark_radius_m: self.throws.as_ref().map_or(0.0, |t| t.mark_radius_m),
+            throw_mark_rgb: self.throws.as_ref().map_or([0, 0, 0], |t| t.mark_color_rgb),
+            needles,
+            suturing: self.suturing.clone(),
+            world_from_camera: camera_pose(&self.camera),
+            reach: self.reach.clone(),
+            timeout_s: self.scene.timeout_s,
+        })
+    }
+
+    /// Every arm's placement: RCM pose and arm file, and home pose if the scene gives one.
+    fn arm_placements(&self) -> Vec<ArmPlacement> {
+        self.arms
             .iter()
             .map(|(name, a)| {
                 let [r, p, y] = a.rcm_rpy_deg.map(f64::to_radians);
@@ -221,15 +275,19 @@ impl SceneConfig {
                     }),
                 }
             })
-            .collect();
-        let surfaces = vec![Surface {
-            name: "tissue".into(),
-            world_from_surface: world_from_tissue,
-            extent_m: t.extent_m,
-            thickness_m: t.thickness_m,
-            color_rgb: t.color_rgb,
-        }];
+            .collect()
+    }
 
+    /// The pieces, drawn from `rng` in order (position by rejection sampling for the minimum
+    /// spacing, then yaw about the tissue's `rotation_rad`).
+    fn place_pieces(
+        &self,
+        seed: u64,
+        rng: &mut ChaCha8Rng,
+        rotation_rad: f64,
+        world_from_tissue: &Isometry3<f64>,
+    ) -> Result<Vec<Piece>, FileError> {
+        let on_tissue = |x: f64, y: f64| world_from_tissue * Point3::new(x, y, 0.0);
         let mut pieces: Vec<Piece> = Vec::new();
         if let Some(p) = &self.pieces {
             let [cx, cy] = p.area_centre_m;
@@ -269,20 +327,12 @@ impl SceneConfig {
                 });
             }
         }
+        Ok(pieces)
+    }
 
-        let bowl = self.bowl.as_ref().map(|b| Bowl {
-            position: Point3::new(b.position_m[0], b.position_m[1], t.surface_height_m),
-            bottom_radius_m: b.bottom_radius_m,
-            top_radius_m: b.top_radius_m,
-            height_m: b.height_m,
-            color_rgb: b.color_rgb,
-        });
-        let wound = self.wound.as_ref().map(|w| Wound {
-            start: on_tissue(w.centre_m[0] - w.length_m / 2.0, w.centre_m[1]),
-            end: on_tissue(w.centre_m[0] + w.length_m / 2.0, w.centre_m[1]),
-            width_m: w.width_m,
-            color_rgb: w.color_rgb,
-        });
+    /// The throws, evenly spaced along the wound, entry and exit a bite apart across it.
+    fn throw_layout(&self, world_from_tissue: &Isometry3<f64>) -> Vec<Throw> {
+        let on_tissue = |x: f64, y: f64| world_from_tissue * Point3::new(x, y, 0.0);
         let mut throws = Vec::new();
         if let (Some(th), Some(w)) = (&self.throws, &self.wound) {
             let middle = (th.count as f64 - 1.0) / 2.0;
@@ -295,32 +345,7 @@ impl SceneConfig {
                 });
             }
         }
-        let needles = self
-            .needles
-            .iter()
-            .enumerate()
-            .map(|(i, n)| needle_layout(i, n))
-            .collect();
-
-        Ok(Layout {
-            scene: self.scene.name.clone(),
-            task: self.scene.task,
-            seed,
-            arms,
-            surfaces,
-            tissue_rotation_rad: rotation_rad,
-            pieces,
-            bowl,
-            wound,
-            throws,
-            throw_mark_radius_m: self.throws.as_ref().map_or(0.0, |t| t.mark_radius_m),
-            throw_mark_rgb: self.throws.as_ref().map_or([0, 0, 0], |t| t.mark_color_rgb),
-            needles,
-            suturing: self.suturing.clone(),
-            world_from_camera: camera_pose(&self.camera),
-            reach: self.reach.clone(),
-            timeout_s: self.scene.timeout_s,
-        })
+        throws
     }
 }
 
