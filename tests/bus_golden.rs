@@ -1,8 +1,7 @@
 //! Golden interop tests against the real other side: lcm-gen 1.3.1 generates C++ and Python for every
 //! `.lcm` file at test time; fingerprints and bytes must match Rust's both ways, for every type.
 
-#[path = "support/python.rs"]
-mod python;
+use crate::support::python;
 
 use parsurg::bus::{msg::golden, registry, TypeInfo};
 use serde_json::Value;

@@ -1,8 +1,7 @@
 //! Lab C++ against parsurg over LCM: `parsurg lcm cpp-headers` writes lcm-gen's C++ headers, g++ builds
 //! cpp/examples/move_and_read.cpp with them and liblcm, and it drives `parsurg lcm echo` on a private udpm port.
 
-#[path = "bus_transport/common.rs"]
-mod common;
+use crate::support::transport as common;
 
 use std::process::Command;
 

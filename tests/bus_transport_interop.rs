@@ -2,11 +2,9 @@
 //! lcm-gen's Java classes) and by Python (PyPI lcm's EventLog + lcm-gen's Python); logs written by
 //! Debian's lcm-logger, and replayed by lcm-logplayer into `parsurg log record`, read by parsurg.
 
-#[path = "support/python.rs"]
-mod python;
+use crate::support::python;
 
-#[path = "bus_transport/common.rs"]
-mod common;
+use crate::support::transport as common;
 
 use std::collections::BTreeMap;
 use std::path::Path;

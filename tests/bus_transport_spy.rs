@@ -1,8 +1,7 @@
 //! `parsurg spy` headless: under a private Xvfb display, the exact lcm-spy launch opens its window while
 //! parsurg publishes every type, and a Java subscriber on the same jars decodes that live traffic.
 
-#[path = "bus_transport/common.rs"]
-mod common;
+use crate::support::transport as common;
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

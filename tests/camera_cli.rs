@@ -2,14 +2,9 @@
 //! shape), and clear errors for unreadable images, mismatched pairs and incomplete camera files.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn parsurg(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-        .args(args)
-        .output()
-        .expect("parsurg runs")
-}
+use crate::support::parsurg_output as parsurg;
 
 fn path(p: &Path) -> &str {
     p.to_str().unwrap()

@@ -1,7 +1,6 @@
 //! Render → perceive on the real scenes: 20 seeds of debridement and of suturing, each object matched to
 //! the layout's ground truth; instruments occlude; bare tissue gives nothing.
 
-use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parsurg::camera::{
@@ -14,9 +13,7 @@ const SEEDS: u64 = 20;
 const MEAN_ERROR_M: f64 = 0.0005;
 const MAX_ERROR_M: f64 = 0.002;
 
-fn models() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("models")
-}
+use crate::support::models;
 
 fn layout(scene: &str, seed: u64) -> Layout {
     let config = SceneConfig::load(&models().join("scenes").join(format!("{scene}.toml"))).unwrap();

@@ -3,16 +3,12 @@
 //! a full disk is an error naming standard output (exit 1); never a panic.
 
 use std::os::fd::{FromRawFd, OwnedFd};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
+use std::process::{Output, Stdio};
 
-fn parsurg() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-}
+use crate::support::parsurg;
 
-fn repo(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
-}
+use crate::support::repo;
 
 /// The write end of a pipe whose read end is already closed: every write fails with EPIPE.
 fn closed_pipe() -> Stdio {

@@ -11,17 +11,11 @@ use std::time::{Duration, Instant};
 
 use parsurg::bus::{msg, registry, EventLogReader, Lcm, LcmMessage};
 
-fn parsurg() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-}
+use crate::support::parsurg;
 
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+use crate::support::stderr;
 
-fn stdout(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
+use crate::support::stdout;
 
 fn run_ok(cmd: &mut Command) -> Output {
     let out = cmd.output().unwrap();

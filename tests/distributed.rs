@@ -1,8 +1,7 @@
 //! Distributed co-simulation: sim, executive, perception and logger as separate processes over udpm
 //! (private ports, ttl=0) give the in-process run's summary and messages; faults end trials cleanly.
 
-#[path = "support/python.rs"]
-mod python;
+use crate::support::python;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -21,9 +20,7 @@ fn private_url() -> String {
     format!("udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304")
 }
 
-fn parsurg() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-}
+use crate::support::parsurg;
 
 /// Child processes, killed if the test fails before they end.
 #[derive(Default)]
@@ -172,13 +169,9 @@ fn messages(path: &Path) -> BTreeMap<String, Vec<(i64, Vec<u8>)>> {
     by_channel
 }
 
-fn stdout(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
+use crate::support::stdout;
 
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+use crate::support::stderr;
 
 #[test]
 fn four_processes_give_the_in_process_summary_and_messages() {

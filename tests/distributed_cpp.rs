@@ -6,9 +6,7 @@ use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-fn parsurg() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-}
+use crate::support::parsurg;
 
 /// The example built as the README says (lcm-gen's headers, liblcm), once for this test binary.
 fn lab_executive() -> &'static Path {

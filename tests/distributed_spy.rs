@@ -2,8 +2,7 @@
 //! subscriber on the jars `parsurg spy` runs lcm-spy with (lcm.jar, jchart2d, the lcm-gen types jar)
 //! decodes every channel of the live traffic, with lcm-spy's own type database.
 
-#[path = "bus_transport/common.rs"]
-mod common;
+use crate::support::transport as common;
 
 use std::collections::BTreeSet;
 use std::process::Command;

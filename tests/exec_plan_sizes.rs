@@ -5,16 +5,14 @@
 mod plan_gen;
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::Arc;
 
 use parsurg::exec::fake_skills::{run_fake, FakeScript};
 use parsurg::exec::loader::MAX_NESTING;
 use parsurg::exec::{export, load_plan_str, Status};
 
-fn parsurg() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-}
+use crate::support::parsurg;
 
 fn plan_cli(dir: &Path, name: &str, text: &str, args: &[&str]) -> Output {
     let path = dir.join(name);

@@ -3,7 +3,6 @@
 //! machinery (files, determinism across --jobs, shard merging, the CLI), not the science.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use parsurg::experiment::trials::read_csv;
 use parsurg::experiment::{
@@ -305,12 +304,7 @@ fn a_runner_answering_the_wrong_trial_is_an_error() {
     assert!(err.contains("trial runner answered"), "{err}");
 }
 
-fn parsurg(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use crate::support::parsurg_output as parsurg;
 
 #[test]
 fn cli_runs_real_trials_and_merges_real_folders() {

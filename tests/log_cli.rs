@@ -8,9 +8,7 @@ use std::process::{Command, Output};
 use parsurg::bus::{msg, registry, EventLogWriter, LcmMessage};
 use serde_json::Value;
 
-fn parsurg() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-}
+use crate::support::parsurg;
 
 fn run(args: &[&str], file: &Path) -> Output {
     parsurg().args(args).arg(file).output().unwrap()
@@ -35,9 +33,7 @@ fn lines(out: &Output) -> Vec<Value> {
         .collect()
 }
 
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+use crate::support::stderr;
 
 /// Issue 17's file: a header claiming 2^31 - 1 data bytes (liblcm's reader died on it: SIGSEGV).
 #[test]

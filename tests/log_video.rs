@@ -9,9 +9,7 @@ use opencv::prelude::*;
 use opencv::{imgcodecs, videoio};
 use parsurg::bus::{msg, EventLogReader, LcmMessage};
 
-fn parsurg() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-}
+use crate::support::parsurg;
 
 fn run_ok(cmd: &mut Command) -> Output {
     let out = cmd.output().unwrap();

@@ -9,8 +9,7 @@
 //! A ```` ```python ```` block whose first line is `# NAME.py…` is written to NAME.py there first. A
 //! failure names the README line to update (other work moves figures: the message says which).
 
-#[path = "support/python.rs"]
-mod python;
+use crate::support::python;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

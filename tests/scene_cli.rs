@@ -1,14 +1,8 @@
 //! `parsurg scene --scene NAME|FILE --seed N --json`: the JSON shape the issue spells out, identical bytes
 //! for the same seed, and a clear error for a bad scene file.
 
-use std::process::Command;
 
-fn run(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use crate::support::parsurg_output as run;
 
 fn layout(scene: &str, seed: &str) -> (Vec<u8>, serde_json::Value) {
     let out = run(&["scene", "--scene", scene, "--seed", seed, "--json"]);

@@ -8,12 +8,7 @@ use nalgebra::Isometry3;
 use parsurg::world::layout::jaw_from_needle;
 use parsurg::world::SceneConfig;
 
-fn parsurg(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-        .args(args)
-        .output()
-        .expect("runs parsurg")
-}
+use crate::support::parsurg_output as parsurg;
 
 fn script_file(lines: &[String]) -> tempfile::NamedTempFile {
     let mut f = tempfile::Builder::new()

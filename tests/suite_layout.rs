@@ -26,6 +26,9 @@ fn inclusions() -> BTreeMap<String, Vec<String>> {
         for line in std::fs::read_to_string(&path).unwrap().lines() {
             if let Some(rest) = line.trim().strip_prefix("#[path = \"../") {
                 let name = rest.trim_end_matches(".rs\"]").to_string();
+                if name.starts_with("support/") {
+                    continue; // the shared helpers: every suite includes them
+                }
                 found.entry(name).or_default().push(suite.clone());
             }
         }

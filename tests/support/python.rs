@@ -2,8 +2,6 @@
 //! with Debian's `/usr/bin/python3 -m venv` and fills from `scripts/requirements-test.txt`), never the
 //! `python3` on PATH — Debian's own refuses `pip install` (PEP 668) and another may lack PyPI `lcm`.
 
-#![allow(dead_code)]
-
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -1,7 +1,5 @@
-//! Helpers shared by the bus_transport* integration tests: the parsurg binary, private udpm URLs,
-//! child processes that are killed when the test ends, and waiting for a line of their output.
-
-#![allow(dead_code)]
+//! Helpers of the transport and distributed tests: private udpm URLs, child processes that are killed
+//! when the test ends, waiting for a line of their output, and the Java LCM tools' jar.
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -11,13 +9,7 @@ use std::time::{Duration, Instant};
 
 use parsurg::bus::lcm_tools;
 
-pub fn parsurg() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-}
-
-pub fn repo_file(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
-}
+pub use super::{parsurg, repo as repo_file};
 
 /// A udpm URL on a port the OS says is free now (never LCM's default 7667; tests sharing a test binary
 /// each get their own), with ttl=0 (this host only) and a receive buffer raised for large messages.
