@@ -1,7 +1,6 @@
 //! Render → perceive on the real scenes: 20 seeds of debridement and of suturing, each object matched to
 //! the layout's ground truth; instruments occlude; bare tissue gives nothing.
 
-
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parsurg::camera::{
     Detection, Perception, PerceptionConfig, Renderer, StereoCamera, StereoFrame,

@@ -1,7 +1,6 @@
 //! `parsurg scene --scene NAME|FILE --seed N --json`: the JSON shape the issue spells out, identical bytes
 //! for the same seed, and a clear error for a bad scene file.
 
-
 use crate::support::parsurg_output as run;
 
 fn layout(scene: &str, seed: &str) -> (Vec<u8>, serde_json::Value) {

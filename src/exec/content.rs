@@ -38,13 +38,14 @@ impl Loader<'_, '_> {
             (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
             (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
             (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
+            (Some(PS_NS), "coordinate") => Some((&["arms"], &["yield"])),
             _ => None,
         };
         let Some((required, optional)) = spec else {
             self.error(
                 node.range().start,
                 format!(
-                    "unknown action <{}> in <{}> (allowed: raise, ps:move, ps:jaw, ps:look, ps:assign, ps:pick, ps:next_throw, ps:insert, ps:extract, ps:acquire, ps:release)",
+                    "unknown action <{}> in <{}> (allowed: raise, ps:move, ps:jaw, ps:look, ps:assign, ps:pick, ps:next_throw, ps:insert, ps:extract, ps:acquire, ps:release, ps:coordinate)",
                     qname(node),
                     qname(parent)
                 ),
@@ -105,6 +106,9 @@ impl Loader<'_, '_> {
         let to = node.attribute("to").unwrap_or("");
         match name {
             "move" => value(self, "to", &|s| parse_keyword(s, &MOVE_TARGETS).map(|_| ())),
+            "coordinate" => value(self, "yield", &|s| {
+                parse_keyword(s, &MOVE_TARGETS).map(|_| ())
+            }),
             "jaw" => value(self, "to", &|s| parse_keyword(s, &JAW_TARGETS).map(|_| ())),
             "extract" => value(self, "until", &|s| {
                 parse_keyword(s, &EXTRACT_UNTIL).map(|_| ())
@@ -127,6 +131,16 @@ impl Loader<'_, '_> {
             "release" => Action::Release {
                 resource: resource(),
                 arm: arm()?,
+            },
+            "coordinate" => Action::Coordinate {
+                arms: node
+                    .attribute("arms")?
+                    .split_whitespace()
+                    .filter_map(|a| a.parse().ok())
+                    .collect(),
+                yield_to: node
+                    .attribute("yield")
+                    .and_then(|y| parse_keyword(y, &MOVE_TARGETS).ok()),
             },
             other => Action::Skill(match other {
                 "move" => SkillAction::Move {
@@ -167,7 +181,7 @@ impl Loader<'_, '_> {
                 Action::Acquire { resource, arm } => {
                     known.insert(format!("{resource}.granted.{arm}"));
                 }
-                Action::Release { .. } => {}
+                Action::Release { .. } | Action::Coordinate { .. } => {}
                 Action::Skill(skill) => known.extend(skill.possible_events()),
             }
         }

@@ -110,6 +110,7 @@ pub fn arm_view(
     state: &msg::OperatingState,
     cp: &msg::CartesianState,
     jaw: &msg::JointState,
+    js: Option<&msg::JointState>,
 ) -> Option<ArmView> {
     Some(ArmView {
         name: name.to_owned(),
@@ -118,6 +119,7 @@ pub fn arm_view(
         fault: (!state.reason.is_empty()).then(|| state.reason.clone()),
         measured_cp: pose_from_msg(&cp.pose)?,
         jaw_measured_rad: *jaw.position.first()?,
+        measured_js: js.and_then(|m| m.position.get(..6)?.try_into().ok()),
     })
 }
 
@@ -189,21 +191,23 @@ pub fn stereo_frame(
 }
 
 /// `sim/clock` of tick `tick` at sim time `utime`.
-pub fn clock_tick(utime: i64, tick: i64, real_time: bool) -> msg::ClockTick {
+pub fn clock_tick(utime: i64, tick: i64, real_time: bool, run_id: i64) -> msg::ClockTick {
     msg::ClockTick {
         utime,
         tick,
         period_us: CONTROL_PERIOD_UTIME as i32,
         real_time,
+        run_id,
     }
 }
 
-/// `sim/ack`: `peer` has handled tick `tick` (at `utime`).
-pub fn clock_ack(utime: i64, tick: i64, peer: &str) -> msg::ClockAck {
+/// `sim/ack`: `peer` has handled the tick `clock` (echoing its time, index and run id).
+pub fn clock_ack(clock: &msg::ClockTick, peer: &str) -> msg::ClockAck {
     msg::ClockAck {
-        utime,
-        tick,
+        utime: clock.utime,
+        tick: clock.tick,
         peer: peer.into(),
+        run_id: clock.run_id,
     }
 }
 
@@ -312,7 +316,9 @@ pub fn exec_event(plan: &str, entry: &TraceEntry) -> msg::ExecEvent {
         TraceStep::ActionStarted { arm: Some(a), .. }
         | TraceStep::LockGranted { arm: a, .. }
         | TraceStep::LockQueued { arm: a, .. }
-        | TraceStep::LockReleased { arm: a, .. } => a.to_string(),
+        | TraceStep::LockReleased { arm: a, .. }
+        | TraceStep::MotionHeld { arm: a, .. }
+        | TraceStep::MotionSent { arm: a, .. } => a.to_string(),
         _ => String::new(),
     };
     let code = match &entry.step {
@@ -326,6 +332,9 @@ pub fn exec_event(plan: &str, entry: &TraceEntry) -> msg::ExecEvent {
         TraceStep::LockReleased { .. } => msg::ExecEvent::LOCK_RELEASED,
         TraceStep::Finished { .. } => msg::ExecEvent::FINISHED,
         TraceStep::Deadlock { .. } => msg::ExecEvent::DEADLOCK,
+        TraceStep::Coordinate { .. } => msg::ExecEvent::COORDINATE,
+        TraceStep::MotionHeld { .. } => msg::ExecEvent::MOTION_HELD,
+        TraceStep::MotionSent { .. } => msg::ExecEvent::MOTION_SENT,
     };
     msg::ExecEvent {
         utime: entry.utime,
@@ -392,7 +401,9 @@ pub fn exec_event_kind(m: &msg::ExecEvent) -> ExecEventKind {
         msg::ExecEvent::RUN_FAILED => ExecEventKind::RunEnd(RunEnd::Failed),
         msg::ExecEvent::RUN_DEADLOCK => ExecEventKind::RunEnd(RunEnd::Deadlock),
         msg::ExecEvent::RUN_STOPPED => ExecEventKind::RunEnd(RunEnd::Stopped),
-        k if (msg::ExecEvent::TRANSITION..=msg::ExecEvent::DEADLOCK).contains(&k) => {
+        k if (msg::ExecEvent::TRANSITION..=msg::ExecEvent::DEADLOCK).contains(&k)
+            || (msg::ExecEvent::COORDINATE..=msg::ExecEvent::MOTION_SENT).contains(&k) =>
+        {
             ExecEventKind::Other
         }
         k => ExecEventKind::Unknown(k),
@@ -400,7 +411,7 @@ pub fn exec_event_kind(m: &msg::ExecEvent) -> ExecEventKind {
 }
 
 /// The `sim/trial` message: the end of the trial for every peer.
-pub fn trial_summary(summary: &TrialResult, utime: i64) -> msg::TrialSummary {
+pub fn trial_summary(summary: &TrialResult, utime: i64, run_id: i64) -> msg::TrialSummary {
     let (items_total, items_done) = if summary.task == Task::Mts {
         (summary.throws_total, summary.throws_completed)
     } else {
@@ -418,6 +429,7 @@ pub fn trial_summary(summary: &TrialResult, utime: i64) -> msg::TrialSummary {
         items_total: items_total as i32,
         items_done: items_done as i32,
         failure_reason: summary.failure.clone().unwrap_or_default(),
+        run_id,
     }
 }
 

@@ -10,8 +10,12 @@ mod support;
 mod distributed;
 #[path = "../distributed_cpp.rs"]
 mod distributed_cpp;
+#[path = "../distributed_hostile.rs"]
+mod distributed_hostile;
 #[path = "../distributed_spy.rs"]
 mod distributed_spy;
+#[path = "../trial_coordinated.rs"]
+mod trial_coordinated;
 #[path = "../trial_debridement.rs"]
 mod trial_debridement;
 #[path = "../trial_mts.rs"]
