@@ -2,7 +2,6 @@
 //! `stop:1` on the same layouts, and the report compares the two runs in one table, one row per plan.
 
 use std::path::Path;
-use std::process::Command;
 
 use parsurg::experiment::trials::read_csv;
 use parsurg::experiment::{
@@ -109,12 +108,7 @@ fn without_consequences_no_extra_trial_runs() {
     assert!(!report.contains("Collisions with consequences"));
 }
 
-fn parsurg(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use crate::support::parsurg_output as parsurg;
 
 fn is_png(path: &Path) -> bool {
     std::fs::read(path).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n"))

@@ -3,16 +3,10 @@
 //! before any trial runs.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use parsurg::experiment::trials::read_csv;
 
-fn parsurg(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_parsurg"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use crate::support::parsurg_output as parsurg;
 
 fn repo_plan(name: &str) -> String {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
