@@ -100,7 +100,9 @@ fn without_consequences_no_extra_trial_runs() {
     c.consequences = None;
     run_experiment(&SeededTestDouble, &c, dir.path()).unwrap();
     let rows = read_csv(&dir.path().join("trials.csv")).unwrap();
-    assert_eq!(rows.len(), 5 * 2);
+    // The suite's debridement plans, each on the 2 layouts, once (no stop:1 runs).
+    assert_eq!(rows.len(), c.plans.len() * 2);
+    assert!(c.plans.len() >= 5, "{:?}", c.plans);
     assert!(rows
         .iter()
         .all(|r| r.collision_response == CollisionResponse::None));

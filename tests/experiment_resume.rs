@@ -31,12 +31,21 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// trials.csv's rows without the wall time (the last column).
+/// trials.csv's rows without the wall time (the column `wall_time_s`).
 fn rows(dir: &Path) -> Vec<String> {
-    std::fs::read_to_string(dir.join("trials.csv"))
-        .unwrap()
-        .lines()
-        .map(|l| l.rsplit_once(',').unwrap().0.to_owned())
+    let mut csv = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_path(dir.join("trials.csv"))
+        .unwrap();
+    let records: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    let wall = records[0].iter().position(|c| c == "wall_time_s").unwrap();
+    records
+        .iter()
+        .map(|r| {
+            let mut cells: Vec<&str> = r.iter().collect();
+            cells.remove(wall);
+            cells.join("\u{1f}")
+        })
         .collect()
 }
 
@@ -50,7 +59,8 @@ fn a_stopped_run_resumed_writes_the_uninterrupted_runs_results() {
     let (whole, stopped) = (dir.path().join("whole"), dir.path().join("stopped"));
     let o = run(&whole, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(rows(&whole).len(), 1 + 4);
+    // 2 plans on 2 layouts, free and again with the report's stop:1 consequences.
+    assert_eq!(rows(&whole).len(), 1 + 2 * 2 * 2);
 
     // Stop a run as soon as its first trial is in trials.csv.
     let mut child = experiment(&stopped, &[])
@@ -73,7 +83,7 @@ fn a_stopped_run_resumed_writes_the_uninterrupted_runs_results() {
     child.kill().unwrap();
     child.wait().unwrap();
     let left = rows(&stopped).len() - 1;
-    assert!((1..4).contains(&left), "{left} trials left");
+    assert!((1..8).contains(&left), "{left} trials left");
     assert!(stopped.join("experiment.json").is_file());
     assert!(
         !stopped.join("report.md").exists(),
@@ -90,7 +100,7 @@ fn a_stopped_run_resumed_writes_the_uninterrupted_runs_results() {
     let o = run(&stopped, &["--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains(&format!("{left} of 4 trials already done")),
+        stderr(&o).contains(&format!("{left} of 8 trials already done")),
         "{}",
         stderr(&o)
     );
@@ -121,7 +131,7 @@ fn a_stopped_run_resumed_writes_the_uninterrupted_runs_results() {
     // Resuming a finished run runs nothing and writes the same report.
     let o = run(&stopped, &["--resume"]);
     assert!(
-        stderr(&o).contains("4 of 4 trials already done"),
+        stderr(&o).contains("8 of 8 trials already done"),
         "{}",
         stderr(&o)
     );

@@ -189,7 +189,13 @@ fn done_records(
     let mut in_csv = Vec::new();
     for (i, row) in rows.deserialize::<CsvRow>().enumerate() {
         let row = row.map_err(|e| bad(&csv_path, format!("row {}: {e}", i + 1)))?;
-        in_csv.push((row.task, row.plan, row.trial, row.seed));
+        in_csv.push((
+            row.task,
+            row.plan,
+            row.trial,
+            row.seed,
+            row.collision_response,
+        ));
     }
     let jsonl_path = dir.join(TRIALS_JSONL);
     let specs = config.specs_to_run();
@@ -201,10 +207,12 @@ fn done_records(
         let record: TrialRecord = serde_json::from_str(line)
             .map_err(|e| bad(&jsonl_path, format!("line {}: {e}", i + 1)))?;
         let r = &record.result;
-        let Some(spec) = specs
-            .iter()
-            .find(|s| s.task == r.task && s.plan == r.plan && s.trial == record.trial)
-        else {
+        let Some(spec) = specs.iter().find(|s| {
+            s.task == r.task
+                && s.plan == r.plan
+                && s.trial == record.trial
+                && s.collision_response == record.collision_response
+        }) else {
             return Err(bad(
                 &jsonl_path,
                 format!(
@@ -230,10 +238,19 @@ fn done_records(
                 ),
             ));
         }
-        let listed = in_csv.contains(&(r.task, r.plan.clone(), record.trial, r.seed));
-        let twice = done
-            .iter()
-            .any(|d| d.result.task == r.task && d.result.plan == r.plan && d.trial == record.trial);
+        let listed = in_csv.contains(&(
+            r.task,
+            r.plan.clone(),
+            record.trial,
+            r.seed,
+            record.collision_response,
+        ));
+        let twice = done.iter().any(|d| {
+            d.result.task == r.task
+                && d.result.plan == r.plan
+                && d.trial == record.trial
+                && d.collision_response == record.collision_response
+        });
         if listed && !twice {
             done.push(record);
         }
