@@ -44,31 +44,15 @@ fn exec_events(log: &Path) -> Vec<msg::ExecEvent> {
 fn the_coordinated_plan_never_collides_on_seeds_1_to_20() {
     let plan = root().join("models/plans/coordinated.scxml");
     let dir = tempfile::tempdir().unwrap();
-    let mut trials: Vec<(TrialResult, Vec<msg::ExecEvent>)> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..THREADS)
-            .map(|t| {
-                let (plan, dir) = (&plan, dir.path());
-                scope.spawn(move || {
-                    SEEDS
-                        .filter(|s| s % THREADS == t)
-                        .map(|seed| {
-                            let log = dir.join(format!("{seed}.lcmlog"));
-                            let s = run_in_process(&config(plan, seed, Some(log.clone())))
-                                .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
-                            let events = exec_events(&log);
-                            std::fs::remove_file(&log).ok();
-                            (s, events)
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().expect("a trial thread"))
-            .collect()
-    });
-    trials.sort_by_key(|(s, _)| s.seed);
+    let trials: Vec<(TrialResult, Vec<msg::ExecEvent>)> =
+        crate::support::on_seeds(SEEDS, THREADS, |seed| {
+            let log = dir.path().join(format!("{seed}.lcmlog"));
+            let s = run_in_process(&config(&plan, seed, Some(log.clone())))
+                .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+            let events = exec_events(&log);
+            std::fs::remove_file(&log).ok();
+            (s, events)
+        });
     assert_eq!(trials.len(), 20);
     let mut held = 0;
     for (s, events) in &trials {

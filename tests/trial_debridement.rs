@@ -80,33 +80,14 @@ fn read_log(path: &Path) -> LogView {
 fn run_seeds(plan: &str) -> Vec<(TrialResult, LogView)> {
     let plan_file = root().join(format!("models/plans/{plan}.scxml"));
     let dir = tempfile::tempdir().expect("a temp dir");
-    let mut out: Vec<(TrialResult, LogView)> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..THREADS)
-            .map(|t| {
-                let (plan_file, dir) = (&plan_file, dir.path());
-                scope.spawn(move || {
-                    SEEDS
-                        .filter(|s| s % THREADS == t)
-                        .map(|seed| {
-                            let log = dir.join(format!("{seed}.lcmlog"));
-                            let summary =
-                                run_in_process(&config(plan_file, seed, Some(log.clone())))
-                                    .unwrap_or_else(|e| panic!("{plan} seed {seed}: {e}"));
-                            let view = read_log(&log);
-                            std::fs::remove_file(&log).ok();
-                            (summary, view)
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().expect("a trial thread"))
-            .collect()
-    });
-    out.sort_by_key(|(s, _)| s.seed);
-    out
+    crate::support::on_seeds(SEEDS, THREADS, |seed| {
+        let log = dir.path().join(format!("{seed}.lcmlog"));
+        let summary = run_in_process(&config(&plan_file, seed, Some(log.clone())))
+            .unwrap_or_else(|e| panic!("{plan} seed {seed}: {e}"));
+        let view = read_log(&log);
+        std::fs::remove_file(&log).ok();
+        (summary, view)
+    })
 }
 
 fn assert_all_succeed(plan: &str, trials: &[(TrialResult, LogView)]) {

@@ -39,3 +39,32 @@ pub fn stdout(out: &Output) -> String {
 pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
+
+/// Runs `trial(seed)` for every seed of `seeds`, spread over `threads` threads (seed `s` on thread
+/// `s % threads`), and returns the results in seed order.
+pub fn on_seeds<T: Send>(
+    seeds: std::ops::RangeInclusive<u64>,
+    threads: u64,
+    trial: impl Fn(u64) -> T + Sync,
+) -> Vec<T> {
+    let trial = &trial;
+    let mut out: Vec<(u64, T)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                let seeds = seeds.clone();
+                scope.spawn(move || {
+                    seeds
+                        .filter(|s| s % threads == t)
+                        .map(|seed| (seed, trial(seed)))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a trial thread"))
+            .collect()
+    });
+    out.sort_by_key(|(seed, _)| *seed);
+    out.into_iter().map(|(_, t)| t).collect()
+}
