@@ -33,12 +33,19 @@ impl From<Arm> for String {
     }
 }
 
+/// A name that is not an arm of a plan.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{name}` is not an arm (expected PSM1 … PSM9)")]
+pub struct ArmNameError {
+    pub name: String,
+}
+
 impl FromStr for Arm {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ArmNameError;
+    fn from_str(s: &str) -> Result<Self, ArmNameError> {
         match s.strip_prefix("PSM").and_then(|n| n.parse::<u8>().ok()) {
             Some(n @ 1..=9) if s.len() == 4 => Ok(Arm(n)),
-            _ => Err(format!("`{s}` is not an arm (expected PSM1 … PSM9)")),
+            _ => Err(ArmNameError { name: s.to_owned() }),
         }
     }
 }
@@ -257,14 +264,25 @@ fn snake<T: Serialize>(value: &T) -> String {
         .unwrap_or_default()
 }
 
+/// A keyword that is none of the values an attribute takes (`known`, in their order).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{value}` is not one of {}", known.join(", "))]
+pub struct KeywordError {
+    pub value: String,
+    pub known: Vec<String>,
+}
+
 /// Parses a snake_case keyword into one of a unit enum's values.
-pub(crate) fn parse_keyword<T: Serialize + Copy>(value: &str, all: &[T]) -> Result<T, String> {
+pub(crate) fn parse_keyword<T: Serialize + Copy>(
+    value: &str,
+    all: &[T],
+) -> Result<T, KeywordError> {
     all.iter()
         .copied()
         .find(|v| snake(v) == value)
-        .ok_or_else(|| {
-            let names: Vec<String> = all.iter().map(snake).collect();
-            format!("`{value}` is not one of {}", names.join(", "))
+        .ok_or_else(|| KeywordError {
+            value: value.to_owned(),
+            known: all.iter().map(snake).collect(),
         })
 }
 
@@ -336,6 +354,10 @@ mod tests {
         for bad in ["PSM0", "PSM10", "psm1", "ECM", "PSM", "PSM+1"] {
             assert!(bad.parse::<Arm>().is_err(), "{bad}");
         }
+        assert_eq!(
+            "ECM".parse::<Arm>().unwrap_err().to_string(),
+            "`ECM` is not an arm (expected PSM1 … PSM9)"
+        );
     }
 
     #[test]
@@ -377,7 +399,12 @@ mod tests {
             parse_keyword("above_bowl", &MOVE_TARGETS).unwrap(),
             MoveTarget::AboveBowl
         );
-        let err = parse_keyword("bowl", &MOVE_TARGETS).unwrap_err();
-        assert!(err.contains("above_bowl"), "{err}");
+        let err = parse_keyword("bowl", &MOVE_TARGETS)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("`bowl` is not one of above_piece, piece, above_bowl"),
+            "{err}"
+        );
     }
 }

@@ -80,7 +80,7 @@ impl Loader<'_, '_> {
                     }
                 }
             };
-        let arm_ok = |s: &str| s.parse::<Arm>().map(|_| ());
+        let arm_ok = |s: &str| s.parse::<Arm>().map(|_| ()).map_err(|e| e.to_string());
         value(self, "arm", &arm_ok);
         value(self, "arms", &|s: &str| {
             if s.split_whitespace().next().is_none() {
@@ -105,13 +105,25 @@ impl Loader<'_, '_> {
         });
         let to = node.attribute("to").unwrap_or("");
         match name {
-            "move" => value(self, "to", &|s| parse_keyword(s, &MOVE_TARGETS).map(|_| ())),
-            "coordinate" => value(self, "yield", &|s| {
-                parse_keyword(s, &MOVE_TARGETS).map(|_| ())
+            "move" => value(self, "to", &|s| {
+                parse_keyword(s, &MOVE_TARGETS)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
             }),
-            "jaw" => value(self, "to", &|s| parse_keyword(s, &JAW_TARGETS).map(|_| ())),
+            "coordinate" => value(self, "yield", &|s| {
+                parse_keyword(s, &MOVE_TARGETS)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            }),
+            "jaw" => value(self, "to", &|s| {
+                parse_keyword(s, &JAW_TARGETS)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            }),
             "extract" => value(self, "until", &|s| {
-                parse_keyword(s, &EXTRACT_UNTIL).map(|_| ())
+                parse_keyword(s, &EXTRACT_UNTIL)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
             }),
             _ => {}
         }

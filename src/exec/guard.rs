@@ -293,7 +293,7 @@ impl Parser<'_> {
                 ))
             }
         };
-        let arm = |i: usize| args[i].parse::<Arm>();
+        let arm = |i: usize| args[i].parse::<Arm>().map_err(|e| e.to_string());
         match name {
             "In" => {
                 arity(1)?;

@@ -16,7 +16,9 @@ pub mod reach;
 pub mod skills;
 pub mod trace;
 
-pub use action::{Action, Arm, ExtractUntil, JawTarget, MoveTarget, Outcome, SkillAction};
+pub use action::{
+    Action, Arm, ArmNameError, ExtractUntil, JawTarget, MoveTarget, Outcome, SkillAction,
+};
 pub use arms::{check_arms, plan_arms};
 pub use document::{Document, SourcePos, StateIdx, StateKind};
 pub use guard::{Guard, NamedGuard};

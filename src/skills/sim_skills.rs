@@ -181,7 +181,9 @@ impl SimSkills {
     pub fn new(params: SkillParams, rng: ChaCha8Rng) -> Result<Self, SkillError> {
         let mut arms = Vec::new();
         for (name, rcm) in &params.rcm_positions {
-            let arm: Arm = name.parse().map_err(SkillError::new)?;
+            let arm = name
+                .parse::<Arm>()
+                .map_err(|e| SkillError::new(e.to_string()))?;
             let home = params
                 .home_poses
                 .iter()

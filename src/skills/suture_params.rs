@@ -5,17 +5,17 @@ use std::path::PathBuf;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
-use crate::exec::Arm;
+use crate::exec::{Arm, ArmNameError};
 use crate::world::layout::jaw_from_needle;
 use crate::world::{Layout, SceneConfig};
 
 /// A scene arm or needle holder whose name is not an arm; `field` is the scene field, when it is
-/// not the arm's own table name, and `reason` the arm parser's message.
+/// not the arm's own table name, and `reason` the arm parser's error.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{}{reason}", field.as_ref().map(|f| format!("{f}: ")).unwrap_or_default())]
 pub struct NotAnArm {
     pub field: Option<String>,
-    pub reason: String,
+    pub reason: ArmNameError,
 }
 
 /// One arm's placement (the scene's `[arms.NAME]`: its RCM pose and dVRK arm file).
