@@ -5,7 +5,7 @@ use std::fmt;
 
 use serde::Serialize;
 
-use super::action::Arm;
+use super::action::{Arm, ArmNameError};
 use super::document::StateIdx;
 
 /// A guard the skills evaluate against the world (documented in `models/plans/README.md`).
@@ -86,8 +86,52 @@ impl Guard {
     }
 }
 
+/// What is wrong with a `cond` (the loader puts it at the attribute's line and column).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum GuardError {
+    #[error("unexpected `{found}` in guard `{text}`")]
+    Unexpected { found: String, text: String },
+    #[error("`{op}` at {at} in guard `{text}`: write `{op}{op}`")]
+    SingleOperator { op: char, at: usize, text: String },
+    #[error("the guard nests `not` and parentheses more than {MAX_GUARD_NESTING} deep")]
+    TooDeep,
+    #[error("missing `)`")]
+    MissingClose,
+    #[error("expected a guard, found `{found}`")]
+    ExpectedGuard { found: String },
+    #[error("the guard ends too early")]
+    EndsEarly,
+    #[error("`{name}` needs an argument list, e.g. `{name}()`")]
+    NoArgumentList { name: String },
+    #[error("`{name}(..)` takes names as arguments")]
+    ArgumentNotAName { name: String },
+    #[error("expected `,` or `)` in `{name}(..)`")]
+    ExpectedCommaOrClose { name: String },
+    #[error("`{name}` takes {expected} argument(s), got {got}")]
+    Arity {
+        name: String,
+        expected: usize,
+        got: usize,
+    },
+    #[error("`In({id})`: no state has id `{id}`")]
+    NoSuchState { id: String },
+    #[error(transparent)]
+    Arm(#[from] ArmNameError),
+    #[error("unknown guard `{name}` (known: In, holds, {})", named_guards())]
+    Unknown { name: String },
+}
+
+/// The names of [`NAMED_GUARDS`], comma-separated.
+fn named_guards() -> String {
+    let known: Vec<&str> = NAMED_GUARDS.iter().map(|(n, _)| *n).collect();
+    known.join(", ")
+}
+
 /// Parses a `cond`; `state` resolves the id inside `In(..)`. The error says what is wrong.
-pub fn parse_guard(text: &str, state: &dyn Fn(&str) -> Option<StateIdx>) -> Result<Guard, String> {
+pub fn parse_guard(
+    text: &str,
+    state: &dyn Fn(&str) -> Option<StateIdx>,
+) -> Result<Guard, GuardError> {
     let tokens = tokenize(text)?;
     let mut parser = Parser {
         tokens,
@@ -98,7 +142,10 @@ pub fn parse_guard(text: &str, state: &dyn Fn(&str) -> Option<StateIdx>) -> Resu
     let guard = parser.or()?;
     match parser.tokens.get(parser.pos) {
         None => Ok(guard),
-        Some(t) => Err(format!("unexpected `{t}` in guard `{text}`")),
+        Some(t) => Err(GuardError::Unexpected {
+            found: t.to_string(),
+            text: text.to_owned(),
+        }),
     }
 }
 
@@ -127,7 +174,7 @@ impl fmt::Display for Token {
     }
 }
 
-fn tokenize(text: &str) -> Result<Vec<Token>, String> {
+fn tokenize(text: &str) -> Result<Vec<Token>, GuardError> {
     let mut tokens = Vec::new();
     let mut chars = text.char_indices().peekable();
     while let Some((i, c)) = chars.next() {
@@ -139,7 +186,11 @@ fn tokenize(text: &str) -> Result<Vec<Token>, String> {
             '!' => tokens.push(Token::Not),
             '&' | '|' => {
                 if chars.next_if(|&(_, d)| d == c).is_none() {
-                    return Err(format!("`{c}` at {i} in guard `{text}`: write `{c}{c}`"));
+                    return Err(GuardError::SingleOperator {
+                        op: c,
+                        at: i,
+                        text: text.to_owned(),
+                    });
                 }
                 tokens.push(if c == '&' { Token::And } else { Token::Or });
             }
@@ -157,7 +208,12 @@ fn tokenize(text: &str) -> Result<Vec<Token>, String> {
                     _ => Token::Ident(word),
                 });
             }
-            other => return Err(format!("unexpected `{other}` in guard `{text}`")),
+            other => {
+                return Err(GuardError::Unexpected {
+                    found: other.to_string(),
+                    text: text.to_owned(),
+                })
+            }
         }
     }
     Ok(tokens)
@@ -188,7 +244,7 @@ impl Parser<'_> {
         hit
     }
 
-    fn or(&mut self) -> Result<Guard, String> {
+    fn or(&mut self) -> Result<Guard, GuardError> {
         let mut terms = vec![self.and()?];
         while self.eat(&Token::Or) {
             terms.push(self.and()?);
@@ -200,7 +256,7 @@ impl Parser<'_> {
         })
     }
 
-    fn and(&mut self) -> Result<Guard, String> {
+    fn and(&mut self) -> Result<Guard, GuardError> {
         let mut terms = vec![self.not()?];
         while self.eat(&Token::And) {
             terms.push(self.not()?);
@@ -213,17 +269,15 @@ impl Parser<'_> {
     }
 
     /// Counts one more level of nesting, refusing past [`MAX_GUARD_NESTING`].
-    fn deeper(&mut self) -> Result<(), String> {
+    fn deeper(&mut self) -> Result<(), GuardError> {
         self.depth += 1;
         if self.depth > MAX_GUARD_NESTING {
-            return Err(format!(
-                "the guard nests `not` and parentheses more than {MAX_GUARD_NESTING} deep"
-            ));
+            return Err(GuardError::TooDeep);
         }
         Ok(())
     }
 
-    fn not(&mut self) -> Result<Guard, String> {
+    fn not(&mut self) -> Result<Guard, GuardError> {
         if self.eat(&Token::Not) {
             self.deeper()?;
             let inner = self.not()?;
@@ -233,7 +287,7 @@ impl Parser<'_> {
         self.atom()
     }
 
-    fn atom(&mut self) -> Result<Guard, String> {
+    fn atom(&mut self) -> Result<Guard, GuardError> {
         let token = self.peek().cloned();
         self.pos += 1;
         match token {
@@ -241,7 +295,7 @@ impl Parser<'_> {
                 self.deeper()?;
                 let inner = self.or()?;
                 if !self.eat(&Token::Close) {
-                    return Err("missing `)`".into());
+                    return Err(GuardError::MissingClose);
                 }
                 self.depth -= 1;
                 Ok(inner)
@@ -252,14 +306,17 @@ impl Parser<'_> {
                 let args = self.args(&name)?;
                 self.call(&name, &args)
             }
-            Some(other) => Err(format!("expected a guard, found `{other}`")),
-            None => Err("the guard ends too early".into()),
+            Some(other) => Err(GuardError::ExpectedGuard {
+                found: other.to_string(),
+            }),
+            None => Err(GuardError::EndsEarly),
         }
     }
 
-    fn args(&mut self, name: &str) -> Result<Vec<String>, String> {
+    fn args(&mut self, name: &str) -> Result<Vec<String>, GuardError> {
+        let name = || name.to_owned();
         if !self.eat(&Token::Open) {
-            return Err(format!("`{name}` needs an argument list, e.g. `{name}()`"));
+            return Err(GuardError::NoArgumentList { name: name() });
         }
         let mut args = Vec::new();
         if self.eat(&Token::Close) {
@@ -271,35 +328,38 @@ impl Parser<'_> {
                     self.pos += 1;
                     args.push(a);
                 }
-                _ => return Err(format!("`{name}(..)` takes names as arguments")),
+                _ => return Err(GuardError::ArgumentNotAName { name: name() }),
             }
             if self.eat(&Token::Close) {
                 return Ok(args);
             }
             if !self.eat(&Token::Comma) {
-                return Err(format!("expected `,` or `)` in `{name}(..)`"));
+                return Err(GuardError::ExpectedCommaOrClose { name: name() });
             }
         }
     }
 
-    fn call(&self, name: &str, args: &[String]) -> Result<Guard, String> {
+    fn call(&self, name: &str, args: &[String]) -> Result<Guard, GuardError> {
         let arity = |n: usize| {
             if args.len() == n {
                 Ok(())
             } else {
-                Err(format!(
-                    "`{name}` takes {n} argument(s), got {}",
-                    args.len()
-                ))
+                Err(GuardError::Arity {
+                    name: name.to_owned(),
+                    expected: n,
+                    got: args.len(),
+                })
             }
         };
-        let arm = |i: usize| args[i].parse::<Arm>().map_err(|e| e.to_string());
+        let arm = |i: usize| args[i].parse::<Arm>();
         match name {
             "In" => {
                 arity(1)?;
                 (self.state)(&args[0])
                     .map(Guard::In)
-                    .ok_or_else(|| format!("`In({})`: no state has id `{}`", args[0], args[0]))
+                    .ok_or_else(|| GuardError::NoSuchState {
+                        id: args[0].clone(),
+                    })
             }
             "holds" => {
                 arity(2)?;
@@ -321,13 +381,9 @@ impl Parser<'_> {
                 arity(0)?;
                 Ok(Guard::Named(NamedGuard::GraspedTogether))
             }
-            other => {
-                let known: Vec<&str> = NAMED_GUARDS.iter().map(|(n, _)| *n).collect();
-                Err(format!(
-                    "unknown guard `{other}` (known: In, holds, {})",
-                    known.join(", ")
-                ))
-            }
+            other => Err(GuardError::Unknown {
+                name: other.to_owned(),
+            }),
         }
     }
 }
@@ -378,8 +434,48 @@ mod tests {
             ("(In(a)", "missing `)`"),
             ("In(a) In(b)", "unexpected `In`"),
         ] {
-            let err = parse_guard(text, &states).unwrap_err();
+            let err = parse_guard(text, &states).unwrap_err().to_string();
             assert!(err.contains(needle), "{text}: {err}");
+        }
+    }
+
+    /// The messages word for word, as plan authors (and `parsurg plan check`'s users) see them.
+    #[test]
+    fn every_error_reads_as_before() {
+        for (text, message) in [
+            ("In(c)", "`In(c)`: no state has id `c`"),
+            (
+                "pieces_lef(PSM1)",
+                "unknown guard `pieces_lef` (known: In, holds, pieces_left, throws_left, \
+                 grasped_together, bowl_first)",
+            ),
+            (
+                "holds(r, ECM)",
+                "`ECM` is not an arm (expected PSM1 … PSM9)",
+            ),
+            ("pieces_left()", "`pieces_left` takes 1 argument(s), got 0"),
+            (
+                "In(a) & In(b)",
+                "`&` at 6 in guard `In(a) & In(b)`: write `&&`",
+            ),
+            ("(In(a)", "missing `)`"),
+            ("In(a) In(b)", "unexpected `In` in guard `In(a) In(b)`"),
+            ("In(a) # In(b)", "unexpected `#` in guard `In(a) # In(b)`"),
+            ("In(a) and", "the guard ends too early"),
+            ("and", "expected a guard, found `and`"),
+            (
+                "bowl_first",
+                "`bowl_first` needs an argument list, e.g. `bowl_first()`",
+            ),
+            ("In(,)", "`In(..)` takes names as arguments"),
+            ("In(a b)", "expected `,` or `)` in `In(..)`"),
+            (
+                &"not ".repeat(MAX_GUARD_NESTING + 1),
+                "the guard nests `not` and parentheses more than 64 deep",
+            ),
+        ] {
+            let err = parse_guard(text, &states).unwrap_err();
+            assert_eq!(err.to_string(), message, "{text}");
         }
     }
 }

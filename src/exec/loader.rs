@@ -616,7 +616,7 @@ impl Loader<'_, '_> {
                 self.transitions[t].cond_text = Some(text.clone());
                 match parse_guard(&text, &find) {
                     Ok(g) => self.transitions[t].cond = Some(g),
-                    Err(msg) => self.push_at(pos, msg),
+                    Err(e) => self.push_at(pos, e.to_string()),
                 }
             }
         }

@@ -21,7 +21,7 @@ pub use action::{
 };
 pub use arms::{check_arms, plan_arms};
 pub use document::{Document, SourcePos, StateIdx, StateKind};
-pub use guard::{Guard, NamedGuard};
+pub use guard::{Guard, GuardError, NamedGuard};
 pub use interpreter::{ExecError, Interpreter, Status};
 pub use loader::{load_plan, load_plan_str, PlanError, PlanErrors, PS_NS, SCXML_NS};
 pub use locks::{LockChange, LockError, Locks};
