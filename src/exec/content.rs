@@ -4,9 +4,11 @@
 use std::collections::BTreeSet;
 
 use roxmltree::Node;
+use serde::Serialize;
 
 use super::action::{
-    parse_keyword, Action, Arm, SkillAction, EXTRACT_UNTIL, JAW_TARGETS, MOVE_TARGETS,
+    parse_keyword, Action, Arm, ArmNameError, KeywordError, SkillAction, EXTRACT_UNTIL,
+    JAW_TARGETS, MOVE_TARGETS,
 };
 use super::document::{Document, StateKind};
 use super::event::{descriptor_matches, is_valid_descriptor, is_valid_event_name};
@@ -72,59 +74,24 @@ impl Loader<'_, '_> {
         }
         let mut bad = false;
         let mut value =
-            |loader: &mut Self, key: &str, parse: &dyn Fn(&str) -> Result<(), String>| {
+            |loader: &mut Self, key: &str, parse: &dyn Fn(&str) -> Result<(), AttrError>| {
                 if let Some(attr) = find_attr(node, None, key) {
-                    if let Err(msg) = parse(attr.value()) {
-                        loader.attr_error(&attr, format!("<{}> {key}: {msg}", qname(node)));
+                    if let Err(e) = parse(attr.value()) {
+                        loader.attr_error(&attr, format!("<{}> {key}: {e}", qname(node)));
                         bad = true;
                     }
                 }
             };
-        let arm_ok = |s: &str| s.parse::<Arm>().map(|_| ()).map_err(|e| e.to_string());
-        value(self, "arm", &arm_ok);
-        value(self, "arms", &|s: &str| {
-            if s.split_whitespace().next().is_none() {
-                return Err("name at least one arm".into());
-            }
-            s.split_whitespace().try_for_each(arm_ok)
-        });
-        let resource_ok = |s: &str| {
-            if is_valid_id(s) {
-                Ok(())
-            } else {
-                Err(format!("`{s}` is not a resource name"))
-            }
-        };
-        value(self, "resource", &resource_ok);
-        value(self, "event", &|s: &str| {
-            if is_valid_event_name(s) {
-                Ok(())
-            } else {
-                Err(format!("`{s}` is not an event name"))
-            }
-        });
+        value(self, "arm", &arm_name);
+        value(self, "arms", &arm_list);
+        value(self, "resource", &resource_name);
+        value(self, "event", &event_name);
         let to = node.attribute("to").unwrap_or("");
         match name {
-            "move" => value(self, "to", &|s| {
-                parse_keyword(s, &MOVE_TARGETS)
-                    .map(|_| ())
-                    .map_err(|e| e.to_string())
-            }),
-            "coordinate" => value(self, "yield", &|s| {
-                parse_keyword(s, &MOVE_TARGETS)
-                    .map(|_| ())
-                    .map_err(|e| e.to_string())
-            }),
-            "jaw" => value(self, "to", &|s| {
-                parse_keyword(s, &JAW_TARGETS)
-                    .map(|_| ())
-                    .map_err(|e| e.to_string())
-            }),
-            "extract" => value(self, "until", &|s| {
-                parse_keyword(s, &EXTRACT_UNTIL)
-                    .map(|_| ())
-                    .map_err(|e| e.to_string())
-            }),
+            "move" => value(self, "to", &|s| keyword(s, &MOVE_TARGETS)),
+            "coordinate" => value(self, "yield", &|s| keyword(s, &MOVE_TARGETS)),
+            "jaw" => value(self, "to", &|s| keyword(s, &JAW_TARGETS)),
+            "extract" => value(self, "until", &|s| keyword(s, &EXTRACT_UNTIL)),
             _ => {}
         }
         if bad {
@@ -213,6 +180,55 @@ impl Loader<'_, '_> {
             }
         }
     }
+}
+
+/// What is wrong with an action attribute's value (the loader puts `<ps:NAME> KEY: ` before it).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+enum AttrError {
+    #[error(transparent)]
+    Arm(#[from] ArmNameError),
+    #[error("name at least one arm")]
+    NoArm,
+    #[error("`{0}` is not a resource name")]
+    NotAResource(String),
+    #[error("`{0}` is not an event name")]
+    NotAnEvent(String),
+    #[error(transparent)]
+    Keyword(#[from] KeywordError),
+}
+
+fn arm_name(s: &str) -> Result<(), AttrError> {
+    s.parse::<Arm>()?;
+    Ok(())
+}
+
+/// `arms`: one arm or more, separated by white space.
+fn arm_list(s: &str) -> Result<(), AttrError> {
+    if s.split_whitespace().next().is_none() {
+        return Err(AttrError::NoArm);
+    }
+    s.split_whitespace().try_for_each(arm_name)
+}
+
+fn resource_name(s: &str) -> Result<(), AttrError> {
+    if is_valid_id(s) {
+        Ok(())
+    } else {
+        Err(AttrError::NotAResource(s.to_owned()))
+    }
+}
+
+fn event_name(s: &str) -> Result<(), AttrError> {
+    if is_valid_event_name(s) {
+        Ok(())
+    } else {
+        Err(AttrError::NotAnEvent(s.to_owned()))
+    }
+}
+
+fn keyword<T: Serialize + Copy>(s: &str, all: &[T]) -> Result<(), AttrError> {
+    parse_keyword(s, all)?;
+    Ok(())
 }
 
 /// Whether a descriptor matches one of the events: the event itself, or one under it (`d.` prefix),
