@@ -29,21 +29,10 @@ impl Loader<'_, '_> {
         actions
     }
 
+    /// One action element: its shape checked, then its attribute values, then read by its kind.
+    /// `None` if it is unknown or anything about it is wrong (reported).
     fn action(&mut self, node: Node, parent: Node) -> Option<Action> {
-        let (ns, name) = (node.tag_name().namespace(), node.tag_name().name());
-        let spec: Option<(&[&str], &[&str])> = match (ns, name) {
-            (Some(SCXML_NS), "raise") => Some((&["event"], &[])),
-            (Some(PS_NS), "move") => Some((&["arm", "to"], &[])),
-            (Some(PS_NS), "jaw") => Some((&["arm", "to"], &[])),
-            (Some(PS_NS), "look") => Some((&[], &["arm"])),
-            (Some(PS_NS), "assign") => Some((&["arms"], &[])),
-            (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
-            (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
-            (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
-            (Some(PS_NS), "coordinate") => Some((&["arms"], &["yield"])),
-            _ => None,
-        };
-        let Some((required, optional)) = spec else {
+        let Some((required, optional)) = attributes_of(node) else {
             self.error(
                 node.range().start,
                 format!(
@@ -54,12 +43,33 @@ impl Loader<'_, '_> {
             );
             return None;
         };
+        if !self.action_shape(node, required, optional) {
+            return None;
+        }
+        let common_ok = self.common_values(node);
+        let action = match node.tag_name().name() {
+            "raise" => raise(node),
+            "acquire" | "release" => lock(node),
+            "coordinate" => self.coordinate(node),
+            "move" => self.move_to(node),
+            "jaw" => self.jaw(node),
+            "look" => Some(Action::Skill(SkillAction::Look { arm: arm_of(node) })),
+            "assign" => assign(node),
+            "pick" | "next_throw" | "insert" => arm_only(node),
+            _ => self.extract(node),
+        };
+        action.filter(|_| common_ok)
+    }
+
+    /// An action element's attributes (none unknown, each required one there) and content (none);
+    /// `false` if a required attribute is missing (then its content is not looked at).
+    fn action_shape(&mut self, node: Node, required: &[&str], optional: &[&str]) -> bool {
         let all: Vec<&str> = required.iter().chain(optional).copied().collect();
         self.check_attrs(node, &all, &[]);
         for r in required {
             if node.attribute(*r).is_none() {
                 self.error(node.range().start, format!("<{}> needs `{r}`", qname(node)));
-                return None;
+                return false;
             }
         }
         for child in node.children() {
@@ -72,81 +82,80 @@ impl Loader<'_, '_> {
                 );
             }
         }
-        let mut bad = false;
-        let mut value =
-            |loader: &mut Self, key: &str, parse: &dyn Fn(&str) -> Result<(), AttrError>| {
-                if let Some(attr) = find_attr(node, None, key) {
-                    if let Err(e) = parse(attr.value()) {
-                        loader.attr_error(&attr, format!("<{}> {key}: {e}", qname(node)));
-                        bad = true;
-                    }
-                }
-            };
-        value(self, "arm", &arm_name);
-        value(self, "arms", &arm_list);
-        value(self, "resource", &resource_name);
-        value(self, "event", &event_name);
-        let to = node.attribute("to").unwrap_or("");
-        match name {
-            "move" => value(self, "to", &|s| keyword(s, &MOVE_TARGETS)),
-            "coordinate" => value(self, "yield", &|s| keyword(s, &MOVE_TARGETS)),
-            "jaw" => value(self, "to", &|s| keyword(s, &JAW_TARGETS)),
-            "extract" => value(self, "until", &|s| keyword(s, &EXTRACT_UNTIL)),
-            _ => {}
-        }
-        if bad {
-            return None;
-        }
-        let arm = || node.attribute("arm").and_then(|a| a.parse::<Arm>().ok());
-        let resource = || node.attribute("resource").unwrap_or_default().to_owned();
-        Some(match name {
-            "raise" => Action::Raise {
-                event: node.attribute("event")?.to_owned(),
-            },
-            "acquire" => Action::Acquire {
-                resource: resource(),
-                arm: arm()?,
-            },
-            "release" => Action::Release {
-                resource: resource(),
-                arm: arm()?,
-            },
-            "coordinate" => Action::Coordinate {
-                arms: node
-                    .attribute("arms")?
-                    .split_whitespace()
-                    .filter_map(|a| a.parse().ok())
-                    .collect(),
-                yield_to: node
-                    .attribute("yield")
-                    .and_then(|y| parse_keyword(y, &MOVE_TARGETS).ok()),
-            },
-            other => Action::Skill(match other {
-                "move" => SkillAction::Move {
-                    arm: arm()?,
-                    to: parse_keyword(to, &MOVE_TARGETS).ok()?,
-                },
-                "jaw" => SkillAction::Jaw {
-                    arm: arm()?,
-                    to: parse_keyword(to, &JAW_TARGETS).ok()?,
-                },
-                "look" => SkillAction::Look { arm: arm() },
-                "assign" => SkillAction::Assign {
-                    arms: node
-                        .attribute("arms")?
-                        .split_whitespace()
-                        .filter_map(|a| a.parse().ok())
-                        .collect(),
-                },
-                "pick" => SkillAction::Pick { arm: arm()? },
-                "next_throw" => SkillAction::NextThrow { arm: arm()? },
-                "insert" => SkillAction::Insert { arm: arm()? },
-                _ => SkillAction::Extract {
-                    arm: arm()?,
-                    until: parse_keyword(node.attribute("until")?, &EXTRACT_UNTIL).ok()?,
-                },
-            }),
+        true
+    }
+
+    /// The values of `arm`, `arms`, `resource` and `event`, checked on every action element that
+    /// has them (allowed there or not); whether all are good.
+    fn common_values(&mut self, node: Node) -> bool {
+        let good = [
+            self.value(node, "arm", arm_name).is_ok(),
+            self.value(node, "arms", arm_list).is_ok(),
+            self.value(node, "resource", resource_name).is_ok(),
+            self.value(node, "event", event_name).is_ok(),
+        ];
+        good.iter().all(|g| *g)
+    }
+
+    /// `key`'s value read by `parse` (`Ok(None)` if the element has no such attribute); a bad value
+    /// is reported at the value, as `<ps:NAME> KEY: what is wrong`.
+    fn value<T>(
+        &mut self,
+        node: Node,
+        key: &str,
+        parse: impl FnOnce(&str) -> Result<T, AttrError>,
+    ) -> Result<Option<T>, Reported> {
+        let Some(attr) = find_attr(node, None, key) else {
+            return Ok(None);
+        };
+        parse(attr.value()).map(Some).map_err(|e| {
+            self.attr_error(&attr, format!("<{}> {key}: {e}", qname(node)));
+            Reported
         })
+    }
+
+    /// `<ps:coordinate arms=".." yield=".."/>`.
+    fn coordinate(&mut self, node: Node) -> Option<Action> {
+        let yield_to = self
+            .value(node, "yield", |s| keyword(s, &MOVE_TARGETS))
+            .ok()?;
+        Some(Action::Coordinate {
+            arms: arms_of(node)?,
+            yield_to,
+        })
+    }
+
+    /// `<ps:move arm=".." to=".."/>`.
+    fn move_to(&mut self, node: Node) -> Option<Action> {
+        let to = self
+            .value(node, "to", |s| keyword(s, &MOVE_TARGETS))
+            .ok()??;
+        Some(Action::Skill(SkillAction::Move {
+            arm: arm_of(node)?,
+            to,
+        }))
+    }
+
+    /// `<ps:jaw arm=".." to="open|closed"/>`.
+    fn jaw(&mut self, node: Node) -> Option<Action> {
+        let to = self
+            .value(node, "to", |s| keyword(s, &JAW_TARGETS))
+            .ok()??;
+        Some(Action::Skill(SkillAction::Jaw {
+            arm: arm_of(node)?,
+            to,
+        }))
+    }
+
+    /// `<ps:extract arm=".." until="partial|out"/>`.
+    fn extract(&mut self, node: Node) -> Option<Action> {
+        let until = self
+            .value(node, "until", |s| keyword(s, &EXTRACT_UNTIL))
+            .ok()??;
+        Some(Action::Skill(SkillAction::Extract {
+            arm: arm_of(node)?,
+            until,
+        }))
     }
 
     /// Every transition's descriptors must match an event this plan can raise.
@@ -197,9 +206,8 @@ enum AttrError {
     Keyword(#[from] KeywordError),
 }
 
-fn arm_name(s: &str) -> Result<(), AttrError> {
-    s.parse::<Arm>()?;
-    Ok(())
+fn arm_name(s: &str) -> Result<Arm, AttrError> {
+    Ok(s.parse::<Arm>()?)
 }
 
 /// `arms`: one arm or more, separated by white space.
@@ -207,7 +215,7 @@ fn arm_list(s: &str) -> Result<(), AttrError> {
     if s.split_whitespace().next().is_none() {
         return Err(AttrError::NoArm);
     }
-    s.split_whitespace().try_for_each(arm_name)
+    s.split_whitespace().try_for_each(|a| arm_name(a).map(drop))
 }
 
 fn resource_name(s: &str) -> Result<(), AttrError> {
@@ -226,9 +234,73 @@ fn event_name(s: &str) -> Result<(), AttrError> {
     }
 }
 
-fn keyword<T: Serialize + Copy>(s: &str, all: &[T]) -> Result<(), AttrError> {
-    parse_keyword(s, all)?;
-    Ok(())
+fn keyword<T: Serialize + Copy>(s: &str, all: &[T]) -> Result<T, AttrError> {
+    Ok(parse_keyword(s, all)?)
+}
+
+/// The attributes an action element takes (required, optional); `None`: not an action.
+fn attributes_of(node: Node) -> Option<(&'static [&'static str], &'static [&'static str])> {
+    let (ns, name) = (node.tag_name().namespace(), node.tag_name().name());
+    match (ns, name) {
+        (Some(SCXML_NS), "raise") => Some((&["event"], &[])),
+        (Some(PS_NS), "move") => Some((&["arm", "to"], &[])),
+        (Some(PS_NS), "jaw") => Some((&["arm", "to"], &[])),
+        (Some(PS_NS), "look") => Some((&[], &["arm"])),
+        (Some(PS_NS), "assign") => Some((&["arms"], &[])),
+        (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
+        (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
+        (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
+        (Some(PS_NS), "coordinate") => Some((&["arms"], &["yield"])),
+        _ => None,
+    }
+}
+
+/// A bad attribute value, already in the loader's errors.
+struct Reported;
+
+/// The element's `arm` (its value checked before).
+fn arm_of(node: Node) -> Option<Arm> {
+    node.attribute("arm").and_then(|a| a.parse::<Arm>().ok())
+}
+
+/// The element's `arms` (its value checked before).
+fn arms_of(node: Node) -> Option<Vec<Arm>> {
+    let arms = node.attribute("arms")?.split_whitespace();
+    Some(arms.filter_map(|a| a.parse().ok()).collect())
+}
+
+/// `<raise event=".."/>`.
+fn raise(node: Node) -> Option<Action> {
+    Some(Action::Raise {
+        event: node.attribute("event")?.to_owned(),
+    })
+}
+
+/// `<ps:acquire resource=".." arm=".."/>` and `<ps:release ../>`.
+fn lock(node: Node) -> Option<Action> {
+    let resource = node.attribute("resource").unwrap_or_default().to_owned();
+    let arm = arm_of(node)?;
+    Some(match node.tag_name().name() {
+        "acquire" => Action::Acquire { resource, arm },
+        _ => Action::Release { resource, arm },
+    })
+}
+
+/// `<ps:assign arms=".."/>`.
+fn assign(node: Node) -> Option<Action> {
+    Some(Action::Skill(SkillAction::Assign {
+        arms: arms_of(node)?,
+    }))
+}
+
+/// `<ps:pick arm=".."/>`, `<ps:next_throw ../>` and `<ps:insert ../>`.
+fn arm_only(node: Node) -> Option<Action> {
+    let arm = arm_of(node)?;
+    Some(Action::Skill(match node.tag_name().name() {
+        "pick" => SkillAction::Pick { arm },
+        "next_throw" => SkillAction::NextThrow { arm },
+        _ => SkillAction::Insert { arm },
+    }))
 }
 
 /// Whether a descriptor matches one of the events: the event itself, or one under it (`d.` prefix),
