@@ -80,6 +80,21 @@ struct ArmState {
     needle_inserted: bool,
 }
 
+/// An action whose precondition does not hold in the double's world: the action faults with it
+/// as its reason (`PSM1: pick with no piece left or while holding one`).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{arm}: {what}")]
+pub struct Precondition {
+    pub arm: Arm,
+    pub what: &'static str,
+}
+
+impl Precondition {
+    fn new(arm: Arm, what: &'static str) -> Self {
+        Self { arm, what }
+    }
+}
+
 /// The test double itself.
 #[derive(Debug, Clone)]
 pub struct FakeSkills {
@@ -142,7 +157,7 @@ impl FakeSkills {
     }
 
     /// Applies an action's effects at its completion; `Err` is the reason it faults.
-    fn finish(&mut self, action: &SkillAction) -> Result<Outcome, String> {
+    fn finish(&mut self, action: &SkillAction) -> Result<Outcome, Precondition> {
         let now = self.now_utime;
         match action {
             SkillAction::Look { .. } => Ok(Outcome::Done),
@@ -166,8 +181,9 @@ impl FakeSkills {
             SkillAction::Pick { arm } => {
                 let a = self.arm(*arm);
                 if a.holding || a.pieces_delivered >= a.pieces_assigned {
-                    return Err(format!(
-                        "{arm}: pick with no piece left or while holding one"
+                    return Err(Precondition::new(
+                        *arm,
+                        "pick with no piece left or while holding one",
                     ));
                 }
                 a.has_target_piece = true;
@@ -179,15 +195,19 @@ impl FakeSkills {
                 let a = self.arm(*arm);
                 match to {
                     MoveTarget::AbovePiece | MoveTarget::Piece if !a.has_target_piece => {
-                        return Err(format!("{arm}: move to a piece with none picked"))
+                        return Err(Precondition::new(*arm, "move to a piece with none picked"))
                     }
                     MoveTarget::Entry if !(a.throw_current && a.holding) => {
-                        return Err(format!(
-                            "{arm}: move to an entry point without a throw and needle"
+                        return Err(Precondition::new(
+                            *arm,
+                            "move to an entry point without a throw and needle",
                         ))
                     }
                     MoveTarget::Needle if !owner_current => {
-                        return Err(format!("{arm}: move to a needle with no throw under way"))
+                        return Err(Precondition::new(
+                            *arm,
+                            "move to a needle with no throw under way",
+                        ))
                     }
                     _ => {}
                 }
@@ -235,7 +255,10 @@ impl FakeSkills {
             SkillAction::NextThrow { arm } => {
                 let a = self.arm(*arm);
                 if a.throw_current || a.throws_done >= a.throws_assigned {
-                    return Err(format!("{arm}: next throw with none left or one under way"));
+                    return Err(Precondition::new(
+                        *arm,
+                        "next throw with none left or one under way",
+                    ));
                 }
                 a.throw_current = true;
                 Ok(Outcome::Done)
@@ -243,8 +266,9 @@ impl FakeSkills {
             SkillAction::Insert { arm } => {
                 let a = self.arm(*arm);
                 if !(a.holding && a.throw_current && a.last_move == Some(MoveTarget::Entry)) {
-                    return Err(format!(
-                        "{arm}: insert without the needle at an entry point"
+                    return Err(Precondition::new(
+                        *arm,
+                        "insert without the needle at an entry point",
                     ));
                 }
                 a.needle_inserted = true;
@@ -256,7 +280,10 @@ impl FakeSkills {
                     self.arm(*arm).holding && self.arm(*arm).last_move == Some(MoveTarget::Needle);
                 let o = self.arm(owner);
                 if !(holding && o.needle_inserted) {
-                    return Err(format!("{arm}: extract without holding an inserted needle"));
+                    return Err(Precondition::new(
+                        *arm,
+                        "extract without holding an inserted needle",
+                    ));
                 }
                 if *until == ExtractUntil::Out {
                     o.needle_inserted = false;
@@ -285,17 +312,15 @@ impl FakeSkills {
         for key in due {
             let (action, scripted_fault) = self.scheduled.remove(&key).expect("listed above");
             let outcome = if scripted_fault {
-                Err(format!("scripted fault of `{action}`"))
+                Outcome::Fault(format!("scripted fault of `{action}`"))
             } else {
                 self.finish(&action)
+                    .unwrap_or_else(|e| Outcome::Fault(e.to_string()))
             };
-            out.push((
-                key.1,
-                outcome.unwrap_or_else(|reason| {
-                    self.faults.push(reason.clone());
-                    Outcome::Fault(reason)
-                }),
-            ));
+            if let Outcome::Fault(reason) = &outcome {
+                self.faults.push(reason.clone());
+            }
+            out.push((key.1, outcome));
         }
         out
     }
@@ -417,5 +442,26 @@ pub fn run_fake(doc: Arc<Document>, script: FakeScript, limit_utime: i64) -> Fak
         skills,
         error,
         timed_out,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A precondition that does not hold faults the action with the arm and what was wrong, and the
+    /// double records the reason.
+    #[test]
+    fn a_pick_with_no_piece_faults_naming_the_arm() {
+        let mut skills = FakeSkills::new(FakeScript::default());
+        skills
+            .start(1, &SkillAction::Pick { arm: Arm::PSM1 })
+            .unwrap();
+        let reason = "PSM1: pick with no piece left or while holding one";
+        assert_eq!(
+            skills.complete_due(0),
+            [(1, Outcome::Fault(reason.to_owned()))]
+        );
+        assert_eq!(skills.faults, [reason]);
     }
 }
