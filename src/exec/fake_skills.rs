@@ -158,141 +158,160 @@ impl FakeSkills {
 
     /// Applies an action's effects at its completion; `Err` is the reason it faults.
     fn finish(&mut self, action: &SkillAction) -> Result<Outcome, Precondition> {
-        let now = self.now_utime;
         match action {
             SkillAction::Look { .. } => Ok(Outcome::Done),
-            SkillAction::Assign { arms } => {
-                let n = arms.len() as u32;
-                for (i, arm) in arms.iter().enumerate() {
-                    let i = i as u32;
-                    let share = |total: u32| total / n + u32::from(i < total % n);
-                    let (pieces, throws) = (
-                        share(self.script.pieces_total),
-                        share(self.script.throws_total),
-                    );
-                    let a = self.arm(*arm);
-                    a.pieces_assigned = pieces;
-                    a.throws_assigned = throws;
-                    // MTS: an arm with throws starts holding its needle (the paper's setup).
-                    a.holding = throws > 0;
-                }
-                Ok(Outcome::Done)
-            }
-            SkillAction::Pick { arm } => {
-                let a = self.arm(*arm);
-                if a.holding || a.pieces_delivered >= a.pieces_assigned {
-                    return Err(Precondition::new(
-                        *arm,
-                        "pick with no piece left or while holding one",
-                    ));
-                }
-                a.has_target_piece = true;
-                Ok(Outcome::Done)
-            }
-            SkillAction::Move { arm, to } => {
-                let owner = self.needle_owner(*arm);
-                let owner_current = self.arms.get(&owner).is_some_and(|o| o.throw_current);
-                let a = self.arm(*arm);
-                match to {
-                    MoveTarget::AbovePiece | MoveTarget::Piece if !a.has_target_piece => {
-                        return Err(Precondition::new(*arm, "move to a piece with none picked"))
-                    }
-                    MoveTarget::Entry if !(a.throw_current && a.holding) => {
-                        return Err(Precondition::new(
-                            *arm,
-                            "move to an entry point without a throw and needle",
-                        ))
-                    }
-                    MoveTarget::Needle if !owner_current => {
-                        return Err(Precondition::new(
-                            *arm,
-                            "move to a needle with no throw under way",
-                        ))
-                    }
-                    _ => {}
-                }
-                a.last_move = Some(*to);
-                if *to != MoveTarget::AboveBowl {
-                    self.in_bowl_area.remove(arm);
-                }
-                Ok(Outcome::Done)
-            }
+            SkillAction::Assign { arms } => self.assign(arms),
+            SkillAction::Pick { arm } => self.pick(*arm),
+            SkillAction::Move { arm, to } => self.move_to(*arm, *to),
             SkillAction::Jaw {
                 arm,
                 to: JawTarget::Closed,
-            } => {
-                let k = self.arm(*arm).jaw_closes;
-                self.arm(*arm).jaw_closes += 1;
-                let missed = self.script.misses.contains(&(*arm, k));
-                let a = self.arm(*arm);
-                let on_object = match a.last_move {
-                    Some(MoveTarget::Piece) => a.has_target_piece,
-                    Some(MoveTarget::Needle) => true,
-                    _ => false,
-                };
-                if on_object && !missed && !a.holding {
-                    a.holding = true;
-                    a.last_grasp_utime = Some(now);
-                    Ok(Outcome::Done)
-                } else if a.holding {
-                    Ok(Outcome::Done)
-                } else {
-                    Ok(Outcome::Missed)
-                }
-            }
+            } => self.close_jaw(*arm),
             SkillAction::Jaw {
                 arm,
                 to: JawTarget::Open,
-            } => {
-                let a = self.arm(*arm);
-                if a.holding && a.has_target_piece && a.last_move == Some(MoveTarget::AboveBowl) {
-                    a.pieces_delivered += 1;
-                    a.has_target_piece = false;
-                }
-                a.holding = false;
-                Ok(Outcome::Done)
-            }
-            SkillAction::NextThrow { arm } => {
-                let a = self.arm(*arm);
-                if a.throw_current || a.throws_done >= a.throws_assigned {
-                    return Err(Precondition::new(
-                        *arm,
-                        "next throw with none left or one under way",
-                    ));
-                }
-                a.throw_current = true;
-                Ok(Outcome::Done)
-            }
-            SkillAction::Insert { arm } => {
-                let a = self.arm(*arm);
-                if !(a.holding && a.throw_current && a.last_move == Some(MoveTarget::Entry)) {
-                    return Err(Precondition::new(
-                        *arm,
-                        "insert without the needle at an entry point",
-                    ));
-                }
-                a.needle_inserted = true;
-                Ok(Outcome::Done)
-            }
-            SkillAction::Extract { arm, until } => {
-                let owner = self.needle_owner(*arm);
-                let holding =
-                    self.arm(*arm).holding && self.arm(*arm).last_move == Some(MoveTarget::Needle);
-                let o = self.arm(owner);
-                if !(holding && o.needle_inserted) {
-                    return Err(Precondition::new(
-                        *arm,
-                        "extract without holding an inserted needle",
-                    ));
-                }
-                if *until == ExtractUntil::Out {
-                    o.needle_inserted = false;
-                    o.throw_current = false;
-                    o.throws_done += 1;
-                }
-                Ok(Outcome::Done)
-            }
+            } => self.open_jaw(*arm),
+            SkillAction::NextThrow { arm } => self.next_throw(*arm),
+            SkillAction::Insert { arm } => self.insert(*arm),
+            SkillAction::Extract { arm, until } => self.extract(*arm, *until),
         }
+    }
+
+    /// `<ps:assign>`: the pieces and throws shared out in order, the first arms taking one more
+    /// of a remainder.
+    fn assign(&mut self, arms: &[Arm]) -> Result<Outcome, Precondition> {
+        let n = arms.len() as u32;
+        for (i, arm) in arms.iter().enumerate() {
+            let i = i as u32;
+            let share = |total: u32| total / n + u32::from(i < total % n);
+            let (pieces, throws) = (
+                share(self.script.pieces_total),
+                share(self.script.throws_total),
+            );
+            let a = self.arm(*arm);
+            a.pieces_assigned = pieces;
+            a.throws_assigned = throws;
+            // MTS: an arm with throws starts holding its needle (the paper's setup).
+            a.holding = throws > 0;
+        }
+        Ok(Outcome::Done)
+    }
+
+    fn pick(&mut self, arm: Arm) -> Result<Outcome, Precondition> {
+        let a = self.arm(arm);
+        if a.holding || a.pieces_delivered >= a.pieces_assigned {
+            return Err(Precondition::new(
+                arm,
+                "pick with no piece left or while holding one",
+            ));
+        }
+        a.has_target_piece = true;
+        Ok(Outcome::Done)
+    }
+
+    fn move_to(&mut self, arm: Arm, to: MoveTarget) -> Result<Outcome, Precondition> {
+        let owner = self.needle_owner(arm);
+        let owner_current = self.arms.get(&owner).is_some_and(|o| o.throw_current);
+        let a = self.arm(arm);
+        match to {
+            MoveTarget::AbovePiece | MoveTarget::Piece if !a.has_target_piece => {
+                return Err(Precondition::new(arm, "move to a piece with none picked"))
+            }
+            MoveTarget::Entry if !(a.throw_current && a.holding) => {
+                return Err(Precondition::new(
+                    arm,
+                    "move to an entry point without a throw and needle",
+                ))
+            }
+            MoveTarget::Needle if !owner_current => {
+                return Err(Precondition::new(
+                    arm,
+                    "move to a needle with no throw under way",
+                ))
+            }
+            _ => {}
+        }
+        a.last_move = Some(to);
+        if to != MoveTarget::AboveBowl {
+            self.in_bowl_area.remove(&arm);
+        }
+        Ok(Outcome::Done)
+    }
+
+    /// A jaw close grasps the arm's piece or needle unless scripted to miss.
+    fn close_jaw(&mut self, arm: Arm) -> Result<Outcome, Precondition> {
+        let now = self.now_utime;
+        let k = self.arm(arm).jaw_closes;
+        self.arm(arm).jaw_closes += 1;
+        let missed = self.script.misses.contains(&(arm, k));
+        let a = self.arm(arm);
+        let on_object = match a.last_move {
+            Some(MoveTarget::Piece) => a.has_target_piece,
+            Some(MoveTarget::Needle) => true,
+            _ => false,
+        };
+        if on_object && !missed && !a.holding {
+            a.holding = true;
+            a.last_grasp_utime = Some(now);
+            Ok(Outcome::Done)
+        } else if a.holding {
+            Ok(Outcome::Done)
+        } else {
+            Ok(Outcome::Missed)
+        }
+    }
+
+    /// A jaw open over the bowl delivers the piece held.
+    fn open_jaw(&mut self, arm: Arm) -> Result<Outcome, Precondition> {
+        let a = self.arm(arm);
+        if a.holding && a.has_target_piece && a.last_move == Some(MoveTarget::AboveBowl) {
+            a.pieces_delivered += 1;
+            a.has_target_piece = false;
+        }
+        a.holding = false;
+        Ok(Outcome::Done)
+    }
+
+    fn next_throw(&mut self, arm: Arm) -> Result<Outcome, Precondition> {
+        let a = self.arm(arm);
+        if a.throw_current || a.throws_done >= a.throws_assigned {
+            return Err(Precondition::new(
+                arm,
+                "next throw with none left or one under way",
+            ));
+        }
+        a.throw_current = true;
+        Ok(Outcome::Done)
+    }
+
+    fn insert(&mut self, arm: Arm) -> Result<Outcome, Precondition> {
+        let a = self.arm(arm);
+        if !(a.holding && a.throw_current && a.last_move == Some(MoveTarget::Entry)) {
+            return Err(Precondition::new(
+                arm,
+                "insert without the needle at an entry point",
+            ));
+        }
+        a.needle_inserted = true;
+        Ok(Outcome::Done)
+    }
+
+    fn extract(&mut self, arm: Arm, until: ExtractUntil) -> Result<Outcome, Precondition> {
+        let owner = self.needle_owner(arm);
+        let holding = self.arm(arm).holding && self.arm(arm).last_move == Some(MoveTarget::Needle);
+        let o = self.arm(owner);
+        if !(holding && o.needle_inserted) {
+            return Err(Precondition::new(
+                arm,
+                "extract without holding an inserted needle",
+            ));
+        }
+        if until == ExtractUntil::Out {
+            o.needle_inserted = false;
+            o.throw_current = false;
+            o.throws_done += 1;
+        }
+        Ok(Outcome::Done)
     }
 
     /// The sim time of the next scheduled completion.
