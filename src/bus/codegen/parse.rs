@@ -389,7 +389,7 @@ impl<'a> Parser<'a> {
             self.check_new_name(st, &name)?;
             self.require("=")?;
             let v = self.next("constant value")?;
-            let value = const_value(ty, &v.text).map_err(|m| self.error_here(&m))?;
+            let value = const_value(ty, &v.text).map_err(|e| self.error_here(&e.to_string()))?;
             st.consts.push(Const {
                 name: name.text,
                 ty,
@@ -405,12 +405,29 @@ impl<'a> Parser<'a> {
     }
 }
 
+/// What is wrong with a const's value (the parser puts it at the value's token).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+enum ConstError {
+    #[error("expected integer value")]
+    NotAnInteger,
+    #[error("integer value out of range for {}", ty.lcm_name())]
+    IntegerOutOfRange { ty: Primitive },
+    #[error("expected floating point value (decimal notation)")]
+    NotAFloat,
+    #[error("floating point constants must be finite")]
+    NotFinite,
+    #[error("floating point value out of range for float")]
+    FloatOutOfRange,
+    #[error("invalid type for const")]
+    InvalidType,
+}
+
 /// Checks a const's text against its type the way lcm-gen does (strtoll / strtod, range checks).
-fn const_value(ty: Primitive, text: &str) -> Result<ConstValue, String> {
-    let int_range = |min: i64, max: i64| -> Result<ConstValue, String> {
-        let v = parse_c_integer(text).ok_or_else(|| "expected integer value".to_owned())?;
+fn const_value(ty: Primitive, text: &str) -> Result<ConstValue, ConstError> {
+    let int_range = |min: i64, max: i64| -> Result<ConstValue, ConstError> {
+        let v = parse_c_integer(text).ok_or(ConstError::NotAnInteger)?;
         if v < min || v > max {
-            return Err(format!("integer value out of range for {}", ty.lcm_name()));
+            return Err(ConstError::IntegerOutOfRange { ty });
         }
         Ok(ConstValue::Int(v))
     };
@@ -420,18 +437,16 @@ fn const_value(ty: Primitive, text: &str) -> Result<ConstValue, String> {
         Primitive::Int32 => int_range(i32::MIN.into(), i32::MAX.into()),
         Primitive::Int64 => int_range(i64::MIN, i64::MAX),
         Primitive::Float | Primitive::Double => {
-            let v: f64 = text
-                .parse()
-                .map_err(|_| "expected floating point value (decimal notation)".to_owned())?;
+            let v: f64 = text.parse().map_err(|_| ConstError::NotAFloat)?;
             if !v.is_finite() {
-                return Err("floating point constants must be finite".to_owned());
+                return Err(ConstError::NotFinite);
             }
             if ty == Primitive::Float && v.abs() > f32::MAX as f64 {
-                return Err("floating point value out of range for float".to_owned());
+                return Err(ConstError::FloatOutOfRange);
             }
             Ok(ConstValue::Float(v))
         }
-        _ => Err("invalid type for const".to_owned()),
+        _ => Err(ConstError::InvalidType),
     }
 }
 
@@ -504,6 +519,41 @@ mod tests {
         let s = parse("/* top\n * more */ struct t { int8_t a[2],b;/* c */ }").unwrap();
         assert_eq!(s[0].members.len(), 2);
         assert_eq!(s[0].doc.as_deref(), Some("top\nmore"));
+    }
+
+    /// A bad const gives `file:line:column: message (at `token`)`, the message word for word.
+    #[test]
+    fn const_errors_name_the_value_and_the_type() {
+        for (src, message) in [
+            (
+                "struct t {\n const int8_t S = 300; }",
+                "t.lcm:2:19: integer value out of range for int8_t (at `300`)",
+            ),
+            (
+                "struct t {\n const int32_t S = 1.5; }",
+                "t.lcm:2:20: expected integer value (at `1.5`)",
+            ),
+            (
+                "struct t {\n const double S = 0x10; }",
+                "t.lcm:2:19: expected floating point value (decimal notation) (at `0x10`)",
+            ),
+            (
+                "struct t {\n const double S = inf; }",
+                "t.lcm:2:19: floating point constants must be finite (at `inf`)",
+            ),
+            (
+                "struct t {\n const float S = 1e39; }",
+                "t.lcm:2:18: floating point value out of range for float (at `1e39`)",
+            ),
+        ] {
+            assert_eq!(error(src), message, "{src}");
+        }
+        assert_eq!(
+            const_value(Primitive::Boolean, "1")
+                .unwrap_err()
+                .to_string(),
+            "invalid type for const"
+        );
     }
 
     #[test]
