@@ -173,7 +173,7 @@ pub fn draw_figures(
 }
 
 /// What drawing on a backend can fail with.
-type Drawn<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+pub(super) type Drawn<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 /// A figure's chart: plans along x (one segment each), the metric along y.
 type Chart<'a, DB> =

@@ -8,7 +8,7 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::plots::register_font;
+use super::plots::{register_font, Drawn};
 use super::timeline::{SpanKind, Timeline};
 
 const WIDTH_PX: u32 = 1600;
@@ -54,14 +54,14 @@ pub fn draw_timeline(timeline: &Timeline, path: &Path) -> Result<(), PlotError> 
         Some("png") => {
             let root = BitMapBackend::new(path, size).into_drawing_area();
             draw(&root, timeline)
-                .and_then(|()| root.present().map_err(|e| e.to_string()))
-                .map_err(error)
+                .and_then(|()| root.present())
+                .map_err(|e| error(e.to_string()))
         }
         Some("svg") => {
             let root = SVGBackend::new(path, size).into_drawing_area();
             draw(&root, timeline)
-                .and_then(|()| root.present().map_err(|e| e.to_string()))
-                .map_err(error)
+                .and_then(|()| root.present())
+                .map_err(|e| error(e.to_string()))
         }
         _ => Err(error(
             "the output must end in .svg or .png (the format is taken from it)".into(),
@@ -93,9 +93,8 @@ fn colour(kind: SpanKind, label: &str) -> RGBColor {
     }
 }
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Result<(), String> {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Drawn<DB> {
+    root.fill(&WHITE)?;
     let n = t.lanes.len().max(1);
     let end_s = t.end_s().max(0.01);
     let title = format!(
@@ -112,38 +111,32 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Resu
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(170)
-        .build_cartesian_2d(0.0..end_s, 0.0..n as f64)
-        .map_err(e)?;
+        .build_cartesian_2d(0.0..end_s, 0.0..n as f64)?;
     chart
         .configure_mesh()
         .disable_y_mesh()
         .y_labels(0)
         .x_desc("sim time (s)")
         .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(e)?;
+        .draw()?;
     let small = ("sans-serif", 12).into_font();
     for (i, lane) in t.lanes.iter().enumerate() {
         let base = (n - 1 - i) as f64;
         // Lane background and name.
-        chart
-            .draw_series([Rectangle::new(
-                [(0.0, base + 0.02), (end_s, base + 0.98)],
-                RGBColor(248, 248, 248).filled(),
-            )])
-            .map_err(e)?;
+        chart.draw_series([Rectangle::new(
+            [(0.0, base + 0.02), (end_s, base + 0.98)],
+            RGBColor(248, 248, 248).filled(),
+        )])?;
         for s in &lane.spans {
             let (lo, hi) = row(s.kind);
             let (x0, x1) = (s.start_utime as f64 * 1e-6, s.end_utime as f64 * 1e-6);
             let c = colour(s.kind, &s.label);
             let corners = [(x0, base + lo), (x1.max(x0 + end_s * 1e-4), base + hi)];
-            chart
-                .draw_series([
-                    Rectangle::new(corners, c.filled()),
-                    // A white edge shows where one span ends and the next begins.
-                    Rectangle::new(corners, WHITE.stroke_width(1)),
-                ])
-                .map_err(e)?;
+            chart.draw_series([
+                Rectangle::new(corners, c.filled()),
+                // A white edge shows where one span ends and the next begins.
+                Rectangle::new(corners, WHITE.stroke_width(1)),
+            ])?;
             let (px0, _) = chart.backend_coord(&(x0, base));
             let (px1, _) = chart.backend_coord(&(x1, base));
             // A state's lane prefix is not repeated in its label.
@@ -163,13 +156,11 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Resu
                 } else {
                     WHITE
                 };
-                chart
-                    .draw_series([Text::new(
-                        label,
-                        (x0 + end_s * 0.002, base + hi - 0.04),
-                        small.clone().color(&text_colour),
-                    )])
-                    .map_err(e)?;
+                chart.draw_series([Text::new(
+                    label,
+                    (x0 + end_s * 0.002, base + hi - 0.04),
+                    small.clone().color(&text_colour),
+                )])?;
             }
         }
         let busy = lane.total_of(&[SpanKind::Motion, SpanKind::Action]);
@@ -180,8 +171,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Resu
             lane.arm.clone(),
             (14, py),
             ("sans-serif", 20).into_font(),
-        ))
-        .map_err(e)?;
+        ))?;
         root.draw(&Text::new(
             format!(
                 "idle {:.0} %, waits {:.1} s",
@@ -190,8 +180,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Resu
             ),
             (14, py2),
             ("sans-serif", 13).into_font(),
-        ))
-        .map_err(e)?;
+        ))?;
     }
     for c in &t.collisions {
         let x = c.utime as f64 * 1e-6;
@@ -200,15 +189,11 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Resu
                 continue;
             }
             let base = (n - 1 - i) as f64;
-            chart
-                .draw_series([PathElement::new(
-                    vec![(x, base + 0.02), (x, base + 0.98)],
-                    COLLISION.stroke_width(3),
-                )])
-                .map_err(e)?;
-            chart
-                .draw_series([TriangleMarker::new((x, base + 0.96), 7, COLLISION.filled())])
-                .map_err(e)?;
+            chart.draw_series([PathElement::new(
+                vec![(x, base + 0.02), (x, base + 0.98)],
+                COLLISION.stroke_width(3),
+            )])?;
+            chart.draw_series([TriangleMarker::new((x, base + 0.96), 7, COLLISION.filled())])?;
         }
     }
     let items: [(&str, RGBColor); 6] = [
@@ -221,16 +206,12 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Resu
     ];
     let mut x = 190;
     for (label, c) in items {
-        legend
-            .draw(&Rectangle::new([(x, 10), (x + 22, 26)], c.filled()))
-            .map_err(e)?;
-        legend
-            .draw(&Text::new(
-                label,
-                (x + 28, 11),
-                ("sans-serif", 15).into_font(),
-            ))
-            .map_err(e)?;
+        legend.draw(&Rectangle::new([(x, 10), (x + 22, 26)], c.filled()))?;
+        legend.draw(&Text::new(
+            label,
+            (x + 28, 11),
+            ("sans-serif", 15).into_font(),
+        ))?;
         x += 40 + 9 * label.len() as i32;
     }
     Ok(())
