@@ -5,11 +5,12 @@
 
 use std::path::Path;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::plots::{register_font, Drawn};
-use super::timeline::{SpanKind, Timeline};
+use super::timeline::{Lane, Span, SpanKind, Timeline};
 
 const WIDTH_PX: u32 = 1600;
 const LANE_PX: u32 = 120;
@@ -93,21 +94,17 @@ fn colour(kind: SpanKind, label: &str) -> RGBColor {
     }
 }
 
+/// The chart of the lanes: sim time (s) along x, one unit of y per lane (the first lane on top).
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The whole picture: title, axis, the lanes, the collisions across them, the legend.
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Drawn<DB> {
     root.fill(&WHITE)?;
     let n = t.lanes.len().max(1);
     let end_s = t.end_s().max(0.01);
-    let title = format!(
-        "plan {} — {} — {:.2} s of sim time, {} collision{}",
-        if t.plan.is_empty() { "?" } else { &t.plan },
-        t.outcome.as_deref().unwrap_or("no run.* event"),
-        t.end_s(),
-        t.collisions.len(),
-        if t.collisions.len() == 1 { "" } else { "s" }
-    );
     let (body, legend) = root.split_vertically(root.dim_in_pixel().1 - 40);
     let mut chart = ChartBuilder::on(&body)
-        .caption(title, ("sans-serif", 22))
+        .caption(title(t), ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(170)
@@ -119,69 +116,101 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Draw
         .x_desc("sim time (s)")
         .label_style(("sans-serif", 15))
         .draw()?;
-    let small = ("sans-serif", 12).into_font();
     for (i, lane) in t.lanes.iter().enumerate() {
         let base = (n - 1 - i) as f64;
-        // Lane background and name.
-        chart.draw_series([Rectangle::new(
-            [(0.0, base + 0.02), (end_s, base + 0.98)],
-            RGBColor(248, 248, 248).filled(),
-        )])?;
-        for s in &lane.spans {
-            let (lo, hi) = row(s.kind);
-            let (x0, x1) = (s.start_utime as f64 * 1e-6, s.end_utime as f64 * 1e-6);
-            let c = colour(s.kind, &s.label);
-            let corners = [(x0, base + lo), (x1.max(x0 + end_s * 1e-4), base + hi)];
-            chart.draw_series([
-                Rectangle::new(corners, c.filled()),
-                // A white edge shows where one span ends and the next begins.
-                Rectangle::new(corners, WHITE.stroke_width(1)),
-            ])?;
-            let (px0, _) = chart.backend_coord(&(x0, base));
-            let (px1, _) = chart.backend_coord(&(x1, base));
-            // A state's lane prefix is not repeated in its label.
-            let label = match s.kind {
-                SpanKind::State => s
-                    .label
-                    .strip_prefix(&format!("{}_", lane.arm))
-                    .unwrap_or(&s.label)
-                    .to_owned(),
-                SpanKind::Motion => s.label.strip_prefix("move ").unwrap_or(&s.label).to_owned(),
-                _ => s.label.clone(),
-            };
-            let fits = (px1 - px0) as usize > 7 * label.chars().count() + 6;
-            if fits {
-                let text_colour = if matches!(s.kind, SpanKind::State) {
-                    BLACK
-                } else {
-                    WHITE
-                };
-                chart.draw_series([Text::new(
-                    label,
-                    (x0 + end_s * 0.002, base + hi - 0.04),
-                    small.clone().color(&text_colour),
-                )])?;
-            }
-        }
-        let busy = lane.total_of(&[SpanKind::Motion, SpanKind::Action]);
-        let wait = lane.total_of(&[SpanKind::Wait]);
-        let (_, py) = chart.backend_coord(&(0.0, base + 0.75));
-        let (_, py2) = chart.backend_coord(&(0.0, base + 0.45));
-        root.draw(&Text::new(
-            lane.arm.clone(),
-            (14, py),
-            ("sans-serif", 20).into_font(),
-        ))?;
-        root.draw(&Text::new(
-            format!(
-                "idle {:.0} %, waits {:.1} s",
-                100.0 * (1.0 - busy / end_s).max(0.0),
-                wait
-            ),
-            (14, py2),
-            ("sans-serif", 13).into_font(),
-        ))?;
+        draw_lane(root, &mut chart, lane, base, end_s)?;
     }
+    draw_collisions(&mut chart, t, n)?;
+    draw_legend(&legend)
+}
+
+fn title(t: &Timeline) -> String {
+    format!(
+        "plan {} — {} — {:.2} s of sim time, {} collision{}",
+        if t.plan.is_empty() { "?" } else { &t.plan },
+        t.outcome.as_deref().unwrap_or("no run.* event"),
+        t.end_s(),
+        t.collisions.len(),
+        if t.collisions.len() == 1 { "" } else { "s" }
+    )
+}
+
+/// One arm's lane with its bottom at `base`: background, spans (labelled where the label fits),
+/// and left of the chart the arm's name, its idle share and its time waiting.
+fn draw_lane<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    chart: &mut Chart<DB>,
+    lane: &Lane,
+    base: f64,
+    end_s: f64,
+) -> Drawn<DB> {
+    chart.draw_series([Rectangle::new(
+        [(0.0, base + 0.02), (end_s, base + 0.98)],
+        RGBColor(248, 248, 248).filled(),
+    )])?;
+    let small = ("sans-serif", 12).into_font();
+    for s in &lane.spans {
+        let (lo, hi) = row(s.kind);
+        let (x0, x1) = (s.start_utime as f64 * 1e-6, s.end_utime as f64 * 1e-6);
+        let c = colour(s.kind, &s.label);
+        let corners = [(x0, base + lo), (x1.max(x0 + end_s * 1e-4), base + hi)];
+        chart.draw_series([
+            Rectangle::new(corners, c.filled()),
+            // A white edge shows where one span ends and the next begins.
+            Rectangle::new(corners, WHITE.stroke_width(1)),
+        ])?;
+        let (px0, _) = chart.backend_coord(&(x0, base));
+        let (px1, _) = chart.backend_coord(&(x1, base));
+        let label = span_label(s, &lane.arm);
+        let fits = (px1 - px0) as usize > 7 * label.chars().count() + 6;
+        if fits {
+            let text_colour = if matches!(s.kind, SpanKind::State) {
+                BLACK
+            } else {
+                WHITE
+            };
+            chart.draw_series([Text::new(
+                label,
+                (x0 + end_s * 0.002, base + hi - 0.04),
+                small.clone().color(&text_colour),
+            )])?;
+        }
+    }
+    let busy = lane.total_of(&[SpanKind::Motion, SpanKind::Action]);
+    let wait = lane.total_of(&[SpanKind::Wait]);
+    let (_, py) = chart.backend_coord(&(0.0, base + 0.75));
+    let (_, py2) = chart.backend_coord(&(0.0, base + 0.45));
+    root.draw(&Text::new(
+        lane.arm.clone(),
+        (14, py),
+        ("sans-serif", 20).into_font(),
+    ))?;
+    root.draw(&Text::new(
+        format!(
+            "idle {:.0} %, waits {:.1} s",
+            100.0 * (1.0 - busy / end_s).max(0.0),
+            wait
+        ),
+        (14, py2),
+        ("sans-serif", 13).into_font(),
+    ))
+}
+
+/// A span's label in its lane: a state's lane prefix and a motion's `move ` are not repeated.
+fn span_label(s: &Span, arm: &str) -> String {
+    match s.kind {
+        SpanKind::State => s
+            .label
+            .strip_prefix(&format!("{arm}_"))
+            .unwrap_or(&s.label)
+            .to_owned(),
+        SpanKind::Motion => s.label.strip_prefix("move ").unwrap_or(&s.label).to_owned(),
+        _ => s.label.clone(),
+    }
+}
+
+/// Every collision as a red line, topped by a marker, through the lanes of the arms it involved.
+fn draw_collisions<DB: DrawingBackend>(chart: &mut Chart<DB>, t: &Timeline, n: usize) -> Drawn<DB> {
     for c in &t.collisions {
         let x = c.utime as f64 * 1e-6;
         for (i, lane) in t.lanes.iter().enumerate() {
@@ -196,6 +225,11 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, t: &Timeline) -> Draw
             chart.draw_series([TriangleMarker::new((x, base + 0.96), 7, COLLISION.filled())])?;
         }
     }
+    Ok(())
+}
+
+/// The legend row under the chart.
+fn draw_legend<DB: DrawingBackend>(legend: &DrawingArea<DB, Shift>) -> Drawn<DB> {
     let items: [(&str, RGBColor); 6] = [
         ("state", STATES[0]),
         ("motion", MOTION),
