@@ -7,9 +7,25 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::timeline::{SpanKind, Timeline};
-use super::timeline_plot::draw_timeline;
+use super::timeline::{SpanKind, Timeline, TimelineError};
+use super::timeline_plot::{draw_timeline, PlotError};
 use super::ExperimentError;
+
+/// Why a logged trial's timeline was not drawn (the runner warns and goes on).
+#[derive(Debug, thiserror::Error)]
+pub enum DrawFromLogError {
+    #[error(transparent)]
+    Read(#[from] TimelineError),
+    #[error(transparent)]
+    Draw(#[from] PlotError),
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    #[error("{}: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
 
 /// The trial of each plan whose timeline the report shows.
 pub const TIMELINE_TRIAL: u32 = 0;
@@ -96,19 +112,19 @@ pub fn draw_from_log(
     trial: u32,
     seed: u64,
     log: &Path,
-) -> Result<TimelineFacts, String> {
-    let timeline = Timeline::from_log(log).map_err(|e| e.to_string());
+) -> Result<TimelineFacts, DrawFromLogError> {
+    let timeline = Timeline::from_log(log);
     let _ = std::fs::remove_file(log);
     let mut timeline = timeline?;
     // The table's name (a plan file's SCXML name), whatever the log calls it.
     timeline.plan = plan.to_owned();
     let png = png_name(plan);
-    draw_timeline(&timeline, &dir.join(&png)).map_err(|e| e.to_string())?;
+    draw_timeline(&timeline, &dir.join(&png))?;
     let facts = TimelineFacts::of(&timeline, trial, seed, png);
     let path = dir.join(json_name(plan));
-    let mut text = serde_json::to_string_pretty(&facts).map_err(|e| e.to_string())?;
+    let mut text = serde_json::to_string_pretty(&facts)?;
     text.push('\n');
-    std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    std::fs::write(&path, text).map_err(|source| DrawFromLogError::Write { path, source })?;
     Ok(facts)
 }
 
