@@ -39,28 +39,34 @@ struct LineJson {
     jaw: Option<f64>,
 }
 
+/// What is wrong with a line's command (the parser puts it at the line).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+enum CommandError {
+    #[error("`move_cp.position` is not finite: {0:?}")]
+    PositionNotFinite([f64; 3]),
+    #[error("`move_cp.rotation` is not a rotation matrix (row-major, orthonormal, det +1): {0:?}")]
+    NotARotation([f64; 9]),
+    #[error("a line needs exactly one of `move_cp`, `move_jp`, `jaw`")]
+    NotOneCommand,
+}
+
 /// A row-major rotation matrix, checked to be a rotation.
-fn rotation(m: &[f64; 9]) -> Result<UnitQuaternion<f64>, String> {
+fn rotation(m: &[f64; 9]) -> Result<UnitQuaternion<f64>, CommandError> {
     let r = Matrix3::from_row_slice(m);
     let err = (r.transpose() * r - Matrix3::identity()).abs().max();
     if !m.iter().all(|v| v.is_finite()) || err > 1e-6 || r.determinant() < 0.0 {
-        return Err(format!(
-            "`move_cp.rotation` is not a rotation matrix (row-major, orthonormal, det +1): {m:?}"
-        ));
+        return Err(CommandError::NotARotation(*m));
     }
     Ok(UnitQuaternion::from_rotation_matrix(
         &Rotation3::from_matrix_unchecked(r),
     ))
 }
 
-fn command(l: LineJson) -> Result<ArmCommand, String> {
+fn command(l: LineJson) -> Result<ArmCommand, CommandError> {
     match (l.move_cp, l.move_jp, l.jaw) {
         (Some(cp), None, None) => {
             if !cp.position.iter().all(|v| v.is_finite()) {
-                return Err(format!(
-                    "`move_cp.position` is not finite: {:?}",
-                    cp.position
-                ));
+                return Err(CommandError::PositionNotFinite(cp.position));
             }
             // Default orientation: the tool pointing down (world −z).
             let rotation = match &cp.rotation {
@@ -75,7 +81,7 @@ fn command(l: LineJson) -> Result<ArmCommand, String> {
         }
         (None, Some(q), None) => Ok(ArmCommand::MoveJp(q)),
         (None, None, Some(jaw)) => Ok(ArmCommand::JawMoveJp(jaw)),
-        _ => Err("a line needs exactly one of `move_cp`, `move_jp`, `jaw`".into()),
+        _ => Err(CommandError::NotOneCommand),
     }
 }
 
@@ -108,7 +114,7 @@ pub fn parse_script(
             )));
         }
         let (at_s, arm) = (json.at_s, json.arm.clone());
-        let command = command(json).map_err(fail)?;
+        let command = command(json).map_err(|e| fail(e.to_string()))?;
         out.push(ScriptLine {
             line,
             at_s,
@@ -197,4 +203,34 @@ pub fn run_script(
         sim.step()?;
     }
     Ok(summary(sim))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each bad command names the file, its line and what is wrong, word for word (JSON has no
+    /// non-finite numbers, so the finiteness checks cannot be reached from a file).
+    #[test]
+    fn a_bad_command_names_the_line_and_the_problem() {
+        let path = Path::new("s.jsonl");
+        for (line, message) in [
+            (
+                r#"{"at_s": 0, "arm": "PSM1", "move_cp": {"position": [0, 0, 0], "rotation": [1, 0, 0, 0, 1, 0, 0, 0, -1]}}"#,
+                "s.jsonl:2: `move_cp.rotation` is not a rotation matrix (row-major, orthonormal, \
+                 det +1): [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0]",
+            ),
+            (
+                r#"{"at_s": 0, "arm": "PSM1", "jaw": 0.5, "move_jp": [0, 0, 0.1, 0, 0, 0]}"#,
+                "s.jsonl:2: a line needs exactly one of `move_cp`, `move_jp`, `jaw`",
+            ),
+        ] {
+            let text = format!("\n{line}\n");
+            let err = parse_script(&text, path, &["PSM1"]).unwrap_err();
+            assert_eq!(err.to_string(), message);
+        }
+        let good = r#"{"at_s": 1.5, "arm": "PSM1", "jaw": 0.5}"#;
+        let lines = parse_script(good, path, &["PSM1"]).unwrap();
+        assert_eq!(lines[0].command, ArmCommand::JawMoveJp(0.5));
+    }
 }
