@@ -40,8 +40,8 @@ mod tests {
         home_tip_m: Option<[f64; 3]>,
     }
 
-    fn load(text: &str) -> Result<Arm, String> {
-        serde_path_to_error::deserialize(toml::Deserializer::new(text)).map_err(|e| e.to_string())
+    fn load(text: &str) -> Result<Arm, serde_path_to_error::Error<toml::de::Error>> {
+        serde_path_to_error::deserialize(toml::Deserializer::new(text))
     }
 
     #[test]
@@ -61,7 +61,7 @@ mod tests {
                 "4",
             ),
         ] {
-            let e = load(text).unwrap_err();
+            let e = load(text).unwrap_err().to_string();
             let field = text.lines().last().unwrap().split(' ').next().unwrap();
             assert!(
                 e.contains(field) && e.contains(&format!("invalid length {length}")),
