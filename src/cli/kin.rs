@@ -93,7 +93,7 @@ fn checked_seed(values: &[f64]) -> anyhow::Result<JointPositions> {
 fn batch(
     input: impl BufRead,
     mut output: impl Write,
-    mut f: impl FnMut(&str) -> Result<serde_json::Value, String>,
+    mut f: impl FnMut(&str) -> anyhow::Result<serde_json::Value>,
 ) -> anyhow::Result<bool> {
     let mut failed = false;
     for (n, line) in input.lines().enumerate() {
@@ -111,7 +111,7 @@ fn batch(
     Ok(failed)
 }
 
-fn parse_values(line: &str, expected: usize) -> Result<Vec<f64>, String> {
+fn parse_values(line: &str, expected: usize) -> anyhow::Result<Vec<f64>> {
     let values: Vec<f64> = line
         .split(',')
         .enumerate()
@@ -127,33 +127,33 @@ fn parse_values(line: &str, expected: usize) -> Result<Vec<f64>, String> {
                     } else {
                         ""
                     };
-                    format!("value {} `{s}` is not a finite number{hint}", i + 1)
+                    anyhow::anyhow!("value {} `{s}` is not a finite number{hint}", i + 1)
                 })
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<anyhow::Result<_>>()?;
     if values.len() != expected {
-        return Err(format!(
+        anyhow::bail!(
             "expected {expected} comma-separated values, got {}",
             values.len()
-        ));
+        );
     }
     Ok(values)
 }
 
-fn fk_line(psm: &Psm, line: &str) -> Result<serde_json::Value, String> {
+fn fk_line(psm: &Psm, line: &str) -> anyhow::Result<serde_json::Value> {
     let v = parse_values(line, NUM_JOINTS)?;
     let q: JointPositions = v.try_into().expect("length checked");
     let (lo, hi) = psm.limits();
     for i in 0..NUM_JOINTS {
         if q[i] < lo[i] || q[i] > hi[i] {
-            return Err(format!(
+            anyhow::bail!(
                 "joint {} ({}) = {} is outside its limits [{}, {}]",
                 i + 1,
                 psm.model().joints[i].name,
                 q[i],
                 lo[i],
                 hi[i]
-            ));
+            );
         }
     }
     let tip = psm.fk(&q);
@@ -169,15 +169,15 @@ fn fk_line(psm: &Psm, line: &str) -> Result<serde_json::Value, String> {
     }))
 }
 
-fn ik_line(psm: &Psm, line: &str, seed: &JointPositions) -> Result<JointPositions, String> {
+fn ik_line(psm: &Psm, line: &str, seed: &JointPositions) -> anyhow::Result<JointPositions> {
     let v = parse_values(line, 12)?;
     let r = Matrix3::from_row_slice(&v[3..12]);
     if (r.transpose() * r - Matrix3::identity()).norm() > 1e-6 || r.determinant() < 0.0 {
-        return Err("rotation (values 4-12) is not orthonormal with determinant +1".into());
+        anyhow::bail!("rotation (values 4-12) is not orthonormal with determinant +1");
     }
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let goal = Isometry3::from_parts(Translation3::new(v[0], v[1], v[2]), rotation);
-    psm.ik(&goal, seed).map_err(|e| e.to_string())
+    Ok(psm.ik(&goal, seed)?)
 }
 
 #[cfg(test)]
@@ -226,9 +226,13 @@ mod tests {
 
     #[test]
     fn space_separated_values_are_told_to_use_commas() {
-        let err = super::parse_values("0 0 0.12 0 0 0", 6).unwrap_err();
+        let err = super::parse_values("0 0 0.12 0 0 0", 6)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("separate the values with commas"), "{err}");
-        let err = super::parse_values("0,x,0.12,0,0,0", 6).unwrap_err();
+        let err = super::parse_values("0,x,0.12,0,0,0", 6)
+            .unwrap_err()
+            .to_string();
         assert_eq!(err, "value 2 `x` is not a finite number");
     }
 }
