@@ -89,10 +89,21 @@ fn stereo_summary(bytes: &[u8]) -> Result<Value, parsurg::bus::DecodeError> {
     Ok(fields)
 }
 
+/// Why an event's fields are not shown.
+#[derive(Debug, thiserror::Error)]
+pub enum Undecoded {
+    #[error("{len} bytes: too short to hold an LCM fingerprint")]
+    TooShort { len: usize },
+    #[error("unknown fingerprint {fingerprint:#018x}: no parsurg type has it")]
+    UnknownFingerprint { fingerprint: u64 },
+    #[error(transparent)]
+    Decode(#[from] parsurg::bus::DecodeError),
+}
+
 /// An event decoded: its type name and fields, or why it is not decoded (with the type if known).
 pub struct Decoded {
     pub type_name: Option<&'static str>,
-    pub fields: Result<Value, String>,
+    pub fields: Result<Value, Undecoded>,
     /// Set for an unknown fingerprint.
     pub fingerprint: Option<u64>,
 }
@@ -102,19 +113,16 @@ pub fn decode(event: &LogEvent, frames: bool) -> Decoded {
     let Some(fingerprint) = registry::fingerprint_of(&event.data) else {
         return Decoded {
             type_name: None,
-            fields: Err(format!(
-                "{} bytes: too short to hold an LCM fingerprint",
-                event.data.len()
-            )),
+            fields: Err(Undecoded::TooShort {
+                len: event.data.len(),
+            }),
             fingerprint: None,
         };
     };
     let Some(info) = registry::by_fingerprint(fingerprint) else {
         return Decoded {
             type_name: None,
-            fields: Err(format!(
-                "unknown fingerprint {fingerprint:#018x}: no parsurg type has it"
-            )),
+            fields: Err(Undecoded::UnknownFingerprint { fingerprint }),
             fingerprint: Some(fingerprint),
         };
     };
@@ -125,7 +133,7 @@ pub fn decode(event: &LogEvent, frames: bool) -> Decoded {
     };
     Decoded {
         type_name: Some(info.type_name),
-        fields: fields.map_err(|e| e.to_string()),
+        fields: fields.map_err(Undecoded::from),
         fingerprint: None,
     }
 }
@@ -181,7 +189,7 @@ pub fn event_line(event: &LogEvent, frames: bool) -> (String, bool) {
             (object(&pairs), true)
         }
         Err(e) => {
-            pairs.push(("error", e.into()));
+            pairs.push(("error", e.to_string().into()));
             (object(&pairs), false)
         }
     }
