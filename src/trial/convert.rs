@@ -241,21 +241,34 @@ pub fn arm_command_to_msg(utime: i64, command_id: i64, command: &ArmCommand) -> 
     }
 }
 
+/// Why a message on an arm's command channel is not a command the arm can take.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum BadArmCommand {
+    #[error("goal pose is not finite or has a zero quaternion")]
+    Goal,
+    #[error("{verb} needs 6 joints, got {got}")]
+    JointCount { verb: &'static str, got: usize },
+    #[error("{verb}: non-finite joint value")]
+    NonFiniteJoint { verb: &'static str },
+    #[error("jaw/move_jp needs one finite jaw angle")]
+    Jaw,
+}
+
 /// A command message from an arm channel: (command id, command). `Ok(None)`: not a command channel.
-pub fn arm_command_from_msg(m: &ArmMessage) -> Result<Option<(i64, ArmCommand)>, String> {
-    let goal = |c: &msg::CartesianCommand| {
-        pose_from_msg(&c.goal)
-            .ok_or_else(|| "goal pose is not finite or has a zero quaternion".to_string())
-    };
-    let arm_joints = |verb: ArmVerb, c: &msg::JointCommand| -> Result<[f64; 6], String> {
+pub fn arm_command_from_msg(m: &ArmMessage) -> Result<Option<(i64, ArmCommand)>, BadArmCommand> {
+    let goal = |c: &msg::CartesianCommand| pose_from_msg(&c.goal).ok_or(BadArmCommand::Goal);
+    let arm_joints = |verb: ArmVerb, c: &msg::JointCommand| -> Result<[f64; 6], BadArmCommand> {
         let verb = verb.as_str();
-        let q: [f64; 6] = c
-            .position
-            .as_slice()
-            .try_into()
-            .map_err(|_| format!("{verb} needs 6 joints, got {}", c.position.len()))?;
+        let q: [f64; 6] =
+            c.position
+                .as_slice()
+                .try_into()
+                .map_err(|_| BadArmCommand::JointCount {
+                    verb,
+                    got: c.position.len(),
+                })?;
         if !q.iter().all(|v| v.is_finite()) {
-            return Err(format!("{verb}: non-finite joint value"));
+            return Err(BadArmCommand::NonFiniteJoint { verb });
         }
         Ok(q)
     };
@@ -273,7 +286,7 @@ pub fn arm_command_from_msg(m: &ArmMessage) -> Result<Option<(i64, ArmCommand)>,
         ArmMessage::JawMoveJp(c) => {
             let jaw = match c.position.as_slice() {
                 [v] if v.is_finite() => *v,
-                _ => return Err("jaw/move_jp needs one finite jaw angle".into()),
+                _ => return Err(BadArmCommand::Jaw),
             };
             (c.command_id, ArmCommand::JawMoveJp(jaw))
         }
@@ -465,5 +478,36 @@ mod tests {
         assert_eq!(exec_event_kind(&lookalike), ExecEventKind::Other);
         lookalike.kind = 99;
         assert_eq!(exec_event_kind(&lookalike), ExecEventKind::Unknown(99));
+    }
+
+    /// A bad arm command is refused with what is wrong, word for word (the sim counts and warns).
+    #[test]
+    fn a_bad_arm_command_says_what_is_wrong() {
+        let joints = |position: Vec<f64>| msg::JointCommand {
+            num_joints: position.len() as i32,
+            position,
+            ..Default::default()
+        };
+        for (m, message) in [
+            (
+                ArmMessage::MoveCp(msg::CartesianCommand::default()),
+                "goal pose is not finite or has a zero quaternion",
+            ),
+            (
+                ArmMessage::MoveJp(joints(vec![0.0; 5])),
+                "move_jp needs 6 joints, got 5",
+            ),
+            (
+                ArmMessage::ServoJp(joints(vec![0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0])),
+                "servo_jp: non-finite joint value",
+            ),
+            (
+                ArmMessage::JawMoveJp(joints(vec![0.1, 0.2])),
+                "jaw/move_jp needs one finite jaw angle",
+            ),
+        ] {
+            let err = arm_command_from_msg(&m).unwrap_err();
+            assert_eq!(err.to_string(), message);
+        }
     }
 }

@@ -206,7 +206,8 @@ impl<E: Endoscope> SimNode<E> {
                 if !self.arm_names.iter().any(|a| a == arm) {
                     return Err(format!("no arm `{arm}` in this scene"));
                 }
-                let (command_id, command) = convert::arm_command_from_msg(message)?
+                let (command_id, command) = convert::arm_command_from_msg(message)
+                    .map_err(|e| e.to_string())?
                     .ok_or_else(|| format!("{arm}: not a command: {message:?}"))?;
                 self.sim.command(arm, command).map_err(|e| e.to_string())?;
                 self.command_ids.insert(arm.to_owned(), command_id);
