@@ -10,7 +10,7 @@ use super::run_filter::{new_run_id, reason, Ignored};
 use super::summary::RunEnd;
 use crate::arm_api::OperatingState;
 use crate::bus::LcmMessage;
-use crate::world::sim::{Sim, CONTROL_PERIOD_UTIME};
+use crate::world::sim::{Sim, SimError, CONTROL_PERIOD_UTIME};
 
 /// `request_utime` of a frame the sim streams at its configured rate rather than for a capture request.
 pub const STREAMED_FRAME: i64 = -1;
@@ -19,6 +19,25 @@ pub const STREAMED_FRAME: i64 = -1;
 pub trait Endoscope {
     /// (width, height, left BGR, right BGR)
     fn render(&mut self, sim: &Sim) -> (u32, u32, Vec<u8>, Vec<u8>);
+}
+
+/// Why the sim cannot use a message it heard (counted and warned about, never fatal).
+#[derive(Debug, thiserror::Error)]
+enum Unusable {
+    #[error("exec/event of unknown kind {0}")]
+    ExecEventKind(i8),
+    #[error("no arm `{0}` in this scene")]
+    NoSuchArm(String),
+    #[error(transparent)]
+    BadCommand(#[from] convert::BadArmCommand),
+    /// A message on an arm channel that carries no command (`message` as Rust shows it).
+    #[error("{arm}: not a command: {message}")]
+    NotACommand { arm: String, message: String },
+    #[error(transparent)]
+    Refused(#[from] SimError),
+    /// The message as Rust shows it.
+    #[error("unexpected message {0}")]
+    Unexpected(String),
 }
 
 /// What one message did to the sim.
@@ -146,7 +165,7 @@ impl<E: Endoscope> SimNode<E> {
     pub fn handle(&mut self, message: &Message) -> Input {
         match self.try_handle(message) {
             Ok(input) => input,
-            Err(detail) => {
+            Err(unusable) => {
                 self.bad_messages += 1;
                 let channel = match message {
                     Message::Arm { arm, message } => message.verb().channel(arm),
@@ -155,13 +174,13 @@ impl<E: Endoscope> SimNode<E> {
                     _ => "?".to_owned(),
                 };
                 self.ignored
-                    .count("sim", &channel, reason::UNUSABLE, &detail);
+                    .count("sim", &channel, reason::UNUSABLE, &unusable.to_string());
                 Input::None
             }
         }
     }
 
-    fn try_handle(&mut self, message: &Message) -> Result<Input, String> {
+    fn try_handle(&mut self, message: &Message) -> Result<Input, Unusable> {
         match message {
             Message::Ack(ack) if ack.run_id != self.run_id => {
                 let detail = format!("{} of run {:016x}", ack.peer, ack.run_id);
@@ -196,24 +215,26 @@ impl<E: Endoscope> SimNode<E> {
                         })
                     }
                     ExecEventKind::Other => {}
-                    ExecEventKind::Unknown(kind) => {
-                        return Err(format!("exec/event of unknown kind {kind}"))
-                    }
+                    ExecEventKind::Unknown(kind) => return Err(Unusable::ExecEventKind(kind)),
                 }
                 Ok(Input::None)
             }
             Message::Arm { arm, message } => {
                 if !self.arm_names.iter().any(|a| a == arm) {
-                    return Err(format!("no arm `{arm}` in this scene"));
+                    return Err(Unusable::NoSuchArm(arm.clone()));
                 }
-                let (command_id, command) = convert::arm_command_from_msg(message)
-                    .map_err(|e| e.to_string())?
-                    .ok_or_else(|| format!("{arm}: not a command: {message:?}"))?;
-                self.sim.command(arm, command).map_err(|e| e.to_string())?;
+                let (command_id, command) =
+                    convert::arm_command_from_msg(message)?.ok_or_else(|| {
+                        Unusable::NotACommand {
+                            arm: arm.clone(),
+                            message: format!("{message:?}"),
+                        }
+                    })?;
+                self.sim.command(arm, command)?;
                 self.command_ids.insert(arm.to_owned(), command_id);
                 Ok(Input::None)
             }
-            other => Err(format!("unexpected message {other:?}")),
+            other => Err(Unusable::Unexpected(format!("{other:?}"))),
         }
     }
 
@@ -299,6 +320,7 @@ impl<E: Endoscope> SimNode<E> {
 mod tests {
     use super::*;
     use crate::bus::msg;
+    use crate::trial::channels::ArmMessage;
     use crate::world::{SceneConfig, SimOptions};
 
     /// Counts renders; the frames are blank (the rate, not the picture, is under test).
@@ -345,6 +367,48 @@ mod tests {
             node.tick += 1;
         }
         sent
+    }
+
+    /// What the sim cannot use is counted, and the warning says why in these words.
+    #[test]
+    fn unusable_messages_are_counted_saying_why() {
+        let mut n = node();
+        let arm = |arm: &str, message| Message::Arm {
+            arm: arm.into(),
+            message,
+        };
+        let cases = [
+            (
+                arm("PSM7", ArmMessage::MoveJp(msg::JointCommand::default())),
+                "no arm `PSM7` in this scene",
+            ),
+            (
+                arm("PSM1", ArmMessage::MoveJp(msg::JointCommand::default())),
+                "move_jp needs 6 joints, got 0",
+            ),
+            (
+                arm("PSM1", ArmMessage::MeasuredJs(msg::JointState::default())),
+                "PSM1: not a command: MeasuredJs(JointState {",
+            ),
+            (
+                Message::ExecEvent(msg::ExecEvent {
+                    kind: 99,
+                    ..Default::default()
+                }),
+                "exec/event of unknown kind 99",
+            ),
+            (
+                Message::Clock(msg::ClockTick::default()),
+                "unexpected message Clock(ClockTick {",
+            ),
+        ];
+        for (message, why) in &cases {
+            let err = n.try_handle(message).unwrap_err().to_string();
+            assert!(err.starts_with(why), "{err}");
+            assert_eq!(n.handle(message), Input::None);
+        }
+        assert_eq!(n.ignored.of(reason::UNUSABLE), cases.len() as u64);
+        assert_eq!(n.bad_messages, cases.len() as u64);
     }
 
     #[test]
