@@ -4,7 +4,7 @@
 use super::channels::{Message, ACK, DETECTIONS};
 use super::convert;
 use crate::bus::{msg, LcmMessage};
-use crate::camera::Detection;
+use crate::camera::{CameraError, Detection};
 
 /// Perception's name in acks.
 pub const PEER: &str = "perception";
@@ -18,6 +18,25 @@ pub trait Perceive {
         left_bgr: &[u8],
         right_bgr: &[u8],
     ) -> Result<Vec<Detection>, crate::camera::CameraError>;
+}
+
+/// Why perception dropped a frame (warned about, never fatal).
+#[derive(Debug, thiserror::Error)]
+enum BadFrame {
+    #[error("left {}x{} and right {}x{} differ in size", left.0, left.1, right.0, right.1)]
+    SizesDiffer { left: (i32, i32), right: (i32, i32) },
+    #[error(
+        "image is not packed bgr8 of {width}x{height} (format `{pixel_format}`, stride {row_stride}, {bytes} bytes)"
+    )]
+    NotPackedBgr8 {
+        width: i32,
+        height: i32,
+        pixel_format: String,
+        row_stride: i32,
+        bytes: usize,
+    },
+    #[error(transparent)]
+    Perception(#[from] CameraError),
 }
 
 /// The perception component's bus side.
@@ -54,34 +73,97 @@ impl<P: Perceive> PerceptionNode<P> {
         }
     }
 
-    fn answer(&mut self, frame: &msg::StereoFrame) -> Result<msg::DetectionList, String> {
+    fn answer(&mut self, frame: &msg::StereoFrame) -> Result<msg::DetectionList, BadFrame> {
         let (l, r) = (&frame.left, &frame.right);
         if l.width != r.width || l.height != r.height {
-            return Err(format!(
-                "left {}x{} and right {}x{} differ in size",
-                l.width, l.height, r.width, r.height
-            ));
+            return Err(BadFrame::SizesDiffer {
+                left: (l.width, l.height),
+                right: (r.width, r.height),
+            });
         }
         for eye in [l, r] {
             if eye.pixel_format != "bgr8"
                 || eye.row_stride != eye.width * 3
                 || eye.data.len() as i64 != i64::from(eye.row_stride) * i64::from(eye.height)
             {
-                return Err(format!(
-                    "image is not packed bgr8 of {}x{} (format `{}`, stride {}, {} bytes)",
-                    eye.width,
-                    eye.height,
-                    eye.pixel_format,
-                    eye.row_stride,
-                    eye.data.len()
-                ));
+                return Err(BadFrame::NotPackedBgr8 {
+                    width: eye.width,
+                    height: eye.height,
+                    pixel_format: eye.pixel_format.clone(),
+                    row_stride: eye.row_stride,
+                    bytes: eye.data.len(),
+                });
             }
         }
         let found = self
             .perception
-            .perceive(l.width as u32, l.height as u32, &l.data, &r.data)
-            .map_err(|e| e.to_string())?;
+            .perceive(l.width as u32, l.height as u32, &l.data, &r.data)?;
         self.frames += 1;
         Ok(convert::detection_list(frame.utime, found))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Perception that must not be reached: the frames under test are refused before it.
+    struct Unreached;
+
+    impl Perceive for Unreached {
+        fn perceive(
+            &mut self,
+            _: u32,
+            _: u32,
+            _: &[u8],
+            _: &[u8],
+        ) -> Result<Vec<Detection>, crate::camera::CameraError> {
+            panic!("a bad frame reached perception")
+        }
+    }
+
+    fn image(width: i32, height: i32, pixel_format: &str, bytes: usize) -> msg::Image {
+        msg::Image {
+            width,
+            height,
+            row_stride: width * 3,
+            pixel_format: pixel_format.into(),
+            size: bytes as i32,
+            data: vec![0; bytes],
+        }
+    }
+
+    /// A frame perception cannot read is dropped and counted, and the warning says why.
+    #[test]
+    fn bad_frames_are_dropped_saying_why() {
+        let mut node = PerceptionNode::new(Unreached);
+        for (left, right, why) in [
+            (
+                image(4, 2, "bgr8", 24),
+                image(4, 3, "bgr8", 36),
+                "left 4x2 and right 4x3 differ in size",
+            ),
+            (
+                image(4, 2, "rgb8", 24),
+                image(4, 2, "bgr8", 24),
+                "image is not packed bgr8 of 4x2 (format `rgb8`, stride 12, 24 bytes)",
+            ),
+            (
+                image(4, 2, "bgr8", 24),
+                image(4, 2, "bgr8", 23),
+                "image is not packed bgr8 of 4x2 (format `bgr8`, stride 12, 23 bytes)",
+            ),
+        ] {
+            let frame = msg::StereoFrame {
+                left,
+                right,
+                ..Default::default()
+            };
+            assert_eq!(node.answer(&frame).unwrap_err().to_string(), why);
+            let mut published = 0;
+            node.handle(&Message::Stereo(frame), &mut |_, _| published += 1);
+            assert_eq!(published, 0);
+        }
+        assert_eq!((node.bad_messages, node.frames), (3, 0));
     }
 }
