@@ -339,6 +339,7 @@ impl Loader<'_, '_> {
         }
     }
 
+    /// A `<state>`, `<parallel>` or `<final>` under `parent`, with everything inside it.
     fn state(&mut self, node: Node, parent: StateIdx) {
         let tag = node.tag_name().name();
         let (kind, plain, children): (StateKind, &[&str], &[&str]) = match tag {
@@ -351,6 +352,30 @@ impl Loader<'_, '_> {
             _ => (StateKind::Final, &["id"], &["onentry", "onexit"]),
         };
         self.check_attrs(node, plain, &[]);
+        let id = self.state_id(node, tag);
+        let idx = self.states.len();
+        self.ids.entry(id.clone()).or_insert(idx);
+        self.states.push(StateNode {
+            id,
+            kind,
+            parent: Some(parent),
+            children: Vec::new(),
+            initial: None,
+            transitions: Vec::new(),
+            onentry: Vec::new(),
+            onexit: Vec::new(),
+            pos: self.pos(node.range().start),
+        });
+        self.states[parent].children.push(idx);
+        let initial_element = self.state_content(node, idx, children);
+        if kind == StateKind::Atomic && !self.states[idx].children.is_empty() {
+            self.states[idx].kind = StateKind::Compound;
+        }
+        self.state_initial(node, idx, initial_element);
+    }
+
+    /// The state's id, checked (well-formed, not used before); a made-up one if it has none.
+    fn state_id(&mut self, node: Node, tag: &str) -> String {
         let id = match node.attribute("id") {
             Some(id) => id.to_owned(),
             None => {
@@ -374,22 +399,19 @@ impl Loader<'_, '_> {
                 );
             }
         }
-        let idx = self.states.len();
-        self.ids.entry(id.clone()).or_insert(idx);
-        self.states.push(StateNode {
-            id,
-            kind,
-            parent: Some(parent),
-            children: Vec::new(),
-            initial: None,
-            transitions: Vec::new(),
-            onentry: Vec::new(),
-            onexit: Vec::new(),
-            pos: self.pos(node.range().start),
-        });
-        self.states[parent].children.push(idx);
+        id
+    }
+
+    /// What state `idx` holds (the `allowed` elements): entry and exit actions, transitions and
+    /// child states, in document order; its `<initial>` element, if it has one, is returned.
+    fn state_content<'a, 'i2>(
+        &mut self,
+        node: Node<'a, 'i2>,
+        idx: StateIdx,
+        allowed: &[&str],
+    ) -> Option<Node<'a, 'i2>> {
         let mut initial_element = None;
-        for child in self.element_children(node, children) {
+        for child in self.element_children(node, allowed) {
             match child.tag_name().name() {
                 "onentry" | "onexit" => {
                     self.check_attrs(child, &[], &[]);
@@ -417,9 +439,12 @@ impl Loader<'_, '_> {
                 _ => self.state(child, idx),
             }
         }
-        if kind == StateKind::Atomic && !self.states[idx].children.is_empty() {
-            self.states[idx].kind = StateKind::Compound;
-        }
+        initial_element
+    }
+
+    /// State `idx`'s initial child: from `initial=`, from its `<initial>` element, or by default
+    /// the first child state; either given to a state without child states is an error.
+    fn state_initial(&mut self, node: Node, idx: StateIdx, initial_element: Option<Node>) {
         let compound = self.states[idx].kind == StateKind::Compound;
         let initial_attr = find_attr(node, None, "initial");
         match (initial_attr, initial_element) {
