@@ -413,3 +413,103 @@ fn reservations_that_can_never_be_granted_are_a_deadlock_naming_arms_and_motions
         "{text}"
     );
 }
+
+/// Two arms standing side by side over the bowl, each about to open its jaw into the other: a
+/// waits-for cycle of two jaw moves. The yield takes PSM2 out of the way, brings it back to where it
+/// stood (joint space) and only then opens its jaw — a piece is dropped where the plan dropped it,
+/// never at the yield target.
+#[test]
+fn a_jaw_move_that_yields_comes_back_before_it_acts() {
+    use parsurg::arm_api::ArmCommand as Command;
+    use parsurg::skills::coordination::gate::{GatedCommand, MotionGate};
+
+    let layout = layout();
+    let arms = kinematics(&layout);
+    let sim = Sim::new(&layout, SimOptions::default()).unwrap();
+    let home = [start_of(&sim, 0), start_of(&sim, 1)];
+    let open = MotionGoal::JawMoveJp(1.0);
+    let clashes = |m: &PredictedMotion, other: &InstrumentVolume| {
+        m.samples.iter().any(|v| !v.clear_of(other, MARGIN_M))
+    };
+    // The closest spacing at which the closed instruments stand clear but either opening jaw would
+    // meet the other instrument.
+    let (e1, e2) = (0..60)
+        .find_map(|k| {
+            let d = 0.004 + k as f64 * 0.0002;
+            let to = |i: usize, x: f64| {
+                arms[i]
+                    .predict(&home[i], &MotionGoal::MoveCp(down_at(x, 0.022, 0.04)), "in")
+                    .unwrap()
+                    .end
+            };
+            let (e1, e2) = (to(0, d / 2.0), to(1, -d / 2.0));
+            let (h1, h2) = (arms[0].hold(&e1), arms[1].hold(&e2));
+            let o1 = arms[0].predict(&e1, &open, "open").unwrap();
+            let o2 = arms[1].predict(&e2, &open, "open").unwrap();
+            (h1.clear_of(&h2, MARGIN_M) && clashes(&o1, &h2) && clashes(&o2, &h1))
+                .then_some((e1, e2))
+        })
+        .expect("a spacing where only the opening jaws meet");
+
+    let mut gate = MotionGate::new(MARGIN_M);
+    let mut fresh = kinematics(&layout).into_iter();
+    gate.add_arm(fresh.next().unwrap(), e1);
+    gate.add_arm(fresh.next().unwrap(), e2);
+    let measured = |arm: &str| Some(if arm == "PSM1" { e1 } else { e2 });
+    let jaw = |arm: &str, id: i64| GatedCommand {
+        action_id: id as u64,
+        label: format!("jaw {arm} open"),
+        command_id: id,
+        command: Command::JawMoveJp(1.0),
+    };
+    gate.submit(0, "PSM1", jaw("PSM1", 1), measured);
+    gate.submit(0, "PSM2", jaw("PSM2", 2), measured);
+    assert!(gate.take_due().is_empty(), "both jaws must be held");
+    assert!(gate.deadlock().is_some(), "a waits-for cycle");
+    let away = GatedCommand {
+        action_id: 0,
+        label: "move PSM2 home".into(),
+        command_id: 3,
+        command: Command::MoveCp(down_at(-0.045, 0.0, 0.06)),
+    };
+    assert!(gate.detour(0, "PSM2", away, 4, measured));
+
+    // PSM1, once its jaw is open, goes on to its next piece (as a plan would), which lets PSM2 back.
+    let next = GatedCommand {
+        action_id: 5,
+        label: "move PSM1 above_piece".into(),
+        command_id: 5,
+        command: Command::MoveCp(down_at(0.03, -0.01, 0.04)),
+    };
+    let mut sent: Vec<(String, GatedCommand, i64)> = Vec::new();
+    let mut t = 0;
+    let mut moved_on = false;
+    while t < 20_000_000 && sent.len() < 5 {
+        gate.tick(t, measured);
+        sent.extend(gate.take_due().into_iter().map(|(a, c)| (a, c, t)));
+        if !moved_on && sent.iter().any(|(_, c, _)| c.command_id == 1) {
+            gate.submit(t, "PSM1", next.clone(), measured);
+            moved_on = true;
+        }
+        t += CONTROL_PERIOD_UTIME;
+    }
+    let psm2: Vec<_> = sent.iter().filter(|(a, ..)| a == "PSM2").collect();
+    let ids: Vec<i64> = psm2.iter().map(|(_, c, _)| c.command_id).collect();
+    assert_eq!(ids, [3, 4, 2], "away, back, then the jaw: {sent:?}");
+    assert_eq!(
+        psm2[1].1.command,
+        Command::MoveJp(e2.joints),
+        "back to its own joints"
+    );
+    assert!(psm2[1]
+        .1
+        .label
+        .contains("back to where `jaw PSM2 open` starts"));
+    // PSM1 opens while PSM2 is away, before PSM2 is back.
+    let psm1_open = sent
+        .iter()
+        .find(|(a, ..)| a == "PSM1")
+        .expect("PSM1's jaw is sent")
+        .2;
+    assert!(psm1_open < psm2[1].2, "{sent:?}");
+}

@@ -45,15 +45,17 @@ fn plan_check_reports_arms_that_can_finish_in_the_bowl_as_a_deadlock() {
     assert!(
         lines[0].starts_with(&format!("{}:", bad.display()))
             && lines[0].contains(
-                "deadlock: coordinated PSM1 can finish standing at `above_bowl` (its last move, in state \
-                 `PSM1_to_bowl`) where coordinated PSM2 moves (`move PSM2 above_bowl` in state `PSM2_to_bowl`)"
+                "deadlock: coordinated PSM1 can finish standing at `above_bowl_own_side` (its last move, in state \
+                 `PSM1_to_bowl`) where coordinated PSM2 moves (`move PSM2 above_bowl_own_side` in state `PSM2_to_bowl`)"
             ),
         "{stderr}"
     );
     assert!(lines[1].contains("coordinated PSM2 can finish"), "{stderr}");
     // Without <ps:coordinate> the same plan is Case III: no reservation, nothing to deadlock.
-    let free =
-        finishing_in_the_bowl().replace(r#"<ps:coordinate arms="PSM1 PSM2" yield="home"/>"#, "");
+    let free = finishing_in_the_bowl().replace(
+        r#"<ps:coordinate arms="PSM1 PSM2" yield="clear_of_bowl"/>"#,
+        "",
+    );
     load_plan_str(&free, Path::new("free.scxml")).unwrap();
 
     let out = Command::new(bin)

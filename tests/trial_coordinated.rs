@@ -79,7 +79,7 @@ fn the_coordinated_plan_never_collides_on_seeds_1_to_20() {
         }
     }
     // The coordination did something: on these layouts the arms do meet, and at least once they
-    // blocked each other and one made way (the plan's yield="home").
+    // blocked each other and one made way (the plan's yield="clear_of_bowl").
     assert!(held >= 20, "only {held} motions held over 20 trials");
     let yields = trials
         .iter()

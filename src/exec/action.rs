@@ -54,6 +54,11 @@ pub enum MoveTarget {
     Piece,
     /// At the clearance height above the bowl's midpoint (where the jaw opens to drop).
     AboveBowl,
+    /// At the clearance height above a drop spot on the arm's own side of the bowl: the two ring
+    /// spots nearest that side, taken in turn by each arm's own drops, so two arms can drop at once
+    /// (the side points from the bowl's midpoint away from the mean of the arms' directions to
+    /// their RCMs; `src/skills/drop_spots.rs`).
+    AboveBowlOwnSide,
     /// Just outside the bowl area, on the arm's own side, at the clearance height.
     ClearOfBowl,
     /// The needle tip at the entry point of the arm's current throw, oriented along the throw's arc.
@@ -258,6 +263,13 @@ fn snake<T: Serialize>(value: &T) -> String {
 }
 
 /// Parses a snake_case keyword into one of a unit enum's values.
+impl MoveTarget {
+    /// Over the bowl, where a piece is dropped (`above_bowl`, `above_bowl_own_side`).
+    pub fn is_over_bowl(self) -> bool {
+        matches!(self, Self::AboveBowl | Self::AboveBowlOwnSide)
+    }
+}
+
 pub(crate) fn parse_keyword<T: Serialize + Copy>(value: &str, all: &[T]) -> Result<T, String> {
     all.iter()
         .copied()
@@ -268,10 +280,11 @@ pub(crate) fn parse_keyword<T: Serialize + Copy>(value: &str, all: &[T]) -> Resu
         })
 }
 
-pub(crate) const MOVE_TARGETS: [MoveTarget; 8] = [
+pub(crate) const MOVE_TARGETS: [MoveTarget; 9] = [
     MoveTarget::AbovePiece,
     MoveTarget::Piece,
     MoveTarget::AboveBowl,
+    MoveTarget::AboveBowlOwnSide,
     MoveTarget::ClearOfBowl,
     MoveTarget::Entry,
     MoveTarget::Needle,

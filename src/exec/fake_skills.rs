@@ -192,7 +192,7 @@ impl FakeSkills {
                     _ => {}
                 }
                 a.last_move = Some(*to);
-                if *to != MoveTarget::AboveBowl {
+                if !to.is_over_bowl() {
                     self.in_bowl_area.remove(arm);
                 }
                 Ok(Outcome::Done)
@@ -225,7 +225,10 @@ impl FakeSkills {
                 to: JawTarget::Open,
             } => {
                 let a = self.arm(*arm);
-                if a.holding && a.has_target_piece && a.last_move == Some(MoveTarget::AboveBowl) {
+                if a.holding
+                    && a.has_target_piece
+                    && a.last_move.is_some_and(MoveTarget::is_over_bowl)
+                {
                     a.pieces_delivered += 1;
                     a.has_target_piece = false;
                 }

@@ -267,7 +267,7 @@ fn can_finish_after(
 
 /// The places every arm shares: a coordinated arm that finishes standing there keeps the others
 /// out for good.
-const SHARED_TARGETS: [MoveTarget; 1] = [MoveTarget::AboveBowl];
+const SHARED_TARGETS: [MoveTarget; 2] = [MoveTarget::AboveBowl, MoveTarget::AboveBowlOwnSide];
 
 /// The arms named by the plan's `<ps:coordinate>` actions.
 pub fn coordinated_arms(doc: &Document) -> BTreeSet<Arm> {

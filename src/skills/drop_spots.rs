@@ -15,6 +15,7 @@ use nalgebra::Vector2;
 pub struct DropSpots {
     ring_radius_m: f64,
     ring_count: usize,
+    piece_radius_m: f64,
 }
 
 impl DropSpots {
@@ -32,6 +33,7 @@ impl DropSpots {
         Self {
             ring_radius_m: ring_radius_m.max(0.0),
             ring_count,
+            piece_radius_m: piece_radius_m.max(0.0),
         }
     }
 
@@ -53,6 +55,33 @@ impl DropSpots {
         let slot = ((j - 1) * step) % n;
         let angle = std::f64::consts::TAU * slot as f64 / n as f64;
         Vector2::new(angle.cos(), angle.sin()) * self.ring_radius_m
+    }
+}
+
+impl DropSpots {
+    /// The `k`-th drop of an arm that keeps to its own side of the bowl, `side` (xy) pointing from
+    /// the bowl's midpoint towards that side: two spots on the ring, as close to `side` as two pieces
+    /// lying side by side allow (at ±asin(piece radius / ring radius) about it), taken in turn.
+    /// The midpoint if the floor has no ring or `side` is zero.
+    pub fn offset_on_side(&self, k: usize, side: Vector2<f64>) -> Vector2<f64> {
+        if self.ring_count == 0 || side.norm() < 1e-12 {
+            return Vector2::zeros();
+        }
+        let axis = side.y.atan2(side.x);
+        let half = self.half_spacing_rad();
+        let angle = if k % 2 == 0 { axis + half } else { axis - half };
+        Vector2::new(angle.cos(), angle.sin()) * self.ring_radius_m
+    }
+
+    /// Half the angle between two neighbouring pieces on the ring that just do not overlap.
+    fn half_spacing_rad(&self) -> f64 {
+        let n = self.ring_count as f64;
+        // ring_count = floor(pi / asin(p / r)), so pi / n >= asin(p / r): the ring's own spacing
+        // is at least the least one; the least one is used.
+        let least = (self.piece_radius_m / self.ring_radius_m)
+            .clamp(0.0, 1.0)
+            .asin();
+        least.min(std::f64::consts::PI / n)
     }
 }
 
@@ -118,5 +147,29 @@ mod tests {
         let s = DropSpots::new(0.004, 0.0035);
         assert_eq!(s.per_layer(), 1);
         assert_eq!(s.offset(3), Vector2::zeros());
+    }
+
+    #[test]
+    fn own_side_spots_lie_on_the_floor_apart_and_on_their_side() {
+        let s = scene();
+        let p = 0.0025 * 2f64.sqrt();
+        let right = Vector2::new(1.0, 0.0);
+        let left = -right;
+        let mine: Vec<_> = (0..4).map(|k| s.offset_on_side(k, right)).collect();
+        let theirs: Vec<_> = (0..4).map(|k| s.offset_on_side(k, left)).collect();
+        // Two spots in turn, each wholly on the floor, the pair not overlapping.
+        assert_eq!(mine[0], mine[2]);
+        assert_eq!(mine[1], mine[3]);
+        assert!((mine[0] - mine[1]).norm() >= 2.0 * p - 1e-12);
+        for o in mine.iter().chain(&theirs) {
+            assert!(o.norm() + p <= 0.010 + 1e-12, "{o}");
+        }
+        // On the arm's own half, and farther from the other side's spots than the ring's neighbours.
+        let neighbour = 2.0 * s.ring_radius_m * (std::f64::consts::PI / 5.0).sin();
+        for (a, b) in mine.iter().zip(&theirs) {
+            assert!(a.x > 0.0 && b.x < 0.0, "{a} {b}");
+            assert!((a - b).norm() > neighbour, "{a} {b}");
+        }
+        assert_eq!(s.offset_on_side(0, Vector2::zeros()), Vector2::zeros());
     }
 }

@@ -141,6 +141,8 @@ struct ArmSkill {
     /// utime of the latest successful jaw close on a piece, and whether it still holds it.
     last_grasp_utime: Option<i64>,
     holding: bool,
+    /// Moves of this arm to its own side of the bowl so far (`above_bowl_own_side`'s spot).
+    drops: usize,
 }
 
 /// The skills of one trial.
@@ -197,6 +199,7 @@ impl SimSkills {
                     current_piece: None,
                     last_grasp_utime: None,
                     holding: false,
+                    drops: 0,
                 },
             ));
         }
@@ -458,6 +461,27 @@ impl SimSkills {
         )
     }
 
+    /// Which way (xy) arm `i`'s own side of the bowl lies: from the bowl's midpoint away from the
+    /// mean of every arm's direction (from the midpoint to its RCM) towards the arm's own; with two
+    /// arms facing each other, straight towards its side of the line between them.
+    fn bowl_side(&self, i: usize, bowl: &Point3<f64>) -> nalgebra::Vector2<f64> {
+        let toward = |rcm: &Point3<f64>| {
+            let v = nalgebra::Vector2::new(rcm.x - bowl.x, rcm.y - bowl.y);
+            if v.norm() > 1e-12 {
+                v.normalize()
+            } else {
+                v
+            }
+        };
+        let mean = self
+            .arms
+            .iter()
+            .map(|(_, a)| toward(&a.rcm))
+            .sum::<nalgebra::Vector2<f64>>()
+            / self.arms.len().max(1) as f64;
+        toward(&self.arms[i].1.rcm) - mean
+    }
+
     fn move_goal(&self, i: usize, to: MoveTarget) -> Result<Isometry3<f64>, SkillError> {
         let slot = &self.arms[i].1;
         let current_piece = || {
@@ -470,7 +494,19 @@ impl SimSkills {
             MoveTarget::AbovePiece => self.at_height(&current_piece()?, clearance),
             MoveTarget::Piece => self.at_height(&current_piece()?, self.params.grasp_height_m),
             MoveTarget::AboveBowl => {
-                let spot = self.bowl()? + self.params.drop_spots.offset(self.drops).push(0.0);
+                let bowl = self.bowl()?;
+                let spot = bowl + self.params.drop_spots.offset(self.drops).push(0.0);
+                self.at_height(&spot, clearance)
+            }
+            MoveTarget::AboveBowlOwnSide => {
+                let bowl = self.bowl()?;
+                let side = self.bowl_side(i, &bowl);
+                let spot = bowl
+                    + self
+                        .params
+                        .drop_spots
+                        .offset_on_side(slot.drops, side)
+                        .push(0.0);
                 self.at_height(&spot, clearance)
             }
             MoveTarget::ClearOfBowl => {
@@ -612,8 +648,9 @@ impl Skills for SimSkills {
             SkillAction::Move { arm, to } => {
                 let i = self.arm_index(*arm)?;
                 let goal = self.move_goal(i, *to)?;
-                if *to == MoveTarget::AboveBowl {
+                if to.is_over_bowl() {
                     self.drops += 1;
+                    self.arms[i].1.drops += 1;
                 }
                 self.send(id, i, ArmCommand::MoveCp(goal), false);
             }

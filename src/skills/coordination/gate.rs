@@ -234,13 +234,17 @@ impl MotionGate {
     }
 
     /// Breaks a waits-for cycle: the blocked `arm` first makes `detour` (a motion to somewhere out of
-    /// the way, not an action of the plan), then asks again for its blocked command from there.
-    /// False (and nothing changed) if the detour itself cannot be granted.
+    /// the way, not an action of the plan), then asks again for its blocked command from there. A
+    /// blocked jaw move acts where the arm stood, not anywhere: the arm first moves back there (joint
+    /// space, to the joints it had; command `return_command_id`) and then moves its jaw, so a piece
+    /// is never dropped at the yield target. False (and nothing changed) if the detour itself
+    /// cannot be granted.
     pub fn detour(
         &mut self,
         now_utime: i64,
         arm: &str,
         detour: GatedCommand,
+        return_command_id: i64,
         measured: impl Fn(&str) -> Option<ArmStart>,
     ) -> bool {
         let Some(i) = self.index(arm) else {
@@ -296,10 +300,23 @@ impl MotionGate {
         });
         self.detoured.push(blocked.command.command_id);
         self.arms[i].last_end = Some((motion.end, grant.end_utime));
+        let back =
+            matches!(blocked.command.command, ArmCommand::JawMoveJp(_)).then(|| GatedCommand {
+                action_id: blocked.command.action_id,
+                label: format!(
+                    "move {arm} back to where `{}` starts",
+                    blocked.command.label
+                ),
+                command_id: return_command_id,
+                command: ArmCommand::MoveJp(start.joints),
+            });
         self.granted(i, detour, now_utime, grant, now_utime, true);
         self.arms[i]
             .queue
             .push_front((blocked.command, blocked.asked_utime));
+        if let Some(back) = back {
+            self.arms[i].queue.push_front((back, now_utime));
+        }
         self.release(now_utime);
         true
     }

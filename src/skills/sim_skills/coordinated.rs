@@ -221,12 +221,14 @@ impl SimSkills {
             let made = match self.gate.as_mut() {
                 Some(gate) => {
                     let arms = &self.arms;
-                    gate.detour(self.utime, &wait.arm, detour, |n| measured(arms, n))
+                    let back = self.next_command_id + 1;
+                    gate.detour(self.utime, &wait.arm, detour, back, |n| measured(arms, n))
                 }
                 None => false,
             };
             if made {
-                self.next_command_id += 1;
+                // The detour and, for a blocked jaw move, the way back (see `MotionGate::detour`).
+                self.next_command_id += 2;
                 self.drain_gate();
                 return None;
             }
