@@ -98,11 +98,14 @@ pub const BEYOND_THE_PAPER: [&str; 1] = ["coordinated"];
 
 /// Pairs compared besides those against the baselines: the proposed HCSM (both readings) against the
 /// uncoordinated parallel FSMs, the comparison of the paper's collision result (Sec. V-A), and the two
-/// readings against each other.
-pub const EXTRA_COMPARISONS: [(&str, &str); 3] = [
+/// readings against each other; and the motion-coordinated plan against the uncoordinated FSMs it
+/// coordinates and against the HCSM (rows only when `--plans` runs it).
+pub const EXTRA_COMPARISONS: [(&str, &str); 5] = [
     ("hcsm", "case3_parallel"),
     ("hcsm_clear", "case3_parallel"),
     ("hcsm", "hcsm_clear"),
+    ("coordinated", "case3_parallel"),
+    ("coordinated", "hcsm"),
 ];
 
 /// The plans of a subtask, as the experiment knows them.

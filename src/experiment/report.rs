@@ -206,8 +206,8 @@ pub fn render(summary: &Summary, timelines: &[TimelineFacts]) -> String {
         if !t.comparisons.is_empty() {
             s.push_str(match t.task {
                 Task::Debridement => {
-                    "### Against the baselines (paired; and the HCSM's readings against Case III \
-                     and each other)\n\n"
+                    "### Against the baselines (paired; the HCSM's readings against Case III \
+                     and each other; the motion-coordinated plan against Case III and the HCSM)\n\n"
                 }
                 Task::Mts => "### Against the baselines (paired)\n\n",
             });
