@@ -114,9 +114,14 @@ fn strings_must_be_terminated_ascii() {
         tick: 2,
         peer: "exec".into(),
         run_id: 3,
+        ..ClockAck::default()
     };
     let good = ack.encode();
-    let nul = good.len() - 1;
+    // `peer` is the fourth field: 8 (fingerprint) + 3 × 8 (utime, tick, run_id) bytes in, then its
+    // length (4 bytes) and "exec" with its NUL.
+    let length_at = 8 + 3 * 8;
+    let nul = length_at + 4 + "exec".len();
+    assert_eq!(good[nul], 0);
     let mut unterminated = good.clone();
     unterminated[nul] = b'x';
     assert!(matches!(
@@ -129,7 +134,7 @@ fn strings_must_be_terminated_ascii() {
         ClockAck::decode(&non_ascii),
         Err(DecodeError::NonAsciiString { field, offset: 2, byte: 0xc3, .. }) if field == "peer"
     ));
-    let mut zero_len = good[..good.len() - 8].to_vec();
+    let mut zero_len = good[..length_at].to_vec();
     zero_len.extend_from_slice(&0_i32.to_be_bytes());
     assert!(matches!(
         ClockAck::decode(&zero_len),

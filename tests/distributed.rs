@@ -392,11 +392,14 @@ fn a_lost_tick_is_published_again_and_the_trial_is_unchanged() {
                     dropped = true;
                     continue;
                 }
+                // The wake fields left zero, as a peer that does not say what it waits for (one
+                // written before sleeping peers): the sim waits for it at every tick.
                 let ack = msg::ClockAck {
                     utime: tick.utime,
                     tick: tick.tick,
                     peer: "probe".into(),
                     run_id: tick.run_id,
+                    ..Default::default()
                 };
                 bus.publish("sim/ack", &ack.encode()).unwrap();
             }

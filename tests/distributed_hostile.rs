@@ -147,6 +147,7 @@ fn attack(url: &str, stop: &AtomicBool) -> Sent {
                 tick,
                 run_id: other_run,
                 peer: peer.into(),
+                ..Default::default()
             };
             send("acks of another run", "sim/ack", &ack.encode());
         }

@@ -27,6 +27,7 @@ fn config(plan: &Path, seed: u64, log: Option<PathBuf>) -> TrialConfig {
         log,
         realtime: false,
         frame_rate_hz: None,
+        lockstep: Default::default(),
         models: root().join("models"),
     }
 }

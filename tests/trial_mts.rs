@@ -24,6 +24,7 @@ fn config(plan: &str, seed: u64) -> TrialConfig {
         log: None,
         realtime: false,
         frame_rate_hz: None,
+        lockstep: Default::default(),
         models,
     }
 }

@@ -21,6 +21,7 @@ fn hcsm_seed_195_puts_every_piece_in_the_bowl_including_the_stacked_one() {
         realtime: false,
         models: root.join("models"),
         frame_rate_hz: None,
+        lockstep: Default::default(),
     };
     let summary = run_in_process(&config).unwrap();
     assert_eq!(

@@ -96,6 +96,11 @@ class LabExecutive {
         ack.tick = clock.tick;
         ack.peer = kPeer;
         ack.run_id = clock.run_id;
+        // This executive does not sleep: it asks for every tick (no wake conditions).
+        ack.wake = parsurg::clock_ack_t::WAKE_NEXT_TICK;
+        ack.wake_utime = -1;
+        ack.num_wake_arms = 0;
+        ack.num_wake_channels = 0;
         bus_->publish("sim/ack", &ack);
     }
 

@@ -39,7 +39,9 @@ pub fn run(ctx: &super::Context, args: ExecArgs) -> anyhow::Result<ExitCode> {
     let plan = super::run::plan_file(&ctx.models, &args.plan)?;
     let setup = TrialSetup::load(&scene, args.seed, Some(&plan))?;
     let sim_timeout = super::sim::seconds("--sim-timeout-s", args.sim_timeout_s)?;
-    match run_exec_peer(&setup, args.seed, &args.url, sim_timeout).context("the executive")? {
+    match run_exec_peer(&setup, args.seed, &args.url, sim_timeout, ctx.lockstep)
+        .context("the executive")?
+    {
         PeerEnd::TrialOver(summary) => {
             eprintln!(
                 "parsurg exec: the trial is over ({})",

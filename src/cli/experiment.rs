@@ -84,6 +84,7 @@ impl ExperimentArgs {
 fn trial_runner(ctx: &super::Context) -> Option<Box<dyn TrialRunner>> {
     Some(Box::new(parsurg::trial::runner::SimTrialRunner {
         models: ctx.models.clone(),
+        lockstep: ctx.lockstep,
     }))
 }
 

@@ -15,6 +15,7 @@ use parsurg::bus::{EventLogError, EventLogWriter, Lcm, TransportError};
 use parsurg::trial::channels::{ACK, CLOCK, TRIAL};
 use parsurg::trial::logger::Stamping;
 use parsurg::trial::run_filter::RunFilter;
+use parsurg::trial::wake::{FrameSleeper, Wake};
 
 /// How often the recorder pushes events to disk (as `lcm-logger --flush-interval`'s default).
 const FLUSH_INTERVAL: Duration = Duration::from_millis(100);
@@ -33,7 +34,9 @@ pub enum LogCommand {
         #[arg(long, value_name = "REGEX", default_value = ".*")]
         channels: String,
         /// Join a lockstep trial as this peer (e.g. `logger`, listed in `parsurg sim --peers`): acknowledge
-        /// each `sim/clock` once everything before it is written, so the sim never outruns the log, and
+        /// `sim/clock` once everything before it is written — each tick with a stereo frame and each
+        /// whole second of sim time (`--lockstep every-tick`: every tick), so the sim never runs more
+        /// than a frame or a second ahead of the log — and
         /// stamp events with sim time as the sim's own log does (else: receive time, as lcm-logger); the
         /// recording ends with the trial (`sim/trial`). liblcm's self-test traffic (LCM_SELF_TEST) is
         /// never recorded
@@ -95,7 +98,7 @@ pub enum LogCommand {
     },
 }
 
-pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
+pub fn run(ctx: &super::Context, cmd: LogCommand) -> anyhow::Result<ExitCode> {
     match cmd {
         LogCommand::Record {
             url,
@@ -104,7 +107,8 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
             ack_as,
         } => {
             let url = url.unwrap_or_else(parsurg::bus::default_url);
-            record(&url, &out, &channels, ack_as.as_deref())
+            let peer = ack_as.map(|name| (name, FrameSleeper::new(ctx.lockstep)));
+            record(&url, &out, &channels, peer)
         }
         LogCommand::Dump {
             file,
@@ -136,7 +140,19 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow::Result<ExitCode> {
+/// Records `url` into `out`; `peer`: as the lockstep peer of that name, acknowledging the ticks its
+/// sleeper says (frames and whole seconds, or every tick).
+fn record(
+    url: &str,
+    out: &Path,
+    channels: &str,
+    peer: Option<(String, FrameSleeper)>,
+) -> anyhow::Result<ExitCode> {
+    let (ack_as, mut sleeper) = match peer {
+        Some((name, sleeper)) => (Some(name), sleeper),
+        None => (None, FrameSleeper::default()),
+    };
+    let ack_as = ack_as.as_deref();
     let stop = Arc::new(AtomicBool::new(false));
     let on_signal = Arc::clone(&stop);
     ctrlc::set_handler(move || on_signal.store(true, Ordering::SeqCst))
@@ -146,8 +162,9 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
     let writer = Arc::new(Mutex::new(EventLogWriter::create(out)?));
     let failure: Arc<Mutex<Option<EventLogError>>> = Arc::default();
     let (sink, failed) = (Arc::clone(&writer), Arc::clone(&failure));
-    // The last `sim/clock` of the run followed, written and not yet acknowledged (lockstep peer only).
-    let clock: Arc<Mutex<Option<msg::ClockTick>>> = Arc::default();
+    // The last `sim/clock` of the run followed that wakes the recorder, written and not yet
+    // acknowledged, with the wake to say (lockstep peer only).
+    let clock: Arc<Mutex<Option<(msg::ClockTick, Wake)>>> = Arc::default();
     // A lockstep peer follows the run of the first join tick it hears; other runs' ticks, ticks out of
     // order and summaries of other runs (or bytes that are not one) are recorded but not acted on.
     let mut filter = RunFilter::new("logger", None);
@@ -173,9 +190,14 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
             if let Ok(tick) = msg::ClockTick::decode(m.data) {
                 if filter.admit_tick(m.channel, &tick) {
                     stamping.follow_run(tick.run_id);
-                    *heard_clock.lock().unwrap_or_else(PoisonError::into_inner) = Some(tick);
+                    if let Some(wake) = sleeper.at_clock(&tick) {
+                        *heard_clock.lock().unwrap_or_else(PoisonError::into_inner) =
+                            Some((tick, wake));
+                    }
                 }
             }
+        } else if acking {
+            sleeper.heard(m.channel);
         }
         let Some(stamp) = stamping.stamp(m.channel, m.data, m.recv_utime) else {
             return;
@@ -209,8 +231,8 @@ fn record(url: &str, out: &Path, channels: &str, ack_as: Option<&str>) -> anyhow
         match bus.handle_timeout(FLUSH_INTERVAL) {
             Ok(_) => {
                 let heard = clock.lock().unwrap_or_else(PoisonError::into_inner).take();
-                if let (Some(peer), Some(tick)) = (ack_as, heard) {
-                    let ack = parsurg::trial::convert::clock_ack(&tick, peer);
+                if let (Some(peer), Some((tick, wake))) = (ack_as, heard) {
+                    let ack = parsurg::trial::convert::clock_ack(&tick, peer, &wake);
                     bus.publish(ACK, &ack.encode())?;
                 }
             }

@@ -41,6 +41,12 @@ pub struct Cli {
     /// The models folder (default: $PARSURG_MODELS, else the source tree's models/)
     #[arg(long, global = true, value_name = "DIR")]
     models: Option<PathBuf>,
+    /// How lockstep peers (executive, perception, `log record --ack-as`) keep step with the sim:
+    /// `sleep` — each says with its ack what it waits for (an arm's motion to end, a frame, a sim
+    /// time) and the sim runs control periods without a round trip until that is due; `every-tick`
+    /// — each acknowledges every control period. The same results either way
+    #[arg(long, global = true, value_name = "MODE", default_value = "sleep")]
+    lockstep: parsurg::trial::wake::LockstepMode,
     #[command(subcommand)]
     command: Command,
 }
@@ -84,6 +90,7 @@ enum Command {
 /// Shared context for subcommands.
 pub struct Context {
     pub models: PathBuf,
+    pub lockstep: parsurg::trial::wake::LockstepMode,
 }
 
 pub fn main() -> ExitCode {
@@ -104,6 +111,7 @@ pub fn main() -> ExitCode {
     }
     let ctx = Context {
         models: parsurg::models::models_dir(cli.models.as_deref()),
+        lockstep: cli.lockstep,
     };
     let result = match cli.command {
         Command::Kin(cmd) => kin::run(&ctx, cmd),
@@ -116,7 +124,7 @@ pub fn main() -> ExitCode {
         Command::Exec(args) => exec::run(&ctx, args),
         Command::Experiment(args) => experiment::run(&ctx, args),
         Command::Report(cmd) => report::run(&ctx, cmd),
-        Command::Log(cmd) => log::run(cmd),
+        Command::Log(cmd) => log::run(&ctx, cmd),
         Command::Lcm(cmd) => lcm::run(cmd),
         Command::Spy(args) => spy::run(args),
     };

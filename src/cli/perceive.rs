@@ -143,7 +143,9 @@ fn live(ctx: &super::Context, args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
         .as_deref()
         .context("--url is required with --live")?;
     let sim_timeout = super::sim::seconds("--sim-timeout-s", args.sim_timeout_s)?;
-    match run_perception_peer(perception, url, sim_timeout).context("live perception")? {
+    match run_perception_peer(perception, url, sim_timeout, ctx.lockstep)
+        .context("live perception")?
+    {
         PeerEnd::TrialOver(_) => Ok(ExitCode::SUCCESS),
         PeerEnd::Interrupted => Ok(ExitCode::from(130)),
     }

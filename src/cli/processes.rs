@@ -61,9 +61,11 @@ pub fn run_processes(
         check_rmem_max();
     }
     let exe = std::env::current_exe().context("finding the parsurg executable")?;
+    let lockstep = ctx.lockstep.to_string();
     let parsurg = |args: &[&str]| {
         let mut c = Command::new(&exe);
-        c.arg("--models").arg(&ctx.models).args(args);
+        c.arg("--models").arg(&ctx.models);
+        c.args(["--lockstep", &lockstep]).args(args);
         c
     };
     let temp_log = std::env::temp_dir().join(format!("parsurg-run-{}.lcmlog", std::process::id()));

@@ -85,6 +85,7 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
         realtime: args.realtime,
         models: ctx.models.clone(),
         frame_rate_hz,
+        lockstep: ctx.lockstep,
     };
     trial::interrupt::install().map_err(anyhow::Error::msg)?;
     let summary = if args.processes {

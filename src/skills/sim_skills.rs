@@ -12,7 +12,7 @@ use super::coordination::gate::{GatedCommand, MotionGate};
 use super::drop_spots::DropSpots;
 use super::suture_params::SutureParams;
 use super::suturing::{SutureError, Suturing};
-use super::view::{ArmView, DetectionSet, ExecCommand};
+use super::view::{ArmView, DetectionSet, ExecCommand, SkillWaits};
 use crate::arm_api::{ArmCommand, OperatingState};
 use crate::exec::trace::TraceEntry;
 use crate::exec::{
@@ -273,6 +273,35 @@ impl SimSkills {
         }
         self.in_flight = still;
         self.take_completions()
+    }
+
+    /// What the skills wait for, if nothing but an arm's operating state or a look's detections can
+    /// make them act (observing a tick that shows neither then changes nothing and sends nothing);
+    /// `None` if they must see the next tick: a needle stream sends a setpoint every control
+    /// period, the motion gate retries or releases held commands, or something is still to hand
+    /// over.
+    pub fn waits(&self) -> Option<SkillWaits> {
+        let pending = !self.completions.is_empty() || !self.outbox.is_empty();
+        let streaming = self.suturing.as_ref().is_some_and(|s| s.streaming());
+        let gated = self.gate.as_ref().is_some_and(|g| {
+            self.arms
+                .iter()
+                .any(|(arm, _)| g.holds_any(&arm.to_string()))
+        });
+        if pending || streaming || gated || !self.notes.is_empty() {
+            return None;
+        }
+        let mut waits = SkillWaits::default();
+        for flight in &self.in_flight {
+            match flight.waiting {
+                Waiting::Arm { command_id, .. } => {
+                    let arm = self.arms.get(flight.arm?)?.0;
+                    waits.arms.push((arm.to_string(), command_id));
+                }
+                Waiting::Look { .. } => waits.looking = true,
+            }
+        }
+        Some(waits)
     }
 
     /// Actions that ended without waiting for the world (pick, assign, refused commands).

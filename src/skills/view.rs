@@ -50,3 +50,12 @@ pub enum ExecCommand {
     /// `ECM/capture`: render a stereo pair now and perceive it.
     Capture { request_utime: i64 },
 }
+
+/// What the skills wait for before they can act again, when only the world can end the wait.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SkillWaits {
+    /// `(arm, command_id)` of every arm command in flight: done when the arm reports it not busy.
+    pub arms: Vec<(String, i64)>,
+    /// Whether a look is in flight (it ends with the detections of the frame it asked for).
+    pub looking: bool,
+}

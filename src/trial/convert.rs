@@ -5,6 +5,7 @@ use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 
 use super::channels::{ArmMessage, ArmVerb};
 use super::summary::RunEnd;
+use super::wake::Wake;
 use crate::arm_api::{ArmCommand, OperatingState, CONTROL_PERIOD_UTIME};
 use crate::bus::msg;
 use crate::camera::Detection as Found;
@@ -201,14 +202,18 @@ pub fn clock_tick(utime: i64, tick: i64, real_time: bool, run_id: i64) -> msg::C
     }
 }
 
-/// `sim/ack`: `peer` has handled the tick `clock` (echoing its time, index and run id).
-pub fn clock_ack(clock: &msg::ClockTick, peer: &str) -> msg::ClockAck {
-    msg::ClockAck {
+/// `sim/ack`: `peer` has handled the tick `clock` (echoing its time, index and run id) and waits
+/// for `wake` next.
+pub fn clock_ack(clock: &msg::ClockTick, peer: &str, wake: &Wake) -> msg::ClockAck {
+    let mut ack = msg::ClockAck {
         utime: clock.utime,
         tick: clock.tick,
         peer: peer.into(),
         run_id: clock.run_id,
-    }
+        ..Default::default()
+    };
+    wake.write_to(&mut ack);
+    ack
 }
 
 /// `ECM/capture`.

@@ -3,11 +3,13 @@
 //! `exec/event` and, at the end, a `run.*` event; acknowledges each tick.
 
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use super::channels::{ArmMessage, Message, ACK, CAPTURE, EXEC_EVENT};
 use super::convert;
 use super::summary::RunEnd;
+use super::wake::{LockstepMode, TickFacts, Wake, WakeOn};
 use crate::bus::{msg, LcmMessage};
 use crate::exec::{ActionId, Document, ExecError, Interpreter, Outcome, Status};
 use crate::skills::sim_skills::SimSkills;
@@ -15,6 +17,11 @@ use crate::skills::view::{ArmView, DetectionSet, ExecCommand};
 
 /// The executive's name in acks.
 pub const PEER: &str = "executive";
+
+/// Ticks at which an executive acking every tick sent something although the wake it would have
+/// slept on did not cover the tick (counted over the process; a sleeping executive would have missed
+/// them, so this stays 0 unless the wake logic is wrong — the trial tests check it).
+pub static WAKE_MISSES: AtomicU64 = AtomicU64::new(0);
 
 #[derive(Default)]
 struct ArmMessages {
@@ -38,6 +45,14 @@ pub struct ExecNode {
     ended: bool,
     /// The last tick run (a tick published again is acknowledged again, not run again).
     last_tick: Option<i64>,
+    /// Sleeping, or acking every tick.
+    mode: LockstepMode,
+    /// What the last ack said the executive waits for (sleeping: the ticks it runs at).
+    wake: Wake,
+    /// Acking every tick: the wake it would have slept on (checked against what each tick sends).
+    would_sleep_on: Wake,
+    /// Ticks slept through.
+    pub slept_ticks: u64,
     pub bad_messages: u64,
 }
 
@@ -54,8 +69,17 @@ impl ExecNode {
             started: false,
             ended: false,
             last_tick: None,
+            mode: LockstepMode::default(),
+            wake: Wake::NextTick,
+            would_sleep_on: Wake::NextTick,
+            slept_ticks: 0,
             bad_messages: 0,
         }
+    }
+
+    /// Sleeps between the ticks it needs (the default), or runs and acks every tick.
+    pub fn set_lockstep(&mut self, mode: LockstepMode) {
+        self.mode = mode;
     }
 
     pub fn status(&self) -> &Status {
@@ -93,14 +117,67 @@ impl ExecNode {
         );
     }
 
+    /// What the tick of `clock` shows the executive's wake can depend on: the arms' operating states
+    /// it heard (they come before the clock). Its wakes never name a channel.
+    fn tick_facts<'a>(&'a self, clock: &msg::ClockTick) -> TickFacts<'a> {
+        TickFacts {
+            utime: clock.utime,
+            arms: self
+                .arms
+                .iter()
+                .filter_map(|(arm, m)| {
+                    let s = m.state.as_ref()?;
+                    Some((
+                        arm.as_str(),
+                        s.command_id,
+                        s.state == msg::OperatingState::BUSY,
+                    ))
+                })
+                .collect(),
+            channels: Vec::new(),
+        }
+    }
+
+    /// What the executive waits for after running the tick at `utime`: the arm commands and the look
+    /// in flight (a look's detections are used from two periods after the request, see
+    /// [`Self::step`]), or nothing once the run has ended; the next tick if the skills cannot say.
+    fn next_wake(&self, utime: i64, period_us: i64) -> Wake {
+        let on = |at_utime, arms| {
+            Wake::On(WakeOn {
+                at_utime,
+                arms,
+                channels: Vec::new(),
+            })
+        };
+        if self.ended {
+            return on(-1, Vec::new()).capped(utime);
+        }
+        let Some(waits) = self.skills.waits() else {
+            return Wake::NextTick;
+        };
+        let at_utime = match self.look_requested {
+            Some(requested) => requested + 2 * period_us,
+            None if waits.looking => return Wake::NextTick,
+            None => -1,
+        };
+        on(at_utime, waits.arms).capped(utime)
+    }
+
     /// If the tick's clock has arrived (and, for an outstanding look, its detections), runs the
     /// executive for that tick and publishes its commands, events and ack. Returns whether it ran.
+    /// Sleeping, a tick its last ack's wake does not cover is taken without running or acking: the
+    /// skills would do nothing at it (`SimSkills::waits`), and the arm states it shows are kept.
     pub fn step(&mut self, publish: &mut dyn FnMut(&str, Vec<u8>)) -> bool {
         let Some(clock) = self.clock.clone() else {
             return false;
         };
         // The join tick, or a tick published again (its ack was lost): acknowledge, do not run.
         let repeat = clock.tick < 0 || self.last_tick.is_some_and(|t| clock.tick <= t);
+        if !repeat && self.mode == LockstepMode::Sleep && !self.wake.due(&self.tick_facts(&clock)) {
+            self.clock = None;
+            self.slept_ticks += 1;
+            return false;
+        }
         if let (Some(requested), false) = (self.look_requested, repeat) {
             // The sim renders a capture at the tick after the request; its detections are used from
             // the tick after the frame (whenever they arrive, so separate processes agree), and from
@@ -116,12 +193,33 @@ impl ExecNode {
         self.clock = None;
         let utime = clock.utime;
         if !repeat {
+            let would_wake = self.would_sleep_on.due(&self.tick_facts(&clock));
             self.last_tick = Some(clock.tick);
+            let mut sent = 0;
             if !self.ended {
-                self.run_tick(utime, publish);
+                self.run_tick(utime, &mut |channel, bytes| {
+                    sent += 1;
+                    publish(channel, bytes)
+                });
+            }
+            let next = self.next_wake(utime, i64::from(clock.period_us));
+            match self.mode {
+                LockstepMode::Sleep => self.wake = next,
+                LockstepMode::EveryTick => {
+                    if sent > 0 && !would_wake {
+                        WAKE_MISSES.fetch_add(1, Ordering::Relaxed);
+                        tracing::error!(
+                            tick = clock.tick,
+                            sent,
+                            wake = ?self.would_sleep_on,
+                            "the executive acted at a tick its wake did not cover"
+                        );
+                    }
+                    self.would_sleep_on = next;
+                }
             }
         }
-        let ack = convert::clock_ack(&clock, PEER);
+        let ack = convert::clock_ack(&clock, PEER, &self.wake);
         publish(ACK, ack.encode());
         true
     }

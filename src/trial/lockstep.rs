@@ -1,5 +1,7 @@
 //! The sim's lockstep loop, one code path for the in-process trial and `parsurg sim`: publish a tick,
-//! wait for every peer's ack of it (re-publishing it when the bus goes quiet), then step the sim.
+//! wait for the ack of every peer the tick wakes (re-publishing it when the bus goes quiet), then
+//! step the sim. A peer's ack says what it waits for next (`wake.rs`); until that is due the sim
+//! runs control periods without waiting for it.
 
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicI64, Ordering};
@@ -45,7 +47,7 @@ impl Default for RemotePeers {
 /// How the sim keeps step with its peers.
 #[derive(Debug, Clone)]
 pub struct Lockstep {
-    /// The peers whose ack every tick needs (their names in `clock_ack_t.peer`).
+    /// The peers whose ack each tick that wakes them needs (their names in `clock_ack_t.peer`).
     pub peers: BTreeSet<String>,
     /// `Some`: the peers are in other processes (join handshake, waiting, re-publishing, deadlines);
     /// `None`: they are [`LocalComponents`] of this process, so a quiet bus is a stall.
@@ -95,9 +97,12 @@ pub fn run_lockstep<E: Endoscope>(
         sim_node
             .publish_tick(&mut |channel, bytes| tick_messages.push((channel.to_owned(), bytes)));
         publish_all(lcm, &tick_messages, &mut publish_error);
+        let channels = tick_messages.iter().map(|(c, _)| c.as_str()).collect();
+        let due = sim_node.peers_due(&lockstep.peers, &sim_node.tick_facts(channels));
         let out = TickOut {
             utime,
             messages: &tick_messages,
+            due,
         };
         if let Some(over) = await_acks(
             lcm,
@@ -125,14 +130,18 @@ pub fn run_lockstep<E: Endoscope>(
     }
 }
 
-/// One published tick: its sim time and messages (published again on silence).
+/// One published tick: its sim time and messages (published again on silence), and the peers it
+/// wakes.
 struct TickOut<'a> {
     utime: i64,
     messages: &'a [(String, Vec<u8>)],
+    due: BTreeSet<String>,
 }
 
-/// Waits until every peer has acknowledged the tick `out`, running the local components and taking the sim's
-/// messages (a run's end goes into `end`). `Some`: the trial is over now (Ctrl-C, a lost peer).
+/// Waits until every peer the tick `out` wakes has acknowledged it, running the local components and
+/// taking the sim's messages (a run's end goes into `end`) at least once, so that what arrived
+/// during the tick is taken even when it wakes no peer. `Some`: the trial is over now (Ctrl-C, a
+/// lost peer).
 #[allow(clippy::too_many_arguments)]
 fn await_acks<E: Endoscope>(
     lcm: &Lcm,
@@ -147,7 +156,8 @@ fn await_acks<E: Endoscope>(
     let utime = out.utime;
     let (first_sent, mut last_sent) = (Instant::now(), Instant::now());
     let mut acked = BTreeSet::new();
-    while acked != lockstep.peers {
+    let mut first_pass = true;
+    while std::mem::take(&mut first_pass) || acked != out.due {
         let handled = lcm.handle_pending()?;
         let mut publish = |channel: &str, bytes: Vec<u8>| {
             if let Err(e) = lcm.publish(channel, &bytes) {
@@ -159,9 +169,10 @@ fn await_acks<E: Endoscope>(
         for d in sim_inbox.drain() {
             heard = true;
             match sim_node.handle(&d.message) {
-                Input::Ack { tick, peer }
-                    if tick == sim_node.tick && lockstep.peers.contains(&peer) =>
+                Input::Ack { tick, peer, wake }
+                    if tick == sim_node.tick && out.due.contains(&peer) =>
                 {
+                    sim_node.set_wake(&peer, wake);
                     acked.insert(peer);
                 }
                 Input::RunEnded {
@@ -183,16 +194,10 @@ fn await_acks<E: Endoscope>(
                 utime,
             }));
         }
-        if handled > 0 || heard || stepped {
+        if handled > 0 || heard || stepped || acked == out.due {
             continue;
         }
-        let missing = || {
-            lockstep
-                .peers
-                .difference(&acked)
-                .cloned()
-                .collect::<Vec<_>>()
-        };
+        let missing = || out.due.difference(&acked).cloned().collect::<Vec<_>>();
         let Some(remote) = &lockstep.remote else {
             return Err(TrialError::Setup(format!(
                 "lockstep stalled at tick {}: no ack from {}",
@@ -251,7 +256,7 @@ fn join<E: Endoscope>(
             let _ = lcm.publish(channel, &bytes);
         })?;
         for d in sim_inbox.drain() {
-            if let Input::Ack { tick, peer } = sim_node.handle(&d.message) {
+            if let Input::Ack { tick, peer, .. } = sim_node.handle(&d.message) {
                 if tick == JOIN_TICK && lockstep.peers.contains(&peer) {
                     joined.insert(peer);
                 }

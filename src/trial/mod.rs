@@ -20,6 +20,7 @@ pub mod setup;
 pub mod sim_node;
 pub mod sim_server;
 pub mod summary;
+pub mod wake;
 pub mod wiring;
 
 pub use error::TrialError;

@@ -1,5 +1,6 @@
 //! The executive and perception as processes of their own: each joins the sim's lockstep over the
-//! bus, answers every tick, and ends when the sim publishes `sim/trial` (or goes silent, or Ctrl-C).
+//! bus, answers the ticks that wake it (every tick with `LockstepMode::EveryTick`), and ends when the
+//! sim publishes `sim/trial` (or goes silent, or Ctrl-C).
 //! A peer follows the run of the first join tick it hears (`run_filter`): traffic of other runs,
 //! ticks out of order and messages that do not decode are counted and ignored, never fatal.
 
@@ -12,6 +13,7 @@ use super::interrupt;
 use super::perception_node::{Perceive, PerceptionNode};
 use super::run_filter::RunFilter;
 use super::setup::TrialSetup;
+use super::wake::LockstepMode;
 use super::wiring::Wiring;
 use crate::bus::{msg, Inbox, Queueing};
 
@@ -30,12 +32,14 @@ pub fn run_exec_peer(
     seed: u64,
     url: &str,
     sim_timeout: Duration,
+    lockstep: LockstepMode,
 ) -> Result<PeerEnd, TrialError> {
     let (plan, document) = setup
         .plan
         .clone()
         .ok_or_else(|| TrialError::Setup("the executive needs a plan".into()))?;
     let mut exec = ExecNode::new(plan, document, setup.skills(seed)?);
+    exec.set_lockstep(lockstep);
     let wiring = Wiring::new(url, Queueing::Unbounded)?;
     let inbox = wiring.inbox(Component::Executive)?;
     peer_loop(
@@ -44,6 +48,12 @@ pub fn run_exec_peer(
         sim_timeout,
         "executive",
         |message, publish| match message {
+            // Each tick in turn, as soon as its clock is here (the tick's arm states came first):
+            // a batch may hold ticks the executive sleeps through before the one that wakes it.
+            Some(message @ Message::Clock(_)) => {
+                exec.handle(message);
+                exec.step(publish);
+            }
             Some(message) => exec.handle(message),
             None => {
                 exec.step(publish);
@@ -57,8 +67,10 @@ pub fn run_perception_peer<P: Perceive>(
     perceive: P,
     url: &str,
     sim_timeout: Duration,
+    lockstep: LockstepMode,
 ) -> Result<PeerEnd, TrialError> {
     let mut node = PerceptionNode::new(perceive);
+    node.set_lockstep(lockstep);
     let wiring = Wiring::new(url, Queueing::Unbounded)?;
     let inbox = wiring.inbox(Component::Perception)?;
     peer_loop(

@@ -1,8 +1,10 @@
-//! Perception on the bus: each `ECM/stereo` frame pair becomes one `perception/detections` list; each
-//! `sim/clock` is acknowledged once every frame before it has been answered.
+//! Perception on the bus: each `ECM/stereo` frame pair becomes one `perception/detections` list; a
+//! `sim/clock` is acknowledged once every frame before it has been answered — every tick, or
+//! (sleeping) only the ticks with a frame, and at least once every `WAKE_MAX_SLEEP_US`.
 
-use super::channels::{Message, ACK, DETECTIONS};
+use super::channels::{Message, ACK, DETECTIONS, STEREO};
 use super::convert;
+use super::wake::{FrameSleeper, LockstepMode};
 use crate::bus::{msg, LcmMessage};
 use crate::camera::Detection;
 
@@ -25,6 +27,8 @@ pub struct PerceptionNode<P: Perceive> {
     perception: P,
     pub bad_messages: u64,
     pub frames: u64,
+    /// Which ticks it acknowledges.
+    lockstep: FrameSleeper,
 }
 
 impl<P: Perceive> PerceptionNode<P> {
@@ -33,22 +37,33 @@ impl<P: Perceive> PerceptionNode<P> {
             perception,
             bad_messages: 0,
             frames: 0,
+            lockstep: FrameSleeper::default(),
         }
+    }
+
+    /// Sleeps between frames (the default), or acks every tick.
+    pub fn set_lockstep(&mut self, mode: LockstepMode) {
+        self.lockstep = FrameSleeper::new(mode);
     }
 
     /// Takes one message and publishes what it calls for (detections, or the tick's ack).
     pub fn handle(&mut self, message: &Message, publish: &mut dyn FnMut(&str, Vec<u8>)) {
         match message {
-            Message::Stereo(frame) => match self.answer(frame) {
-                Ok(list) => publish(DETECTIONS, list.encode()),
-                Err(reason) => {
-                    self.bad_messages += 1;
-                    tracing::warn!(%reason, "perception dropped a frame");
+            Message::Stereo(frame) => {
+                self.lockstep.heard(STEREO);
+                match self.answer(frame) {
+                    Ok(list) => publish(DETECTIONS, list.encode()),
+                    Err(reason) => {
+                        self.bad_messages += 1;
+                        tracing::warn!(%reason, "perception dropped a frame");
+                    }
                 }
-            },
+            }
             Message::Clock(tick) => {
-                let ack = convert::clock_ack(tick, PEER);
-                publish(ACK, ack.encode());
+                if let Some(wake) = self.lockstep.at_clock(tick) {
+                    let ack = convert::clock_ack(tick, PEER, &wake);
+                    publish(ACK, ack.encode());
+                }
             }
             _ => self.bad_messages += 1,
         }

@@ -17,6 +17,7 @@ use super::run_filter::RunFilter;
 use super::setup::TrialSetup;
 use super::sim_node::{Endoscope, SimNode};
 use super::summary::SummaryInputs;
+use super::wake::LockstepMode;
 use super::wiring::Wiring;
 use crate::bus::{Inbox, Queueing};
 use crate::experiment::TrialResult;
@@ -39,6 +40,9 @@ pub struct TrialConfig {
     /// Also stream stereo pairs at this rate (Hz), besides those the executive asks for (for watching
     /// `ECM/stereo` live or logging video); `None`: only when asked.
     pub frame_rate_hz: Option<f64>,
+    /// Whether the executive and perception sleep between the ticks they need, or ack every tick
+    /// (the same results either way).
+    pub lockstep: LockstepMode,
 }
 
 /// Perception, the executive and the log beside the sim, in one process.
@@ -102,12 +106,16 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
     if let Some(hz) = config.frame_rate_hz {
         sim_node.set_frame_rate_hz(hz)?;
     }
+    let mut perception = PerceptionNode::new(perceive);
+    perception.set_lockstep(config.lockstep);
+    let mut exec = ExecNode::new(plan_name.clone(), document, skills);
+    exec.set_lockstep(config.lockstep);
     let mut local = InProcess {
         log: log.as_mut(),
         perception_inbox,
-        perception: PerceptionNode::new(perceive),
+        perception,
         exec_inbox,
-        exec: ExecNode::new(plan_name.clone(), document, skills),
+        exec,
         filters: [
             RunFilter::new(perception_node::PEER, Some(sim_node.run_id)),
             RunFilter::new(exec_node::PEER, Some(sim_node.run_id)),

@@ -93,6 +93,7 @@ pub mod reason {
     pub const CAPTURE_STALE: &str = "captures not for the current tick";
     pub const CAPTURE_OVER_LIMIT: &str = "captures past one per peer per tick";
     pub const UNUSABLE: &str = "that the sim could not apply";
+    pub const UNKNOWN_WAKE: &str = "acks with a wake the sim does not know (woken every tick)";
 }
 
 /// A peer's view of which run it follows and which tick it is at.

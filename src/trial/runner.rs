@@ -4,12 +4,15 @@
 use std::path::{Path, PathBuf};
 
 use super::run::{run_in_process, TrialConfig};
+use super::wake::LockstepMode;
 use crate::experiment::{TrialResult, TrialRunner, TrialSpec};
 
 /// Runs trials with the scenes and plans of one models folder.
 #[derive(Debug, Clone)]
 pub struct SimTrialRunner {
     pub models: PathBuf,
+    /// Sleeping peers, or an ack every tick (the same results).
+    pub lockstep: LockstepMode,
 }
 
 impl SimTrialRunner {
@@ -29,6 +32,7 @@ impl SimTrialRunner {
             realtime: false,
             frame_rate_hz: None,
             models: self.models.clone(),
+            lockstep: self.lockstep,
         };
         // The outcome names the scene's task, the plan file's stem and the seed: the spec's
         // (the experiment checks that it answers the spec). A user's plan file is named in the

@@ -8,6 +8,7 @@ use super::channels::{ArmVerb, Message, ACK, CAPTURE, CLOCK, COLLISION, GROUND_T
 use super::convert::{self, ExecEventKind};
 use super::run_filter::{new_run_id, reason, Ignored};
 use super::summary::RunEnd;
+use super::wake::{TickFacts, Wake};
 use crate::arm_api::OperatingState;
 use crate::bus::LcmMessage;
 use crate::world::sim::{Sim, CONTROL_PERIOD_UTIME};
@@ -24,8 +25,16 @@ pub trait Endoscope {
 /// What one message did to the sim.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Input {
-    Ack { tick: i64, peer: String },
-    RunEnded { end: RunEnd, reason: String },
+    /// A peer acknowledged `tick` and waits for `wake` next.
+    Ack {
+        tick: i64,
+        peer: String,
+        wake: Wake,
+    },
+    RunEnded {
+        end: RunEnd,
+        reason: String,
+    },
     None,
 }
 
@@ -92,6 +101,11 @@ pub struct SimNode<E: Endoscope> {
     captured_this_tick: BTreeSet<String>,
     /// Messages of other runs, stale or past the per-tick limits (counted, ignored).
     pub ignored: Ignored,
+    /// Each arm's operating state as published at this tick: (command_id, busy).
+    tick_arm_states: Vec<(i64, bool)>,
+    /// What each lockstep peer waits for, from its last ack the sim waited for (none yet: the next
+    /// tick).
+    peer_wakes: BTreeMap<String, Wake>,
 }
 
 impl<E: Endoscope> SimNode<E> {
@@ -119,7 +133,38 @@ impl<E: Endoscope> SimNode<E> {
             capture_peers: BTreeSet::new(),
             captured_this_tick: BTreeSet::new(),
             ignored: Ignored::default(),
+            tick_arm_states: Vec::new(),
+            peer_wakes: BTreeMap::new(),
         }
+    }
+
+    /// What the tick just published shows a peer's wake can depend on: its time, each arm's
+    /// operating state, and `channels`, those it was published on.
+    pub fn tick_facts<'a>(&'a self, channels: Vec<&'a str>) -> TickFacts<'a> {
+        TickFacts {
+            utime: self.sim.utime(),
+            arms: self
+                .arm_names
+                .iter()
+                .zip(&self.tick_arm_states)
+                .map(|(name, &(id, busy))| (name.as_str(), id, busy))
+                .collect(),
+            channels,
+        }
+    }
+
+    /// The peers of `peers` that the tick of `facts` wakes (whose ack the sim waits for).
+    pub fn peers_due(&self, peers: &BTreeSet<String>, facts: &TickFacts<'_>) -> BTreeSet<String> {
+        peers
+            .iter()
+            .filter(|p| self.peer_wakes.get(*p).is_none_or(|w| w.due(facts)))
+            .cloned()
+            .collect()
+    }
+
+    /// Takes what `peer` waits for next, from the ack the sim waited for.
+    pub fn set_wake(&mut self, peer: &str, wake: Wake) {
+        self.peer_wakes.insert(peer.to_owned(), wake);
     }
 
     /// The peers whose capture requests are taken (one each per tick; others are ignored).
@@ -168,10 +213,20 @@ impl<E: Endoscope> SimNode<E> {
                 self.ignored.count("sim", ACK, reason::OTHER_RUN, &detail);
                 Ok(Input::None)
             }
-            Message::Ack(ack) => Ok(Input::Ack {
-                tick: ack.tick,
-                peer: ack.peer.clone(),
-            }),
+            Message::Ack(ack) => {
+                // If in doubt, wake: an ack that cannot say what it waits for asks for every tick.
+                let wake = Wake::from_ack(ack).unwrap_or_else(|detail| {
+                    let detail = format!("{}: {detail}", ack.peer);
+                    self.ignored
+                        .count("sim", ACK, reason::UNKNOWN_WAKE, &detail);
+                    Wake::NextTick
+                });
+                Ok(Input::Ack {
+                    tick: ack.tick,
+                    peer: ack.peer.clone(),
+                    wake,
+                })
+            }
             Message::Capture(req) => {
                 self.capture(req);
                 Ok(Input::None)
@@ -237,6 +292,7 @@ impl<E: Endoscope> SimNode<E> {
     pub fn publish_tick(&mut self, publish: &mut dyn FnMut(&str, Vec<u8>)) {
         let utime = self.sim.utime();
         let mut moving = 0;
+        self.tick_arm_states.clear();
         for (i, (name, channels)) in self.arm_names.iter().zip(&self.arm_channels).enumerate() {
             let state = self.sim.arm_state(i);
             let q = &state.measured_js;
@@ -247,6 +303,8 @@ impl<E: Endoscope> SimNode<E> {
                 moving += 1;
             }
             let id = self.command_ids.get(name).copied().unwrap_or(0);
+            self.tick_arm_states
+                .push((id, state.operating_state == OperatingState::Busy));
             let names = &convert::JOINT_NAMES;
             publish(
                 &channels.measured_js,

@@ -136,6 +136,11 @@ impl Suturing {
         }
     }
 
+    /// Whether a stream is running (it sends a setpoint every control period).
+    pub fn streaming(&self) -> bool {
+        !self.streams.is_empty()
+    }
+
     /// One tick of the running streams: the next setpoint of each, or its end. Returns what ended.
     pub fn tick(
         &mut self,
