@@ -107,7 +107,8 @@ pub fn run(ctx: &super::Context, cmd: LogCommand) -> anyhow::Result<ExitCode> {
             ack_as,
         } => {
             let url = url.unwrap_or_else(parsurg::bus::default_url);
-            let peer = ack_as.map(|name| (name, FrameSleeper::new(ctx.lockstep)));
+            let sleeper = FrameSleeper::new(ctx.lockstep).acking_repeats();
+            let peer = ack_as.map(|name| (name, sleeper));
             record(&url, &out, &channels, peer)
         }
         LogCommand::Dump {

@@ -167,11 +167,14 @@ impl Wake {
 #[derive(Debug, Clone, Default)]
 pub struct FrameSleeper {
     mode: LockstepMode,
+    /// Also acknowledge a tick it slept through when it hears it again (see [`Self::acking_repeats`]).
+    ack_repeats: bool,
     /// What the last ack said.
     wake: Wake,
     /// Whether a frame came since the last `sim/clock` (the sim sends a tick's frame before it).
     frame_this_tick: bool,
-    /// The last tick acknowledged.
+    /// The last tick heard, and the last acknowledged.
+    last_heard: Option<i64>,
     last_acked: Option<i64>,
 }
 
@@ -193,10 +196,24 @@ impl FrameSleeper {
         }
     }
 
+    /// A recorder's rule besides the frames: a tick published again is acknowledged even if it
+    /// slept through it. The sim publishes a tick again when a peer it waits for is silent, which
+    /// may be this one if the tick's frame never reached it (a full receive buffer drops a frame
+    /// before anything small): its log then lacks that frame, as it would acking every tick, but the
+    /// trial goes on. (A sleeper acknowledging a tick the sim did not wait for changes nothing: the
+    /// sim ignores that ack, and the wake it says is the one it said last, as every ack within one
+    /// whole second of sim time says the same.) Perception has no such rule: it must answer the
+    /// frame, which the tick published again carries again.
+    pub fn acking_repeats(mut self) -> Self {
+        self.ack_repeats = true;
+        self
+    }
+
     /// At `sim/clock` `tick` (of the run followed, in order): the wake to acknowledge it with, or
     /// `None` if it sleeps through it.
     pub fn at_clock(&mut self, tick: &msg::ClockTick) -> Option<Wake> {
         let frame = std::mem::take(&mut self.frame_this_tick);
+        let repeat = self.last_heard.replace(tick.tick) == Some(tick.tick);
         let again = self.last_acked.is_some_and(|t| tick.tick <= t);
         if tick.tick < 0 || again {
             return (tick.tick < 0 || self.last_acked == Some(tick.tick))
@@ -207,7 +224,8 @@ impl FrameSleeper {
             arms: Vec::new(),
             channels: if frame { vec![FRAMES] } else { Vec::new() },
         };
-        if self.mode == LockstepMode::Sleep && !self.wake.due(&facts) {
+        let wakes = self.wake.due(&facts) || (repeat && self.ack_repeats);
+        if self.mode == LockstepMode::Sleep && !wakes {
             return None;
         }
         self.last_acked = Some(tick.tick);
@@ -352,6 +370,14 @@ mod tests {
             s.at_clock(&clock(100)),
             Some(on(2 * MAX_SLEEP_UTIME, &[], &["ECM/stereo"])),
             "a whole second"
+        );
+        let mut logger = FrameSleeper::new(LockstepMode::Sleep).acking_repeats();
+        logger.at_clock(&clock(0));
+        assert_eq!(logger.at_clock(&clock(1)), None);
+        assert_eq!(
+            logger.at_clock(&clock(1)),
+            Some(asleep.clone()),
+            "heard again"
         );
         let mut every = FrameSleeper::new(LockstepMode::EveryTick);
         for t in -1..5 {
