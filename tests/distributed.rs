@@ -38,7 +38,7 @@ impl Procs {
         self.0.len() - 1
     }
 
-    fn signal(&self, k: usize, signal: i32) {
+    pub(crate) fn signal(&self, k: usize, signal: i32) {
         // SAFETY: signalling our own child process.
         unsafe { libc::kill(self.0[k].id() as i32, signal) };
     }

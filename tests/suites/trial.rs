@@ -26,3 +26,5 @@ mod trial_run;
 mod trial_seed_195;
 #[path = "../trial_signals.rs"]
 mod trial_signals;
+#[path = "../trial_sleep.rs"]
+mod trial_sleep;
