@@ -35,10 +35,13 @@ fn config(task: &str, plan: &str, seed: u64, log: &Path, lockstep: LockstepMode)
 /// One logged event: channel, sim-time stamp, bytes (run ids set to 0).
 type Event = (String, i64, Vec<u8>);
 
+/// Acks by peer: (tick, wake kind).
+type Acks = BTreeMap<String, Vec<(i64, i8)>>;
+
 /// A log's events with the run id (random, one per trial) of clocks and the summary set to 0, the
-/// join handshake left out, and the acks apart (by peer, as (tick, wake kind)).
-fn read_log(path: &Path) -> (Vec<Event>, BTreeMap<String, Vec<(i64, i8)>>) {
-    let (mut events, mut acks) = (Vec::new(), BTreeMap::<String, Vec<(i64, i8)>>::new());
+/// join handshake left out, and the acks apart.
+fn read_log(path: &Path) -> (Vec<Event>, Acks) {
+    let (mut events, mut acks) = (Vec::new(), Acks::new());
     for event in EventLogReader::open(path).unwrap() {
         let event = event.unwrap();
         let mut data = event.data;
