@@ -36,6 +36,9 @@ const CHANNELS: &[&str] = &[
     "PSM1/operating_state",
 ];
 
+/// One round of hostile traffic.
+const ROUND: Duration = Duration::from_millis(4);
+
 /// What the hostile program sent, by kind.
 type Sent = BTreeMap<&'static str, u64>;
 
@@ -63,7 +66,8 @@ struct Heard {
     utime: AtomicI64,
 }
 
-/// Sends hostile traffic on `url` until `stop`; every round (each 10 ms) a bit of everything.
+/// Sends hostile traffic on `url` until `stop`; every round (each 4 ms of wall time, about 25,000
+/// messages a second whatever the sim's pace) a bit of everything.
 fn attack(url: &str, stop: &AtomicBool) -> Sent {
     let bus = Lcm::new(url).unwrap();
     let heard = Arc::new(Heard {
@@ -101,6 +105,7 @@ fn attack(url: &str, stop: &AtomicBool) -> Sent {
         *sent.entry(kind).or_default() += 1;
     };
     while !stop.load(Ordering::SeqCst) {
+        let round_start = Instant::now();
         let (run_id, tick, utime) = (
             heard.run_id.load(Ordering::SeqCst),
             heard.tick.load(Ordering::SeqCst),
@@ -170,7 +175,12 @@ fn attack(url: &str, stop: &AtomicBool) -> Sent {
             };
             send("capture requests", "ECM/capture", &capture.encode());
         }
-        bus.handle_timeout(Duration::from_millis(10)).unwrap();
+        // Paced by the wall clock, not by the ticks heard: a sim that runs its periods faster
+        // (sleeping peers) must not make the flood heavier.
+        let round_end = round_start + ROUND;
+        while let Some(left) = round_end.checked_duration_since(Instant::now()) {
+            bus.handle_timeout(left).unwrap();
+        }
     }
     sent
 }

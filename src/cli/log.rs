@@ -261,9 +261,10 @@ fn record(
     if outcome.is_ok() {
         // Messages already received (a recorder lags a busy bus) belong to the recording: take them
         // before closing, for at most a second.
-        // After the trial's end, also what its last senders still have on the way (50 ms of quiet).
+        // After the trial's end, also what its last senders still have on the way (20 ms of quiet:
+        // the sim sends `sim/trial` only after the last acks, which follow every peer's messages).
         let quiet = if trial_over.load(Ordering::SeqCst) {
-            Duration::from_millis(50)
+            Duration::from_millis(20)
         } else {
             Duration::ZERO
         };

@@ -1,12 +1,15 @@
-//! `parsurg run … --processes`: the trial's four components as OS processes of their own (logger,
-//! sim, executive, perception) on a private udpm:// bus; the sim's summary is the run's.
+//! `parsurg run … --processes`: the trial's four components as OS processes of their own on a private
+//! udpm:// bus — the sim in this one, the logger, the executive and perception in three it starts;
+//! the sim's summary is the run's.
 
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use parsurg::experiment::TrialResult;
+use parsurg::trial::lockstep::RemotePeers;
+use parsurg::trial::sim_server::{serve, SimServerConfig};
 use parsurg::trial::TrialConfig;
 
 /// One `ECM/stereo` message at the endoscope's 640×480 (models/ecm.toml): two packed BGR images of
@@ -46,6 +49,9 @@ fn check_rmem_max() {
     }
 }
 
+/// Runs the trial with the sim in this process and the logger, the executive and perception as
+/// three processes it starts on `config.url` (a private udpm URL for `memq://`); returns the sim's
+/// summary once the logger has closed the log.
 pub fn run_processes(
     ctx: &super::Context,
     task: &str,
@@ -72,6 +78,8 @@ pub fn run_processes(
     let log = config.log.clone().unwrap_or_else(|| temp_log.clone());
     let (seed, scene) = (config.seed.to_string(), config.scene.display().to_string());
 
+    // All three start at once (each takes a few hundred ms to load its libraries and models); the
+    // sim's join handshake waits for each.
     let mut logger = parsurg(&[
         "log", "record", "--url", &url, "--ack-as", "logger", "--out",
     ])
@@ -79,32 +87,8 @@ pub fn run_processes(
     .stderr(Stdio::piped())
     .spawn()
     .context("starting the logger")?;
-    wait_until_recording(&mut logger)?;
     let mut children = Vec::new();
     let run = (|| {
-        let mut sim = parsurg(&[
-            "sim",
-            "--scene",
-            &scene,
-            "--seed",
-            &seed,
-            "--url",
-            &url,
-            "--peers",
-            "exec,perception,logger",
-            "--plan",
-            plan,
-        ]);
-        sim.arg("--collision-response")
-            .arg(config.collision_response.to_string())
-            .stdout(Stdio::piped());
-        if config.realtime {
-            sim.arg("--realtime");
-        }
-        if let Some(hz) = config.frame_rate_hz {
-            sim.arg("--frame-rate-hz").arg(hz.to_string());
-        }
-        let mut sim = sim.spawn().context("starting the sim")?;
         let exec = parsurg(&[
             "exec", task, "--plan", plan, "--seed", &seed, "--scene", &scene, "--url", &url,
         ])
@@ -117,22 +101,33 @@ pub fn run_processes(
         .spawn()
         .context("starting perception")?;
         children.push(perception);
-        let mut out = String::new();
-        sim.stdout
-            .take()
-            .context("the sim's stdout")?
-            .read_to_string(&mut out)
-            .context("reading the sim's summary")?;
-        let status = sim.wait().context("waiting for the sim")?;
-        let line = out.lines().last().unwrap_or_default();
-        serde_json::from_str::<TrialResult>(line)
-            .with_context(|| format!("the sim ({status}) printed no summary (its error is above)"))
+        wait_until_recording(&mut logger)?;
+        let sim = SimServerConfig {
+            scene: config.scene.clone(),
+            seed: config.seed,
+            plan: Some(config.plan.clone()),
+            url: url.clone(),
+            peers: ["executive", "perception", "logger"]
+                .into_iter()
+                .map(String::from)
+                .collect(),
+            collision_response: config.collision_response,
+            log: None,
+            realtime: config.realtime,
+            models: ctx.models.clone(),
+            remote: RemotePeers::default(),
+            frame_rate_hz: config.frame_rate_hz,
+        };
+        serve(&sim).context("the sim")
     })();
     let deadline = Instant::now() + PEER_EXIT;
-    for child in &mut children {
+    for child in children.iter_mut().chain([&mut logger]) {
+        // They leave on `sim/trial`; the logger once it has closed the log.
         while matches!(child.try_wait(), Ok(None)) && Instant::now() < deadline {
-            std::thread::sleep(Duration::from_millis(20));
+            std::thread::sleep(Duration::from_millis(5));
         }
+    }
+    for child in &mut children {
         let _ = child.kill();
         let _ = child.wait();
     }
@@ -163,11 +158,13 @@ fn wait_until_recording(logger: &mut Child) -> anyhow::Result<()> {
     anyhow::bail!("the logger ended before recording ({status})")
 }
 
-/// Ctrl-C to the logger (it flushes and closes its log), then waits for it.
+/// Ctrl-C to the logger if it is still running (it flushes and closes its log), then waits for it.
 fn stop(logger: &mut Child) {
-    if let Ok(pid) = i32::try_from(logger.id()) {
-        // SAFETY: signalling a child we started and have not yet reaped.
-        unsafe { libc::kill(pid, libc::SIGINT) };
+    if matches!(logger.try_wait(), Ok(None)) {
+        if let Ok(pid) = i32::try_from(logger.id()) {
+            // SAFETY: signalling a child we started and have not yet reaped.
+            unsafe { libc::kill(pid, libc::SIGINT) };
+        }
     }
     let _ = logger.wait();
 }

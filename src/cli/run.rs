@@ -88,14 +88,15 @@ pub fn run(ctx: &super::Context, args: RunArgs) -> anyhow::Result<ExitCode> {
         lockstep: ctx.lockstep,
     };
     trial::interrupt::install().map_err(anyhow::Error::msg)?;
-    let summary = if args.processes {
-        // The sim process paces the trial and shows its progress (`parsurg sim --realtime`).
-        super::processes::run_processes(ctx, &args.task, &args.plan, &config)?
-    } else {
+    let summary = {
         let _progress = args
             .realtime
             .then(|| super::progress::Progress::start("parsurg run"));
-        trial::run_in_process(&config).context("running the trial")?
+        if args.processes {
+            super::processes::run_processes(ctx, &args.task, &args.plan, &config)?
+        } else {
+            trial::run_in_process(&config).context("running the trial")?
+        }
     };
     if let (Some(video), Some(log), Some(hz)) = (&args.video, &video_log, frame_rate_hz) {
         let made = super::log_video::video(log, video, hz);

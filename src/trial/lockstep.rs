@@ -241,8 +241,9 @@ fn join<E: Endoscope>(
     )
     .encode();
     let start = Instant::now();
-    // Chosen: 20 join ticks a second; joining takes one round trip once a peer is up.
-    let every = remote.retry.min(Duration::from_millis(50));
+    // Chosen: 100 join ticks a second (a few hundred bytes each); joining takes one round trip once
+    // a peer is up, so a peer that is up waits at most 10 ms for the next.
+    let every = remote.retry.min(Duration::from_millis(10));
     let mut joined = BTreeSet::new();
     let mut last_sent: Option<Instant> = None;
     while joined != lockstep.peers {
@@ -250,7 +251,7 @@ fn join<E: Endoscope>(
             lcm.publish(CLOCK, &clock)?;
             last_sent = Some(Instant::now());
         }
-        lcm.handle_timeout(Duration::from_millis(20))?;
+        lcm.handle_timeout(every)?;
         lcm.handle_pending()?;
         local.poll(sim_node.sim.utime(), &mut |channel, bytes| {
             let _ = lcm.publish(channel, &bytes);
