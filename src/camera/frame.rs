@@ -51,6 +51,15 @@ impl Frame {
         self.shape_index.fill(BACKGROUND);
     }
 
+    /// Becomes a copy of `other`, reusing the buffers.
+    pub fn copy_from(&mut self, other: &Frame) {
+        self.width = other.width;
+        self.height = other.height;
+        self.bgr.clone_from(&other.bgr);
+        self.inv_depth.clone_from(&other.inv_depth);
+        self.shape_index.clone_from(&other.shape_index);
+    }
+
     fn index(&self, u: u32, v: u32) -> usize {
         v as usize * self.width as usize + u as usize
     }

@@ -11,6 +11,7 @@ mod perception;
 mod perception_config;
 mod raster;
 mod render;
+mod still;
 
 pub use error::CameraError;
 pub use frame::{Frame, BACKGROUND};

@@ -1,7 +1,7 @@
 //! Triangle rasterization into a [`Frame`]: near-plane clipping, pinhole projection, z-buffer on 1/z and
 //! perspective-correct shading, sampling at pixel centres (integer coordinates, OpenCV's convention).
 
-use super::frame::Frame;
+use super::frame::{Frame, BACKGROUND};
 use super::model::Intrinsics;
 
 /// Nothing closer than this to the eye is drawn (metres). An instrument passing the lens is clipped here.
@@ -32,6 +32,19 @@ struct ScreenVertex {
     iw: f64,
 }
 
+/// Which fragment a pixel keeps. A frame drawn in list order keeps, per pixel, the nearest fragment
+/// (largest 1/z as `f32`) and of equally near ones the first drawn: the shape earliest in the list, and
+/// of one shape its earliest triangle. Each fragment's values depend only on its triangle, so drawing
+/// some shapes out of list order gives the same frame if ties are settled by list position instead.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum DepthTest {
+    /// Shapes are drawn in list order: a fragment wins only if nearer.
+    InOrder,
+    /// Shapes later in the list may already be drawn: a fragment also wins if as near and its shape
+    /// comes earlier in the list than the pixel's (never over nothing drawn, [`BACKGROUND`]).
+    OutOfOrder,
+}
+
 /// Draws one triangle of colour `albedo_bgr` (0–255, before shading), tagging its pixels with `shape`.
 pub(crate) fn draw_triangle(
     frame: &mut Frame,
@@ -39,9 +52,14 @@ pub(crate) fn draw_triangle(
     tri: &[EyeVertex; 3],
     albedo_bgr: [f32; 3],
     shape: u32,
+    test: DepthTest,
 ) {
+    let fill = |frame: &mut Frame, v: [ScreenVertex; 3]| match test {
+        DepthTest::InOrder => fill::<false>(frame, v, albedo_bgr, shape),
+        DepthTest::OutOfOrder => fill::<true>(frame, v, albedo_bgr, shape),
+    };
     if tri.iter().all(|v| v.p[2] >= NEAR_M) {
-        fill(frame, tri.map(|v| project(k, &v)), albedo_bgr, shape);
+        fill(frame, tri.map(|v| project(k, &v)));
         return;
     }
     if tri.iter().all(|v| v.p[2] < NEAR_M) {
@@ -71,12 +89,7 @@ pub(crate) fn draw_triangle(
         .map(|v| project(k, v))
         .collect();
     for i in 1..vertices.len() - 1 {
-        fill(
-            frame,
-            [vertices[0], vertices[i], vertices[i + 1]],
-            albedo_bgr,
-            shape,
-        );
+        fill(frame, [vertices[0], vertices[i], vertices[i + 1]]);
     }
 }
 
@@ -92,7 +105,13 @@ fn project(k: &Intrinsics, v: &EyeVertex) -> ScreenVertex {
 }
 
 /// Scan-converts a projected triangle: per row, the span where all three edge functions are ≥ 0.
-fn fill(frame: &mut Frame, v: [ScreenVertex; 3], albedo_bgr: [f32; 3], shape: u32) {
+/// `OUT_OF_ORDER` is [`DepthTest::OutOfOrder`].
+fn fill<const OUT_OF_ORDER: bool>(
+    frame: &mut Frame,
+    v: [ScreenVertex; 3],
+    albedo_bgr: [f32; 3],
+    shape: u32,
+) {
     let area2 = (v[1].x - v[0].x) * (v[2].y - v[0].y) - (v[2].x - v[0].x) * (v[1].y - v[0].y);
     if !area2.is_finite() || area2.abs() < 1e-12 {
         return;
@@ -160,7 +179,12 @@ fn fill(frame: &mut Frame, v: [ScreenVertex; 3], albedo_bgr: [f32; 3], shape: u3
             .zip(frame.bgr[3 * start..3 * end].chunks_exact_mut(3));
         for ((depth, index), px) in span {
             let wf = w as f32;
-            if wf > *depth {
+            let wins = if OUT_OF_ORDER {
+                wf > *depth || (wf == *depth && shape < *index && *index != BACKGROUND)
+            } else {
+                wf > *depth
+            };
+            if wins {
                 *depth = wf;
                 *index = shape;
                 let intensity = (iw / w) as f32;
@@ -284,6 +308,7 @@ mod tests {
                 order[0],
                 [10.0, 20.0, 30.0],
                 if order[0] == &far { 0 } else { 1 },
+                DepthTest::InOrder,
             );
             draw_triangle(
                 &mut frame,
@@ -291,6 +316,7 @@ mod tests {
                 order[1],
                 [10.0, 20.0, 30.0],
                 if order[1] == &far { 0 } else { 1 },
+                DepthTest::InOrder,
             );
             // The principal point sees the near triangle at z = 0.5.
             assert_eq!(frame.shape_index[23 * 64 + 32], 1);
@@ -308,7 +334,7 @@ mod tests {
             vertex(0.0, 0.5, 1.5),
         ];
         let mut frame = Frame::new(64, 48, [0, 0, 0]);
-        draw_triangle(&mut frame, &K, &tri, [255.0; 3], 0);
+        draw_triangle(&mut frame, &K, &tri, [255.0; 3], 0, DepthTest::InOrder);
         for v in [20u32, 23, 30] {
             let expected = 1.0 / (1.0 - (f64::from(v) - K.cy) / K.fy);
             assert!(
@@ -326,7 +352,7 @@ mod tests {
             vertex(0.0, 0.05, 0.5),
         ];
         let mut frame = Frame::new(64, 48, [0, 0, 0]);
-        draw_triangle(&mut frame, &K, &tri, [255.0; 3], 7);
+        draw_triangle(&mut frame, &K, &tri, [255.0; 3], 7, DepthTest::InOrder);
         assert!(frame.visible_pixels(7) > 0);
         let behind = [
             vertex(-1.0, 0.0, -0.5),
@@ -334,7 +360,7 @@ mod tests {
             vertex(0.0, 1.0, -0.2),
         ];
         let mut empty = Frame::new(64, 48, [0, 0, 0]);
-        draw_triangle(&mut empty, &K, &behind, [255.0; 3], 7);
+        draw_triangle(&mut empty, &K, &behind, [255.0; 3], 7, DepthTest::InOrder);
         assert_eq!(empty.visible_pixels(7), 0);
     }
 }

@@ -8,7 +8,8 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use super::frame::Frame;
 use super::mesh::{shape_key, tessellate, Mesh};
 use super::model::{Eye, StereoCamera};
-use super::raster::{draw_triangle, EyeVertex};
+use super::raster::{draw_triangle, DepthTest, EyeVertex};
+use super::still::{DrawKey, Layer, StillLayer};
 use crate::world::{Shape, VisualShape};
 
 /// Share of a surface's colour lit by ambient light; the rest is Lambert (|n·l|, two-sided).
@@ -35,9 +36,18 @@ struct CachedMesh {
     face_normals: Vec<Vector3<f32>>,
 }
 
-/// Renders shape lists for one camera; meshes are tessellated once per distinct shape and kept.
+/// Renders shape lists for one camera; meshes are tessellated once per distinct shape and kept, and so
+/// is each eye's frame of the shapes that have not moved (`still::StillLayer`): a render copies it and
+/// draws only the rest over it. Every frame equals a full render of the list in order, bit for bit.
 #[derive(Debug)]
 pub struct Renderer {
+    painter: Painter,
+    still: StillLayer,
+}
+
+/// The camera, the meshes and the drawing of shapes into an eye's frame.
+#[derive(Debug)]
+struct Painter {
     camera: StereoCamera,
     meshes: BTreeMap<(u8, [u64; 3]), CachedMesh>,
     scratch: Vec<EyeVertex>,
@@ -46,19 +56,22 @@ pub struct Renderer {
 impl Renderer {
     pub fn new(camera: StereoCamera) -> Self {
         Renderer {
-            camera,
-            meshes: BTreeMap::new(),
-            scratch: Vec::new(),
+            painter: Painter {
+                camera,
+                meshes: BTreeMap::new(),
+                scratch: Vec::new(),
+            },
+            still: StillLayer::default(),
         }
     }
 
     pub fn camera(&self) -> &StereoCamera {
-        &self.camera
+        &self.painter.camera
     }
 
     /// Renders both eyes into new frames.
     pub fn render(&mut self, shapes: &[VisualShape]) -> StereoFrame {
-        // Empty frames: `render_eye` sizes and clears each one once.
+        // Empty frames: `render_into` sizes and fills each one once.
         let mut out = StereoFrame {
             left: Frame::new(0, 0, BACKGROUND_BGR),
             right: Frame::new(0, 0, BACKGROUND_BGR),
@@ -67,18 +80,65 @@ impl Renderer {
         out
     }
 
-    /// Renders both eyes, reusing the frames' buffers.
+    /// Renders both eyes, reusing the frames' buffers: a copy of the still layer (redrawn first if one
+    /// of its shapes changed), then the other shapes over it.
     pub fn render_into(&mut self, shapes: &[VisualShape], out: &mut StereoFrame) {
-        self.render_eye(Eye::Left, shapes, &mut out.left);
-        self.render_eye(Eye::Right, shapes, &mut out.right);
+        let keys: Vec<DrawKey> = shapes.iter().map(DrawKey::of).collect();
+        let Renderer { painter, still } = self;
+        let layer = still.update(&keys);
+        let members = &still.members;
+        let eyes = [
+            (Eye::Left, &mut out.left, &mut still.frames.left),
+            (Eye::Right, &mut out.right, &mut still.frames.right),
+        ];
+        for (eye, frame, still_frame) in eyes {
+            match layer {
+                Layer::Empty => painter.clear(frame),
+                Layer::Redraw | Layer::Reuse => {
+                    if layer == Layer::Redraw {
+                        painter.clear(still_frame);
+                        let still_shapes = shapes.iter().enumerate().filter(|(i, _)| members[*i]);
+                        painter.draw(eye, still_shapes, still_frame, DepthTest::InOrder);
+                    }
+                    frame.copy_from(still_frame);
+                }
+            }
+            let moving = shapes.iter().enumerate().filter(|(i, _)| !members[*i]);
+            painter.draw(eye, moving, frame, DepthTest::OutOfOrder);
+        }
     }
 
-    /// Renders one eye; `shape_index` in the frame refers to positions in `shapes`.
+    /// Renders one eye in full (without the still layer); `shape_index` in the frame refers to
+    /// positions in `shapes`.
     pub fn render_eye(&mut self, eye: Eye, shapes: &[VisualShape], frame: &mut Frame) {
+        self.painter.clear(frame);
+        let all = shapes.iter().enumerate();
+        self.painter.draw(eye, all, frame, DepthTest::InOrder);
+    }
+
+    /// How many shapes of the last render came from the still layer (the rest were drawn).
+    pub fn still_shapes(&self) -> usize {
+        self.still.len()
+    }
+}
+
+impl Painter {
+    fn clear(&self, frame: &mut Frame) {
         let k = self.camera.eye;
         frame.clear_to(k.width, k.height, BACKGROUND_BGR);
+    }
+
+    /// Draws `(position in the list, shape)` pairs, positions increasing, into an eye's frame.
+    fn draw<'a>(
+        &mut self,
+        eye: Eye,
+        shapes: impl Iterator<Item = (usize, &'a VisualShape)>,
+        frame: &mut Frame,
+        test: DepthTest,
+    ) {
+        let k = self.camera.eye;
         let eye_from_world = self.camera.world_from_eye(eye).inverse();
-        for (index, visual) in shapes.iter().enumerate() {
+        for (index, visual) in shapes {
             let cached = self
                 .meshes
                 .entry(shape_key(&visual.shape))
@@ -122,7 +182,7 @@ impl Renderer {
                         continue;
                     }
                 }
-                draw_triangle(frame, &k, &tri, albedo_bgr, index as u32);
+                draw_triangle(frame, &k, &tri, albedo_bgr, index as u32, test);
             }
         }
     }
@@ -229,6 +289,46 @@ mod tests {
             assert!((n - std::f64::consts::PI * 10.5 * 10.5).abs() < 20.0, "{n}");
             assert!((su / n - expected.x).abs() < 0.05 && (sv / n - expected.y).abs() < 0.05);
         }
+    }
+
+    /// Both eyes in full, in list order, without the still layer.
+    fn full_render(renderer: &mut Renderer, shapes: &[VisualShape]) -> StereoFrame {
+        let mut out = StereoFrame {
+            left: Frame::new(0, 0, [0; 3]),
+            right: Frame::new(0, 0, [0; 3]),
+        };
+        renderer.render_eye(Eye::Left, shapes, &mut out.left);
+        renderer.render_eye(Eye::Right, shapes, &mut out.right);
+        out
+    }
+
+    #[test]
+    fn a_moving_shape_earlier_in_the_list_wins_depth_ties_over_the_still_layer() {
+        let cam = camera();
+        let mut cached = Renderer::new(cam.clone());
+        let mut full = Renderer::new(cam);
+        // A moving box, then a still box of other colour at the same place: every pixel of their
+        // top faces is a depth tie, which the earlier (moving) one wins in a full render.
+        let still = shape(
+            "still",
+            [0.0, 0.0, 0.002],
+            Shape::Box {
+                half_extents_m: Vector3::new(0.01, 0.01, 0.002),
+            },
+            [200, 20, 20],
+        );
+        let mut moving = still.clone();
+        moving.name = "moving".into();
+        moving.color_rgb = [20, 200, 20];
+        for x in [0.0, 0.003, 0.0, -0.004, 0.0] {
+            moving.world_from_shape.translation.x = x;
+            let shapes = [tissue(), moving.clone(), still.clone()];
+            let frames = cached.render(&shapes);
+            assert_eq!(frames, full_render(&mut full, &shapes), "x = {x}");
+        }
+        assert_eq!(cached.still_shapes(), 2);
+        let frames = cached.render(&[tissue(), moving.clone(), still.clone()]);
+        assert!(frames.left.visible_pixels(1) > 1000 && frames.left.visible_pixels(2) == 0);
     }
 
     #[test]

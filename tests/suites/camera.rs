@@ -10,5 +10,7 @@ mod support;
 mod camera_cli;
 #[path = "../camera_opencv_drawn.rs"]
 mod camera_opencv_drawn;
+#[path = "../camera_render_cache.rs"]
+mod camera_render_cache;
 #[path = "../camera_scenes.rs"]
 mod camera_scenes;
