@@ -232,7 +232,7 @@ impl FakeSkills {
             _ => {}
         }
         a.last_move = Some(to);
-        if to != MoveTarget::AboveBowl {
+        if !to.is_over_bowl() {
             self.in_bowl_area.remove(&arm);
         }
         Ok(Outcome::Done)
@@ -264,7 +264,7 @@ impl FakeSkills {
     /// A jaw open over the bowl delivers the piece held.
     fn open_jaw(&mut self, arm: Arm) -> Result<Outcome, Precondition> {
         let a = self.arm(arm);
-        if a.holding && a.has_target_piece && a.last_move == Some(MoveTarget::AboveBowl) {
+        if a.holding && a.has_target_piece && a.last_move.is_some_and(MoveTarget::is_over_bowl) {
             a.pieces_delivered += 1;
             a.has_target_piece = false;
         }
