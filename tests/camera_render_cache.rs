@@ -119,6 +119,7 @@ fn checked_trial(scene: &str, plan: &str, seed: u64) -> (TrialResult, Counts) {
         models: models(),
         // Besides the frames the executive asks for, one every 0.2 s: more frames with moving arms.
         frame_rate_hz: Some(5.0),
+        lockstep: parsurg::trial::wake::LockstepMode::default(),
     };
     let counts = Rc::new(RefCell::new(Counts::default()));
     let result = run_trial(
