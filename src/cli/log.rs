@@ -149,7 +149,7 @@ fn record(
     channels: &str,
     peer: Option<(String, FrameSleeper)>,
 ) -> anyhow::Result<ExitCode> {
-    let (ack_as, mut sleeper) = match peer {
+    let (ack_as, sleeper) = match peer {
         Some((name, sleeper)) => (Some(name), sleeper),
         None => (None, FrameSleeper::default()),
     };
@@ -160,60 +160,14 @@ fn record(
         .context("installing the Ctrl-C handler")?;
 
     let bus = Lcm::new(url)?;
-    let writer = Arc::new(Mutex::new(EventLogWriter::create(out)?));
-    let failure: Arc<Mutex<Option<EventLogError>>> = Arc::default();
-    let (sink, failed) = (Arc::clone(&writer), Arc::clone(&failure));
-    // The last `sim/clock` of the run followed that wakes the recorder, written and not yet
-    // acknowledged, with the wake to say (lockstep peer only).
-    let clock: Arc<Mutex<Option<(msg::ClockTick, Wake)>>> = Arc::default();
-    // A lockstep peer follows the run of the first join tick it hears; other runs' ticks, ticks out of
-    // order and summaries of other runs (or bytes that are not one) are recorded but not acted on.
-    let mut filter = RunFilter::new("logger", None);
-    let heard_clock = Arc::clone(&clock);
-    let acking = ack_as.is_some();
-    let mut stamping = if acking {
-        Stamping::sim_time()
-    } else {
-        Stamping::Received
+    let shared = Shared {
+        writer: Arc::new(Mutex::new(EventLogWriter::create(out)?)),
+        failure: Arc::default(),
+        clock: Arc::default(),
+        trial_over: Arc::new(AtomicBool::new(false)),
     };
-    // A lockstep peer leaves when it hears the trial's end, as the other peers do.
-    let trial_over = Arc::new(AtomicBool::new(false));
-    let heard_end = Arc::clone(&trial_over);
-    let subscription = bus.subscribe(channels, move |m| {
-        if acking && m.channel == TRIAL {
-            if let Ok(summary) = msg::TrialSummary::decode(m.data) {
-                if filter.admit_summary(m.channel, &summary) {
-                    heard_end.store(true, Ordering::SeqCst);
-                }
-            }
-        }
-        if acking && m.channel == CLOCK {
-            if let Ok(tick) = msg::ClockTick::decode(m.data) {
-                if filter.admit_tick(m.channel, &tick) {
-                    stamping.follow_run(tick.run_id);
-                    if let Some(wake) = sleeper.at_clock(&tick) {
-                        *heard_clock.lock().unwrap_or_else(PoisonError::into_inner) =
-                            Some((tick, wake));
-                    }
-                }
-            }
-        } else if acking {
-            sleeper.heard(m.channel);
-        }
-        let Some(stamp) = stamping.stamp(m.channel, m.data, m.recv_utime) else {
-            return;
-        };
-        let mut w = sink.lock().unwrap_or_else(PoisonError::into_inner);
-        if let Err(e) = w.write(stamp, m.channel, m.data) {
-            failed
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .get_or_insert(e);
-        }
-    })?;
-    // No limit on what liblcm queues for the recorder: a burst heard while it writes a stereo frame
-    // would otherwise be dropped past liblcm's default of 30 messages.
-    bus.set_queue_capacity(subscription, 0)?;
+    let acking = ack_as.is_some();
+    shared.subscribe(&bus, channels, acking, sleeper)?;
     eprintln!(
         "parsurg log record: recording `{channels}` on {url} into {}; {} stops",
         out.display(),
@@ -224,55 +178,12 @@ fn record(
         }
     );
 
-    let mut last_flush = Instant::now();
-    let outcome = loop {
-        if stop.load(Ordering::SeqCst) || trial_over.load(Ordering::SeqCst) {
-            break Ok(());
-        }
-        match bus.handle_timeout(FLUSH_INTERVAL) {
-            Ok(_) => {
-                let heard = clock.lock().unwrap_or_else(PoisonError::into_inner).take();
-                if let (Some(peer), Some((tick, wake))) = (ack_as, heard) {
-                    let ack = parsurg::trial::convert::clock_ack(&tick, peer, &wake);
-                    bus.publish(ACK, &ack.encode())?;
-                }
-            }
-            // Ctrl-C interrupts liblcm's select(): that -1 is the stop, not a failure.
-            Err(TransportError::Handle { .. }) if stop.load(Ordering::SeqCst) => break Ok(()),
-            // A file:// bus in read mode ends with its log: the recording is complete.
-            Err(TransportError::Handle { .. }) if url.starts_with("file://") => break Ok(()),
-            Err(e) => break Err(anyhow::Error::from(e)),
-        }
-        if let Some(e) = failure
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .take()
-        {
-            break Err(e.into());
-        }
-        if last_flush.elapsed() >= FLUSH_INTERVAL {
-            writer
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .flush()?;
-            last_flush = Instant::now();
-        }
-    };
+    let outcome = shared.record_until_stopped(&bus, url, ack_as, &stop)?;
     if outcome.is_ok() {
-        // Messages already received (a recorder lags a busy bus) belong to the recording: take them
-        // before closing, for at most a second.
-        // After the trial's end, also what its last senders still have on the way (20 ms of quiet:
-        // the sim sends `sim/trial` only after the last acks, which follow every peer's messages).
-        let quiet = if trial_over.load(Ordering::SeqCst) {
-            Duration::from_millis(20)
-        } else {
-            Duration::ZERO
-        };
-        let until = Instant::now() + Duration::from_secs(1);
-        while Instant::now() < until && matches!(bus.handle_timeout(quiet), Ok(true)) {}
+        shared.take_what_is_on_the_way(&bus);
     }
     drop(bus); // frees the handler and its share of the writer
-    let writer = Arc::into_inner(writer)
+    let writer = Arc::into_inner(shared.writer)
         .expect("the handler is gone")
         .into_inner()
         .unwrap_or_else(PoisonError::into_inner);
@@ -281,4 +192,143 @@ fn record(
     outcome?;
     eprintln!("parsurg log record: {count} events in {}", out.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// What the recorder's bus handler shares with its loop.
+struct Shared {
+    writer: Arc<Mutex<EventLogWriter>>,
+    /// The handler's first write error, for the loop to end the recording with.
+    failure: Arc<Mutex<Option<EventLogError>>>,
+    /// The last `sim/clock` of the run followed that wakes the recorder, written and not yet
+    /// acknowledged, with the wake to say (lockstep peer only).
+    clock: Arc<Mutex<Option<(msg::ClockTick, Wake)>>>,
+    /// A lockstep peer leaves when it hears the trial's end, as the other peers do.
+    trial_over: Arc<AtomicBool>,
+}
+
+impl Shared {
+    /// Subscribes the handler that writes every message on `channels`, stamped (sim time for a
+    /// lockstep peer, else receive time), and, `acking`, follows the run's ticks and its end.
+    fn subscribe(
+        &self,
+        bus: &Lcm,
+        channels: &str,
+        acking: bool,
+        mut sleeper: FrameSleeper,
+    ) -> anyhow::Result<()> {
+        let (sink, failed) = (Arc::clone(&self.writer), Arc::clone(&self.failure));
+        // A lockstep peer follows the run of the first join tick it hears; other runs' ticks, ticks
+        // out of order and summaries of other runs (or bytes that are not one) are recorded but not
+        // acted on.
+        let mut filter = RunFilter::new("logger", None);
+        let heard_clock = Arc::clone(&self.clock);
+        let mut stamping = if acking {
+            Stamping::sim_time()
+        } else {
+            Stamping::Received
+        };
+        let heard_end = Arc::clone(&self.trial_over);
+        let subscription = bus.subscribe(channels, move |m| {
+            if acking && m.channel == TRIAL {
+                if let Ok(summary) = msg::TrialSummary::decode(m.data) {
+                    if filter.admit_summary(m.channel, &summary) {
+                        heard_end.store(true, Ordering::SeqCst);
+                    }
+                }
+            }
+            if acking && m.channel == CLOCK {
+                if let Ok(tick) = msg::ClockTick::decode(m.data) {
+                    if filter.admit_tick(m.channel, &tick) {
+                        stamping.follow_run(tick.run_id);
+                        if let Some(wake) = sleeper.at_clock(&tick) {
+                            *heard_clock.lock().unwrap_or_else(PoisonError::into_inner) =
+                                Some((tick, wake));
+                        }
+                    }
+                }
+            } else if acking {
+                sleeper.heard(m.channel);
+            }
+            let Some(stamp) = stamping.stamp(m.channel, m.data, m.recv_utime) else {
+                return;
+            };
+            let mut w = sink.lock().unwrap_or_else(PoisonError::into_inner);
+            if let Err(e) = w.write(stamp, m.channel, m.data) {
+                failed
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .get_or_insert(e);
+            }
+        })?;
+        // No limit on what liblcm queues for the recorder: a burst heard while it writes a stereo
+        // frame would otherwise be dropped past liblcm's default of 30 messages.
+        bus.set_queue_capacity(subscription, 0)?;
+        Ok(())
+    }
+
+    /// Handles the bus until Ctrl-C, the trial's end or a failure, acknowledging the ticks heard
+    /// as `ack_as` and flushing the log every [`FLUSH_INTERVAL`]. `Ok(outcome)`: how the recording
+    /// ended (a bus or write failure is returned once the log is closed); `Err`: an ack that could
+    /// not be published or a flush that failed, which ends the command at once.
+    fn record_until_stopped(
+        &self,
+        bus: &Lcm,
+        url: &str,
+        ack_as: Option<&str>,
+        stop: &AtomicBool,
+    ) -> anyhow::Result<anyhow::Result<()>> {
+        let mut last_flush = Instant::now();
+        Ok(loop {
+            if stop.load(Ordering::SeqCst) || self.trial_over.load(Ordering::SeqCst) {
+                break Ok(());
+            }
+            match bus.handle_timeout(FLUSH_INTERVAL) {
+                Ok(_) => {
+                    let heard = self
+                        .clock
+                        .lock()
+                        .unwrap_or_else(PoisonError::into_inner)
+                        .take();
+                    if let (Some(peer), Some((tick, wake))) = (ack_as, heard) {
+                        let ack = parsurg::trial::convert::clock_ack(&tick, peer, &wake);
+                        bus.publish(ACK, &ack.encode())?;
+                    }
+                }
+                // Ctrl-C interrupts liblcm's select(): that -1 is the stop, not a failure.
+                Err(TransportError::Handle { .. }) if stop.load(Ordering::SeqCst) => break Ok(()),
+                // A file:// bus in read mode ends with its log: the recording is complete.
+                Err(TransportError::Handle { .. }) if url.starts_with("file://") => break Ok(()),
+                Err(e) => break Err(anyhow::Error::from(e)),
+            }
+            if let Some(e) = self
+                .failure
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .take()
+            {
+                break Err(e.into());
+            }
+            if last_flush.elapsed() >= FLUSH_INTERVAL {
+                self.writer
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .flush()?;
+                last_flush = Instant::now();
+            }
+        })
+    }
+
+    /// Messages already received (a recorder lags a busy bus) belong to the recording: takes them
+    /// before closing, for at most a second. After the trial's end, also what its last senders
+    /// still have on the way (20 ms of quiet: the sim sends `sim/trial` only after the last acks,
+    /// which follow every peer's messages).
+    fn take_what_is_on_the_way(&self, bus: &Lcm) {
+        let quiet = if self.trial_over.load(Ordering::SeqCst) {
+            Duration::from_millis(20)
+        } else {
+            Duration::ZERO
+        };
+        let until = Instant::now() + Duration::from_secs(1);
+        while Instant::now() < until && matches!(bus.handle_timeout(quiet), Ok(true)) {}
+    }
 }
