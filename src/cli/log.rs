@@ -105,12 +105,7 @@ pub fn run(ctx: &super::Context, cmd: LogCommand) -> anyhow::Result<ExitCode> {
             out,
             channels,
             ack_as,
-        } => {
-            let url = url.unwrap_or_else(parsurg::bus::default_url);
-            let sleeper = FrameSleeper::new(ctx.lockstep).acking_repeats();
-            let peer = ack_as.map(|name| (name, sleeper));
-            record(&url, &out, &channels, peer)
-        }
+        } => run_record(ctx, url, &out, &channels, ack_as),
         LogCommand::Dump {
             file,
             channels,
@@ -139,6 +134,20 @@ pub fn run(ctx: &super::Context, cmd: LogCommand) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// `log record`: into `out` from `url` (default: liblcm's), as the lockstep peer `ack_as` if given.
+pub(crate) fn run_record(
+    ctx: &super::Context,
+    url: Option<String>,
+    out: &Path,
+    channels: &str,
+    ack_as: Option<String>,
+) -> anyhow::Result<ExitCode> {
+    let url = url.unwrap_or_else(parsurg::bus::default_url);
+    let sleeper = FrameSleeper::new(ctx.lockstep).acking_repeats();
+    let peer = ack_as.map(|name| (name, sleeper));
+    record(&url, out, channels, peer)
 }
 
 /// Records `url` into `out`; `peer`: as the lockstep peer of that name, acknowledging the ticks its

@@ -8,17 +8,17 @@ use clap::{Parser, Subcommand};
 #[macro_use]
 mod output;
 
-mod exec;
+pub(crate) mod exec;
 mod experiment;
 mod kin;
 mod lcm;
-mod log;
+pub(crate) mod log;
 mod log_dump;
 mod log_export;
 mod log_timeline;
 mod log_video;
 mod named;
-mod perceive;
+pub(crate) mod perceive;
 mod plan;
 mod processes;
 mod progress;
@@ -94,25 +94,9 @@ pub struct Context {
 }
 
 pub fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("PARSURG_LOG")
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
-        )
-        .with_writer(std::io::stderr)
-        // Colours only for a terminal: WARN lines redirected to a file or a pipe stay plain text.
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .init();
+    init_tracing();
     let cli = Cli::parse();
-    if let Some(dir) = &cli.models {
-        // One models folder for everything this process and its children load (scene files look
-        // for their arm files there too), before any thread starts.
-        std::env::set_var("PARSURG_MODELS", dir);
-    }
-    let ctx = Context {
-        models: parsurg::models::models_dir(cli.models.as_deref()),
-        lockstep: cli.lockstep,
-    };
+    let ctx = context(cli.models.as_deref(), cli.lockstep);
     let result = match cli.command {
         Command::Kin(cmd) => kin::run(&ctx, cmd),
         Command::Scene(args) => scene::run(&ctx, args),
@@ -128,6 +112,40 @@ pub fn main() -> ExitCode {
         Command::Lcm(cmd) => lcm::run(cmd),
         Command::Spy(args) => spy::run(args),
     };
+    exit_code(result)
+}
+
+/// Warnings (or `PARSURG_LOG`'s filter) on stderr, for every binary.
+pub(crate) fn init_tracing() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("PARSURG_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        // Colours only for a terminal: WARN lines redirected to a file or a pipe stay plain text.
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+}
+
+/// The subcommands' context from the global options.
+pub(crate) fn context(
+    models: Option<&std::path::Path>,
+    lockstep: parsurg::trial::wake::LockstepMode,
+) -> Context {
+    if let Some(dir) = models {
+        // One models folder for everything this process and its children load (scene files look
+        // for their arm files there too), before any thread starts.
+        std::env::set_var("PARSURG_MODELS", dir);
+    }
+    Context {
+        models: parsurg::models::models_dir(models),
+        lockstep,
+    }
+}
+
+/// The process's exit status for a command's result (its error on stderr).
+pub(crate) fn exit_code(result: anyhow::Result<ExitCode>) -> ExitCode {
     match result {
         Ok(code) => code,
         // A closed pipe (`| head`) is the reader's choice, not a failure: quiet, exit 0.

@@ -36,7 +36,7 @@ pub struct PerceiveArgs {
     /// Live: perceive every stereo frame of a trial on the bus (a lockstep peer of `parsurg sim`),
     /// with models/ecm.toml placed as the scene's layout puts it and models/perception.toml
     #[arg(long, conflicts_with_all = ["left", "right"], requires = "url")]
-    live: bool,
+    pub(crate) live: bool,
     /// Live: the LCM URL of the sim's bus
     #[arg(long)]
     url: Option<String>,
@@ -128,7 +128,8 @@ fn camera_file(ctx: &super::Context, camera: Option<PathBuf>, left: &Path) -> Pa
     })
 }
 
-fn live(ctx: &super::Context, args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
+/// `perceive --live`: perception as a lockstep peer of `parsurg sim`.
+pub(crate) fn live(ctx: &super::Context, args: &PerceiveArgs) -> anyhow::Result<ExitCode> {
     use anyhow::Context as _;
     use parsurg::trial::peer::{run_perception_peer, PeerEnd};
     parsurg::trial::interrupt::install().map_err(anyhow::Error::msg)?;

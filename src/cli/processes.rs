@@ -1,6 +1,7 @@
 //! `parsurg run … --processes`: the trial's four components as OS processes of their own on a private
-//! udpm:// bus — the sim in this one, the logger, the executive and perception in three it starts;
-//! the sim's summary is the run's.
+//! udpm:// bus — the sim in this one, the logger, the executive and perception in three it starts
+//! (`parsurg-peer`, the peers' lean binary, when it is installed beside `parsurg`); the sim's summary
+//! is the run's.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
@@ -67,9 +68,10 @@ pub fn run_processes(
         check_rmem_max();
     }
     let exe = std::env::current_exe().context("finding the parsurg executable")?;
+    let peer_exe = peer_executable(&exe);
     let lockstep = ctx.lockstep.to_string();
     let parsurg = |args: &[&str]| {
-        let mut c = Command::new(&exe);
+        let mut c = Command::new(&peer_exe);
         c.arg("--models").arg(&ctx.models);
         c.args(["--lockstep", &lockstep]).args(args);
         c
@@ -136,6 +138,17 @@ pub fn run_processes(
         let _ = std::fs::remove_file(&temp_log);
     }
     run
+}
+
+/// The binary the peers run: `parsurg-peer` beside `exe` (the same subcommands without OpenCV's
+/// codecs, so it starts in milliseconds rather than a quarter of a second), else `exe` itself.
+fn peer_executable(exe: &std::path::Path) -> std::path::PathBuf {
+    let peer = exe.with_file_name(format!("parsurg-peer{}", std::env::consts::EXE_SUFFIX));
+    if peer.is_file() {
+        peer
+    } else {
+        exe.to_owned()
+    }
 }
 
 /// Reads the logger's stderr until it says it is recording (then passes the rest through).
