@@ -8,7 +8,7 @@ use std::ffi::OsString;
 use std::process::Command;
 use std::time::Duration;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
 
 /// One `parsurg run` of the trial with `binary`, `global` arguments and `extra` run arguments; checks
 /// it succeeded.
@@ -40,29 +40,31 @@ fn whole_trial(c: &mut Criterion) {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("trial.lcmlog");
     let mut group = c.benchmark_group("whole_trial_debridement_hcsm");
-    // A trial takes seconds: ten of each is what criterion allows at least.
+    // A trial takes seconds: ten of each, one trial per sample (`--measurement-time` says how long
+    // criterion aims for; it takes the ten samples anyway).
     group
         .sample_size(10)
-        .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(30));
+        .sampling_mode(SamplingMode::Flat)
+        .warm_up_time(Duration::from_secs(1));
     let this = OsString::from(env!("CARGO_BIN_EXE_parsurg"));
-    let mut builds = vec![("", this, true)];
-    if let Some(before) = std::env::var_os("PARSURG_BENCH_BEFORE") {
-        builds.push(("before/", before, false));
-    }
-    for (prefix, binary, modes) in &builds {
-        let lockstep: &[(&str, &[&str])] = if *modes {
-            &[("", &[]), ("_every_tick", &["--lockstep", "every-tick"])]
-        } else {
-            &[("", &[])]
-        };
-        for (suffix, global) in lockstep {
-            group.bench_function(format!("{prefix}memq_one_process{suffix}"), |b| {
-                b.iter(|| trial(binary, global, &log, &[]))
-            });
-            group.bench_function(format!("{prefix}udpm_four_processes{suffix}"), |b| {
-                b.iter(|| trial(binary, global, &log, &["--processes"]))
-            });
+    let before = std::env::var_os("PARSURG_BENCH_BEFORE");
+    // The variants of one deployment one after the other, so that they share the machine's load.
+    for (deployment, run_args) in [
+        ("memq_one_process", &[][..]),
+        ("udpm_four_processes", &["--processes"][..]),
+    ] {
+        let mut variants: Vec<(String, &OsString, &[&str])> = Vec::new();
+        if let Some(before) = &before {
+            variants.push((format!("before/{deployment}"), before, &[]));
+        }
+        variants.push((
+            format!("{deployment}_every_tick"),
+            &this,
+            &["--lockstep", "every-tick"],
+        ));
+        variants.push((deployment.to_owned(), &this, &[]));
+        for (name, binary, global) in variants {
+            group.bench_function(name, |b| b.iter(|| trial(binary, global, &log, run_args)));
         }
     }
     group.finish();

@@ -442,6 +442,69 @@ mod tests {
     }
 
     #[test]
+    fn the_sim_waits_for_a_sleeping_peer_only_at_the_ticks_that_wake_it() {
+        use crate::trial::wake::WakeOn;
+        let mut n = node();
+        let peers: BTreeSet<String> = ["executive".into(), "perception".into()].into();
+        // Publishes a tick; returns who it wakes.
+        let tick = |n: &mut SimNode<CountingEndoscope>| {
+            let mut channels = Vec::new();
+            n.publish_tick(&mut |channel, _| channels.push(channel.to_owned()));
+            let channels = channels.iter().map(String::as_str).collect();
+            let due = n.peers_due(&peers, &n.tick_facts(channels));
+            n.sim.step().unwrap();
+            n.tick += 1;
+            due
+        };
+        assert_eq!(tick(&mut n), peers, "no ack yet: every peer, every tick");
+        // The executive moves PSM1 (command 7) and sleeps until it is done; perception until a frame.
+        let goal = n.sim.arm_state(0).measured_js;
+        let mut goal = [goal[0], goal[1], goal[2], goal[3], goal[4], goal[5]];
+        goal[0] += 0.05;
+        n.sim
+            .command("PSM1", crate::arm_api::ArmCommand::MoveJp(goal))
+            .unwrap();
+        n.command_ids.insert("PSM1".into(), 7);
+        let exec_wake = WakeOn {
+            at_utime: 5_000_000,
+            arms: vec![("PSM1".into(), 7)],
+            channels: Vec::new(),
+        };
+        n.set_wake("executive", Wake::On(exec_wake));
+        let frames = WakeOn {
+            at_utime: 5_000_000,
+            arms: Vec::new(),
+            channels: vec![STEREO.into()],
+        };
+        n.set_wake("perception", Wake::On(frames));
+        let mut woken = Vec::new();
+        for _ in 0..200 {
+            let due = tick(&mut n);
+            if due.contains("executive") {
+                // Its ack of that tick: now only a deadline.
+                let later = WakeOn {
+                    at_utime: 5_000_000,
+                    ..WakeOn::default()
+                };
+                n.set_wake("executive", Wake::On(later));
+            }
+            if !due.is_empty() {
+                woken.push((n.tick - 1, due));
+            }
+        }
+        // PSM1's move of 0.05 rad ends within the 200 ticks; nothing else wakes anyone.
+        assert_eq!(woken.len(), 1, "{woken:?}");
+        assert_eq!(woken[0].1, ["executive".to_owned()].into());
+        assert!(
+            n.sim.arm_state(0).operating_state != OperatingState::Busy,
+            "the move ended"
+        );
+        // A capture wakes perception at the frame's tick.
+        n.handle(&capture(&n, "executive"));
+        assert_eq!(tick(&mut n), ["perception".to_owned()].into());
+    }
+
+    #[test]
     fn a_configured_rate_streams_frames_and_captures_still_get_theirs() {
         let mut n = node();
         n.set_frame_rate_hz(10.0).unwrap();
