@@ -155,6 +155,9 @@ fn await_acks<E: Endoscope>(
 ) -> Result<Option<Ending>, TrialError> {
     let utime = out.utime;
     let (first_sent, mut last_sent) = (Instant::now(), Instant::now());
+    if !out.due.is_empty() {
+        sim_node.ticks_waited += 1;
+    }
     let mut acked = BTreeSet::new();
     let mut first_pass = true;
     while std::mem::take(&mut first_pass) || acked != out.due {
@@ -221,6 +224,7 @@ fn await_acks<E: Endoscope>(
         }
         lcm.handle_timeout(Duration::from_millis(20))?;
     }
+    sim_node.ack_wait += first_sent.elapsed();
     Ok(None)
 }
 

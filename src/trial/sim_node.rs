@@ -89,6 +89,9 @@ pub struct SimNode<E: Endoscope> {
     last_joints: Vec<Option<[f64; 7]>>,
     /// Ticks published again because an ack did not come (lost message or slow peer).
     pub republished_ticks: u64,
+    /// Ticks at which the sim waited for at least one peer's ack, and the wall time it waited.
+    pub ticks_waited: u64,
+    pub ack_wait: std::time::Duration,
     /// The plan named by the executive's `exec/event`s (for a sim that was not told it).
     pub plan_heard: Option<String>,
     /// The executive's active states as its `enter`/`exit` events tell them, in entry order.
@@ -127,6 +130,8 @@ impl<E: Endoscope> SimNode<E> {
             max_concurrent_moving_arms: 0,
             last_joints,
             republished_ticks: 0,
+            ticks_waited: 0,
+            ack_wait: std::time::Duration::ZERO,
             plan_heard: None,
             exec_active_states: Vec::new(),
             run_id: new_run_id(),

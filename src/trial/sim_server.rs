@@ -87,6 +87,12 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialResult, TrialError> {
         &lockstep,
     )?;
     sim_node.ignored.report("sim", sim_inbox.counts().dropped());
+    tracing::info!(
+        ticks = sim_node.tick,
+        ticks_waited = sim_node.ticks_waited,
+        ack_wait_s = sim_node.ack_wait.as_secs_f64(),
+        "lockstep: ticks run, ticks that waited for a peer, wall time in those waits"
+    );
     if sim_node.republished_ticks > 0 {
         tracing::warn!(
             ticks = sim_node.republished_ticks,
