@@ -171,113 +171,130 @@ fn ordering(
 
 /// The paper's statements about one subtask, checked against our summary of it.
 pub fn fidelity_checks(t: &TaskSummary) -> Vec<FidelityCheck> {
-    let mut checks = Vec::new();
     match t.task {
-        Task::Debridement => {
-            for plan in ["case3_parallel", "hcsm"] {
-                for baseline in ["case1_one_arm", "case2_sequential"] {
-                    checks.push(speedup_check(
-                        t,
-                        plan,
-                        baseline,
-                        "≥ 40 % faster (Sec. V-A)",
-                        40.0,
-                    ));
-                }
-            }
-            checks.push(ordering(
+        Task::Debridement => debridement_checks(t),
+        Task::Mts => mts_checks(t),
+    }
+}
+
+/// Sec. V-A: the parallel plans' speed-ups, Case III against the HCSM, their times, and the
+/// collisions of the sequential plans and of the HCSM against Case III.
+fn debridement_checks(t: &TaskSummary) -> Vec<FidelityCheck> {
+    let mut checks = Vec::new();
+    for plan in ["case3_parallel", "hcsm"] {
+        for baseline in ["case1_one_arm", "case2_sequential"] {
+            checks.push(speedup_check(
                 t,
-                "Case III slightly faster than the HCSM",
-                "10 s vs 11 s (Sec. V-A)",
-                "case3_parallel",
-                "hcsm",
-            ));
-            for plan in ["hcsm", "case3_parallel"] {
-                checks.push(reference(
-                    format!("{} mean completion time", label(t, plan)),
-                    format!("≈ {} s", paper_completion_time_s(plan).unwrap_or(f64::NAN)),
-                    mean_time(t, plan),
-                    " s",
-                ));
-            }
-            let seq: Vec<Option<f64>> = ["case1_one_arm", "case2_sequential"]
-                .iter()
-                .map(|p| mean_collisions(t, p))
-                .collect();
-            let (ours, verdict) = match (seq[0], seq[1]) {
-                (Some(a), Some(b)) => (
-                    format!("{a:.2} and {b:.2} per trial"),
-                    if a == 0.0 && b == 0.0 {
-                        Verdict::Agrees
-                    } else {
-                        Verdict::Differs
-                    },
-                ),
-                _ => ("—".to_owned(), Verdict::NotEvaluated),
-            };
-            checks.push(FidelityCheck {
-                claim: "No collisions for the sequential models (Cases I, II)".to_owned(),
-                paper: "none (Sec. V-A)".to_owned(),
-                ours,
-                criterion: "zero collisions in every trial of both".to_owned(),
-                verdict,
-            });
-            let (ours, verdict) = match (
-                mean_collisions(t, "hcsm"),
-                mean_collisions(t, "case3_parallel"),
-            ) {
-                (Some(h), Some(c)) => {
-                    let p = t
-                        .comparison("hcsm", "case3_parallel")
-                        .and_then(|c| c.collisions.wilcoxon.as_ref())
-                        .map(|w| w.p_value);
-                    (
-                        format!("{h:.2} vs {c:.2} per trial (paired test {})", p_text(p)),
-                        if c > 0.0 && h <= 0.5 * c {
-                            Verdict::Agrees
-                        } else {
-                            Verdict::Differs
-                        },
-                    )
-                }
-                _ => ("—".to_owned(), Verdict::NotEvaluated),
-            };
-            checks.push(FidelityCheck {
-                claim: "HCSM collisions far below Case III's".to_owned(),
-                paper: "0.35 vs 3 per trial (Sec. V-A, Fig. 8)".to_owned(),
-                ours,
-                criterion: "Case III collides, and the HCSM's mean is at most half of Case III's"
-                    .to_owned(),
-                verdict,
-            });
-        }
-        Task::Mts => {
-            for (baseline, paper) in [
-                ("caseA_single", "41 % shorter"),
-                ("caseB_two_arm", "47 % shorter"),
-            ] {
-                checks.push(speedup_check(
-                    t,
-                    "parallel",
-                    baseline,
-                    &format!("{paper} (Sec. V-B); target ≥ 35 %"),
-                    35.0,
-                ));
-            }
-            checks.push(ordering(
-                t,
-                "Case A (single arm) faster than Case B (two arms, traditional)",
-                "41 % vs 47 % slower than the parallel plan (Sec. V-B)",
-                "caseA_single",
-                "caseB_two_arm",
-            ));
-            checks.push(reference(
-                format!("{} mean completion time", label(t, "parallel")),
-                "≈ 63 s".to_owned(),
-                mean_time(t, "parallel"),
-                " s",
+                plan,
+                baseline,
+                "≥ 40 % faster (Sec. V-A)",
+                40.0,
             ));
         }
     }
+    checks.push(ordering(
+        t,
+        "Case III slightly faster than the HCSM",
+        "10 s vs 11 s (Sec. V-A)",
+        "case3_parallel",
+        "hcsm",
+    ));
+    for plan in ["hcsm", "case3_parallel"] {
+        checks.push(reference(
+            format!("{} mean completion time", label(t, plan)),
+            format!("≈ {} s", paper_completion_time_s(plan).unwrap_or(f64::NAN)),
+            mean_time(t, plan),
+            " s",
+        ));
+    }
+    checks.push(sequential_collisions_check(t));
+    checks.push(hcsm_collisions_check(t));
+    checks
+}
+
+fn sequential_collisions_check(t: &TaskSummary) -> FidelityCheck {
+    let seq: Vec<Option<f64>> = ["case1_one_arm", "case2_sequential"]
+        .iter()
+        .map(|p| mean_collisions(t, p))
+        .collect();
+    let (ours, verdict) = match (seq[0], seq[1]) {
+        (Some(a), Some(b)) => (
+            format!("{a:.2} and {b:.2} per trial"),
+            if a == 0.0 && b == 0.0 {
+                Verdict::Agrees
+            } else {
+                Verdict::Differs
+            },
+        ),
+        _ => ("—".to_owned(), Verdict::NotEvaluated),
+    };
+    FidelityCheck {
+        claim: "No collisions for the sequential models (Cases I, II)".to_owned(),
+        paper: "none (Sec. V-A)".to_owned(),
+        ours,
+        criterion: "zero collisions in every trial of both".to_owned(),
+        verdict,
+    }
+}
+
+fn hcsm_collisions_check(t: &TaskSummary) -> FidelityCheck {
+    let (ours, verdict) = match (
+        mean_collisions(t, "hcsm"),
+        mean_collisions(t, "case3_parallel"),
+    ) {
+        (Some(h), Some(c)) => {
+            let p = t
+                .comparison("hcsm", "case3_parallel")
+                .and_then(|c| c.collisions.wilcoxon.as_ref())
+                .map(|w| w.p_value);
+            (
+                format!("{h:.2} vs {c:.2} per trial (paired test {})", p_text(p)),
+                if c > 0.0 && h <= 0.5 * c {
+                    Verdict::Agrees
+                } else {
+                    Verdict::Differs
+                },
+            )
+        }
+        _ => ("—".to_owned(), Verdict::NotEvaluated),
+    };
+    FidelityCheck {
+        claim: "HCSM collisions far below Case III's".to_owned(),
+        paper: "0.35 vs 3 per trial (Sec. V-A, Fig. 8)".to_owned(),
+        ours,
+        criterion: "Case III collides, and the HCSM's mean is at most half of Case III's"
+            .to_owned(),
+        verdict,
+    }
+}
+
+/// Sec. V-B: the parallel plan's speed-ups, Case A against Case B, and its time.
+fn mts_checks(t: &TaskSummary) -> Vec<FidelityCheck> {
+    let mut checks = Vec::new();
+    for (baseline, paper) in [
+        ("caseA_single", "41 % shorter"),
+        ("caseB_two_arm", "47 % shorter"),
+    ] {
+        checks.push(speedup_check(
+            t,
+            "parallel",
+            baseline,
+            &format!("{paper} (Sec. V-B); target ≥ 35 %"),
+            35.0,
+        ));
+    }
+    checks.push(ordering(
+        t,
+        "Case A (single arm) faster than Case B (two arms, traditional)",
+        "41 % vs 47 % slower than the parallel plan (Sec. V-B)",
+        "caseA_single",
+        "caseB_two_arm",
+    ));
+    checks.push(reference(
+        format!("{} mean completion time", label(t, "parallel")),
+        "≈ 63 s".to_owned(),
+        mean_time(t, "parallel"),
+        " s",
+    ));
     checks
 }
