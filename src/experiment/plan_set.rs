@@ -146,13 +146,6 @@ pub fn resolve_plan_args<S: AsRef<str>>(
     args: &[S],
 ) -> Result<(Vec<&'static PlanInfo>, Vec<PlanFile>), ExperimentError> {
     let allowed: Vec<&'static PlanInfo> = suite.tasks().iter().flat_map(|t| t.plans()).collect();
-    let allowed_names = || {
-        allowed
-            .iter()
-            .map(|p| p.name)
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
     if args.is_empty() {
         return Err(ExperimentError::config(
             "plans",
@@ -164,94 +157,141 @@ pub fn resolve_plan_args<S: AsRef<str>>(
     let mut files: Vec<PlanFile> = Vec::new();
     for arg in args {
         let arg = arg.as_ref().trim();
-        let file = if is_path(arg) {
-            PathBuf::from(arg)
-        } else if let Some(p) = plan_info(arg) {
-            if !allowed.contains(&p) {
-                return Err(ExperimentError::config(
-                    "plan",
-                    arg,
-                    format!(
-                        "a {} plan; `experiment {suite}` runs {}",
-                        p.task,
-                        allowed_names()
-                    ),
-                ));
-            }
-            if !builtin.contains(&p) {
-                builtin.push(p);
-            }
-            continue;
-        } else {
-            let file = plans_dir.map(|d| d.join(format!("{arg}.scxml")));
-            match file {
-                Some(file) if file.is_file() => file,
-                _ => {
-                    return Err(ExperimentError::config(
-                        "plan",
-                        arg,
-                        format!(
-                            "no such plan; `experiment {suite}` runs {}{}, or a plan file given by its \
-                             path (e.g. my_plans/try.scxml)",
-                            allowed_names(),
-                            plans_dir.map_or_else(String::new, |d| format!(
-                                ", the other plans in `{}`",
-                                d.display()
-                            ))
-                        ),
-                    ))
-                }
-            }
-        };
-        let mut plan = load_plan_file(suite, arg, &file)?;
-        if let Some(p) = plan_info(&plan.name) {
-            // `models/plans/hcsm.scxml` given by its path is parsurg's hcsm.
-            let own = plans_dir.map(|d| d.join(format!("{}.scxml", p.name)));
-            if own.is_some_and(|own| same_file(&file, &own)) {
+        match plan_arg(suite, plans_dir, &allowed, arg)? {
+            PlanArg::Builtin(p) => {
                 if !builtin.contains(&p) {
                     builtin.push(p);
                 }
-                continue;
             }
-            // A copy of a shipped plan keeps its <scxml name>: the file stem names it instead.
-            let stem = file
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            if !valid_name(&stem) || plan_info(&stem).is_some() {
-                return Err(ExperimentError::config(
-                    "plan",
-                    arg,
-                    format!(
-                        "`{}` is named `{}` (its <scxml name> and file stem), the name of parsurg's \
-                         plan; give it another <scxml name>",
-                        file.display(),
-                        plan.name
-                    ),
-                ));
-            }
-            plan.name = stem;
+            PlanArg::File(plan) => add_plan_file(&mut files, plan, arg)?,
         }
-        if let Some(other) = files.iter().find(|f| f.name == plan.name) {
-            if same_file(&other.file, &plan.file) {
-                continue;
-            }
-            return Err(ExperimentError::config(
-                "plan",
-                arg,
-                format!(
-                    "`{}` and `{}` are both named `{}`; give one another <scxml name>",
-                    other.file.display(),
-                    plan.file.display(),
-                    plan.name
-                ),
-            ));
-        }
-        files.push(plan);
     }
     // The paper's order for parsurg's plans.
     builtin.sort_by_key(|p| allowed.iter().position(|a| a == p));
     Ok((builtin, files))
+}
+
+/// What one `--plans` argument names: one of parsurg's plans, or a plan file (`F`: its path, then
+/// the loaded file).
+enum PlanArg<F> {
+    Builtin(&'static PlanInfo),
+    File(F),
+}
+
+/// One argument's plan, its file loaded; a file that is one of parsurg's own (`models/plans/hcsm.scxml`
+/// by its path) is that plan, and a copy of one goes by its file stem.
+fn plan_arg(
+    suite: Suite,
+    plans_dir: Option<&Path>,
+    allowed: &[&'static PlanInfo],
+    arg: &str,
+) -> Result<PlanArg<PlanFile>, ExperimentError> {
+    let file = match locate(suite, plans_dir, allowed, arg)? {
+        PlanArg::Builtin(p) => return Ok(PlanArg::Builtin(p)),
+        PlanArg::File(file) => file,
+    };
+    let mut plan = load_plan_file(suite, arg, &file)?;
+    if let Some(p) = plan_info(&plan.name) {
+        // `models/plans/hcsm.scxml` given by its path is parsurg's hcsm.
+        let own = plans_dir.map(|d| d.join(format!("{}.scxml", p.name)));
+        if own.is_some_and(|own| same_file(&file, &own)) {
+            return Ok(PlanArg::Builtin(p));
+        }
+        // A copy of a shipped plan keeps its <scxml name>: the file stem names it instead.
+        let stem = file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        if !valid_name(&stem) || plan_info(&stem).is_some() {
+            return Err(ExperimentError::config(
+                "plan",
+                arg,
+                format!(
+                    "`{}` is named `{}` (its <scxml name> and file stem), the name of parsurg's \
+                     plan; give it another <scxml name>",
+                    file.display(),
+                    plan.name
+                ),
+            ));
+        }
+        plan.name = stem;
+    }
+    Ok(PlanArg::File(plan))
+}
+
+/// Where one argument's plan is: a path as given, one of parsurg's plans (of the suite's subtasks)
+/// by name, or another plan of `plans_dir` by name.
+fn locate(
+    suite: Suite,
+    plans_dir: Option<&Path>,
+    allowed: &[&'static PlanInfo],
+    arg: &str,
+) -> Result<PlanArg<PathBuf>, ExperimentError> {
+    let allowed_names = || {
+        allowed
+            .iter()
+            .map(|p| p.name)
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if is_path(arg) {
+        return Ok(PlanArg::File(PathBuf::from(arg)));
+    }
+    if let Some(p) = plan_info(arg) {
+        if !allowed.contains(&p) {
+            return Err(ExperimentError::config(
+                "plan",
+                arg,
+                format!(
+                    "a {} plan; `experiment {suite}` runs {}",
+                    p.task,
+                    allowed_names()
+                ),
+            ));
+        }
+        return Ok(PlanArg::Builtin(p));
+    }
+    match plans_dir.map(|d| d.join(format!("{arg}.scxml"))) {
+        Some(file) if file.is_file() => Ok(PlanArg::File(file)),
+        _ => Err(ExperimentError::config(
+            "plan",
+            arg,
+            format!(
+                "no such plan; `experiment {suite}` runs {}{}, or a plan file given by its \
+                 path (e.g. my_plans/try.scxml)",
+                allowed_names(),
+                plans_dir.map_or_else(String::new, |d| format!(
+                    ", the other plans in `{}`",
+                    d.display()
+                ))
+            ),
+        )),
+    }
+}
+
+/// Adds `plan` to `files` once; another file of the same name is an error.
+fn add_plan_file(
+    files: &mut Vec<PlanFile>,
+    plan: PlanFile,
+    arg: &str,
+) -> Result<(), ExperimentError> {
+    if let Some(other) = files.iter().find(|f| f.name == plan.name) {
+        if same_file(&other.file, &plan.file) {
+            return Ok(());
+        }
+        return Err(ExperimentError::config(
+            "plan",
+            arg,
+            format!(
+                "`{}` and `{}` are both named `{}`; give one another <scxml name>",
+                other.file.display(),
+                plan.file.display(),
+                plan.name
+            ),
+        ));
+    }
+    files.push(plan);
+    Ok(())
 }
 
 /// The plan files in `plans_dir` that are not parsurg's own plans and are written for one of the
