@@ -46,6 +46,19 @@ fn unit_sign(c: &SceneConfig, field: &str, v: f64) -> Check {
 /// Runs every check on `c`.
 pub(crate) fn check(c: &SceneConfig) -> Check {
     positive(c, "scene.timeout_s", c.scene.timeout_s)?;
+    check_arms(c)?;
+    check_tissue(c)?;
+    check_task_tables(c)?;
+    check_pieces(c)?;
+    check_bowl(c)?;
+    check_pieces_clear_of_bowl(c)?;
+    check_suturing(c)?;
+    check_reach(c)?;
+    check_camera(c)
+}
+
+/// At least one arm, each placed by finite numbers, with an arm file that exists.
+fn check_arms(c: &SceneConfig) -> Check {
     if c.arms.is_empty() {
         return Err(c.invalid("arms", "{}", "a scene needs at least one arm"));
     }
@@ -75,6 +88,11 @@ pub(crate) fn check(c: &SceneConfig) -> Check {
             ));
         }
     }
+    Ok(())
+}
+
+/// The tissue placed by finite numbers, with a positive size and a turn of 0–90°.
+fn check_tissue(c: &SceneConfig) -> Check {
     let t = &c.tissue;
     finite(c, "tissue.surface_height_m", &[t.surface_height_m])?;
     finite(c, "tissue.centre_m", &t.centre_m)?;
@@ -88,6 +106,11 @@ pub(crate) fn check(c: &SceneConfig) -> Check {
             "must be between 0 and 90",
         ));
     }
+    Ok(())
+}
+
+/// The tables the scene's task needs.
+fn check_task_tables(c: &SceneConfig) -> Check {
     match c.scene.task {
         Task::Debridement => {
             for (field, present) in [("pieces", c.pieces.is_some()), ("bowl", c.bowl.is_some())] {
@@ -113,10 +136,11 @@ pub(crate) fn check(c: &SceneConfig) -> Check {
             }
         }
     }
-    check_pieces(c)?;
-    check_bowl(c)?;
-    check_pieces_clear_of_bowl(c)?;
-    check_suturing(c)?;
+    Ok(())
+}
+
+/// The grasp height positive, the clearance height above it.
+fn check_reach(c: &SceneConfig) -> Check {
     let r = &c.reach;
     positive(c, "reach.grasp_height_m", r.grasp_height_m)?;
     if !(r.clearance_height_m.is_finite() && r.clearance_height_m > r.grasp_height_m) {
@@ -126,6 +150,11 @@ pub(crate) fn check(c: &SceneConfig) -> Check {
             "must be above reach.grasp_height_m",
         ));
     }
+    Ok(())
+}
+
+/// A camera placed by finite numbers, whose view is not along its image's up.
+fn check_camera(c: &SceneConfig) -> Check {
     let cam = &c.camera;
     finite(c, "camera.position_m", &cam.position_m)?;
     finite(c, "camera.look_at_m", &cam.look_at_m)?;
