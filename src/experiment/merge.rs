@@ -8,7 +8,7 @@ use super::output::{
 };
 use super::trial_timelines::{copy_timelines, remove_stale};
 use super::trials::read_jsonl;
-use super::{ExperimentError, Manifest, TrialRecord};
+use super::{ExperimentError, Manifest, TrialRecord, TrialSpec};
 
 fn read_manifest(dir: &Path) -> Result<Manifest, ExperimentError> {
     let path = dir.join(EXPERIMENT_JSON);
@@ -95,52 +95,80 @@ pub fn merge_results(
                 dir.join(EXPERIMENT_JSON).display()
             )));
         }
-        let path = dir.join(TRIALS_JSONL);
-        for record in read_jsonl(&path)? {
-            let r = &record.result;
-            let response = record.collision_response;
-            let Some(k) = specs.iter().position(|s| {
-                s.task == r.task
-                    && s.plan == r.plan
-                    && s.trial == record.trial
-                    && s.collision_response == response
-            }) else {
-                return Err(ExperimentError::BadResultFile {
-                    path,
-                    message: format!(
-                        "{} `{}` trial {} (collision response {response}) is not part of this experiment",
-                        r.task, r.plan, record.trial
-                    ),
-                });
-            };
-            if r.seed != specs[k].seed {
-                return Err(ExperimentError::BadResultFile {
-                    path,
-                    message: format!(
-                        "{} `{}` trial {} has seed {}, the experiment's is {}",
-                        r.task, r.plan, record.trial, r.seed, specs[k].seed
-                    ),
-                });
-            }
-            if let Some((other, _)) = &slots[k] {
-                return Err(ExperimentError::Merge(format!(
-                    "{} `{}` trial {} ({response}) is in both `{}` and `{}`",
-                    r.task,
-                    r.plan,
-                    record.trial,
-                    other.display(),
-                    dir.display()
-                )));
-            }
-            slots[k] = Some((dir.clone(), record));
-        }
+        place_records(dir, &specs, &mut slots)?;
         if let Some(t) = read_timing(dir)? {
             timings.push(t);
         }
     }
+    check_none_missing(&specs, &slots)?;
+    let records: Vec<TrialRecord> = slots.into_iter().flatten().map(|(_, r)| r).collect();
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| ExperimentError::io("creating folder", out_dir, e))?;
+    remove_stale(out_dir)?;
+    for dir in dirs {
+        copy_timelines(dir, out_dir, &config.plans)?;
+    }
+    write_outputs(out_dir, &config, records, Timing::combined(&timings))
+}
+
+/// Each trial's slot: the results folder its record came from, and the record, once found.
+type Slots = [Option<(PathBuf, TrialRecord)>];
+
+/// Puts each trial record of the results folder `dir` into its trial's slot (the experiment's
+/// trials in `specs` order); a trial not of this experiment, of another seed, or already given by
+/// another folder is an error.
+fn place_records(
+    dir: &Path,
+    specs: &[TrialSpec],
+    slots: &mut Slots,
+) -> Result<(), ExperimentError> {
+    let path = dir.join(TRIALS_JSONL);
+    for record in read_jsonl(&path)? {
+        let r = &record.result;
+        let response = record.collision_response;
+        let Some(k) = specs.iter().position(|s| {
+            s.task == r.task
+                && s.plan == r.plan
+                && s.trial == record.trial
+                && s.collision_response == response
+        }) else {
+            return Err(ExperimentError::BadResultFile {
+                path,
+                message: format!(
+                    "{} `{}` trial {} (collision response {response}) is not part of this experiment",
+                    r.task, r.plan, record.trial
+                ),
+            });
+        };
+        if r.seed != specs[k].seed {
+            return Err(ExperimentError::BadResultFile {
+                path,
+                message: format!(
+                    "{} `{}` trial {} has seed {}, the experiment's is {}",
+                    r.task, r.plan, record.trial, r.seed, specs[k].seed
+                ),
+            });
+        }
+        if let Some((other, _)) = &slots[k] {
+            return Err(ExperimentError::Merge(format!(
+                "{} `{}` trial {} ({response}) is in both `{}` and `{}`",
+                r.task,
+                r.plan,
+                record.trial,
+                other.display(),
+                dir.display()
+            )));
+        }
+        slots[k] = Some((dir.to_path_buf(), record));
+    }
+    Ok(())
+}
+
+/// Every trial of the experiment has its record; else how many are missing, naming three.
+fn check_none_missing(specs: &[TrialSpec], slots: &Slots) -> Result<(), ExperimentError> {
     let missing: Vec<String> = specs
         .iter()
-        .zip(&slots)
+        .zip(slots)
         .filter(|(_, slot)| slot.is_none())
         .map(|(s, _)| {
             format!(
@@ -162,12 +190,5 @@ pub fn merge_results(
                 .join(", ")
         )));
     }
-    let records: Vec<TrialRecord> = slots.into_iter().flatten().map(|(_, r)| r).collect();
-    std::fs::create_dir_all(out_dir)
-        .map_err(|e| ExperimentError::io("creating folder", out_dir, e))?;
-    remove_stale(out_dir)?;
-    for dir in dirs {
-        copy_timelines(dir, out_dir, &config.plans)?;
-    }
-    write_outputs(out_dir, &config, records, Timing::combined(&timings))
+    Ok(())
 }
