@@ -141,7 +141,7 @@ impl Wake {
 
     /// The wake an ack asks for, capped; `Err` names an unknown `wake` kind (the sim then wakes the
     /// peer every tick: if in doubt, wake).
-    pub fn from_ack(ack: &msg::ClockAck) -> Result<Wake, String> {
+    pub fn from_ack(ack: &msg::ClockAck) -> Result<Wake, UnknownWake> {
         let wake = match ack.wake {
             msg::ClockAck::WAKE_NEXT_TICK => Wake::NextTick,
             msg::ClockAck::WAKE_ON_CONDITIONS => Wake::On(WakeOn {
@@ -154,11 +154,16 @@ impl Wake {
                     .collect(),
                 channels: ack.wake_channels.clone(),
             }),
-            other => return Err(format!("wake kind {other} (expected 0 or 1)")),
+            other => return Err(UnknownWake(other)),
         };
         Ok(wake.capped(ack.utime))
     }
 }
+
+/// An ack's `wake` kind that is neither of the two this sim knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("wake kind {0} (expected 0 or 1)")]
+pub struct UnknownWake(pub i8);
 
 /// The lockstep side of a peer that needs the sim only for its frames: perception (it answers each
 /// `ECM/stereo`) and the logger (`log record --ack-as`: so the sim never runs more than a frame, or
@@ -337,7 +342,10 @@ mod tests {
             wake: 7,
             ..Default::default()
         };
-        assert!(Wake::from_ack(&odd).unwrap_err().contains("wake kind 7"));
+        assert_eq!(
+            Wake::from_ack(&odd).unwrap_err().to_string(),
+            "wake kind 7 (expected 0 or 1)"
+        );
     }
 
     fn clock(tick: i64) -> msg::ClockTick {
