@@ -13,6 +13,7 @@ use super::error::TrialError;
 use super::interrupt;
 use super::sim_node::{Endoscope, Input, SimNode};
 pub use super::summary::Ending;
+use super::tick_publisher::{with_publisher, TickMessages, TickPublisher};
 use crate::bus::{Inbox, Lcm, LcmMessage};
 
 pub use super::run_filter::JOIN_TICK;
@@ -77,11 +78,31 @@ pub fn run_lockstep<E: Endoscope>(
     local: &mut dyn LocalComponents,
     lockstep: &Lockstep,
 ) -> Result<Ending, TrialError> {
-    let mut publish_error = None;
     sim_node.set_capture_peers(&lockstep.peers);
     if let Some(remote) = &lockstep.remote {
         join(lcm, sim_node, sim_inbox, local, lockstep, remote)?;
     }
+    // Peers in other processes: the ticks go out on a thread of their own (`tick_publisher.rs`).
+    let threaded = lockstep.remote.is_some();
+    let (ending, unsent) = with_publisher(lcm, threaded, |publisher| {
+        run_ticks(lcm, sim_node, sim_inbox, local, lockstep, publisher)
+    });
+    match (ending, unsent) {
+        (Ok(_), Some(e)) => Err(TrialError::Setup(format!("publishing failed: {e}"))),
+        (ending, _) => ending,
+    }
+}
+
+/// [`run_lockstep`]'s loop, once the peers have joined.
+fn run_ticks<E: Endoscope>(
+    lcm: &Lcm,
+    sim_node: &mut SimNode<E>,
+    sim_inbox: &Inbox<Message>,
+    local: &mut dyn LocalComponents,
+    lockstep: &Lockstep,
+    publisher: &mut TickPublisher<'_>,
+) -> Result<Ending, TrialError> {
+    let mut publish_error = None;
     let mut end = None;
     let wall_start = Instant::now();
     loop {
@@ -96,7 +117,8 @@ pub fn run_lockstep<E: Endoscope>(
         let mut tick_messages = Vec::new();
         sim_node
             .publish_tick(&mut |channel, bytes| tick_messages.push((channel.to_owned(), bytes)));
-        publish_all(lcm, &tick_messages, &mut publish_error);
+        let tick_messages: TickMessages = tick_messages.into();
+        publisher.publish(&tick_messages);
         let channels = tick_messages.iter().map(|(c, _)| c.as_str()).collect();
         let due = sim_node.peers_due(&lockstep.peers, &sim_node.tick_facts(channels));
         let out = TickOut {
@@ -113,10 +135,11 @@ pub fn run_lockstep<E: Endoscope>(
             &out,
             &mut end,
             &mut publish_error,
+            publisher,
         )? {
             return Ok(over);
         }
-        if let Some(e) = publish_error.take() {
+        if let Some(e) = publish_error.take().or_else(|| publisher.take_error()) {
             return Err(TrialError::Setup(format!("publishing failed: {e}")));
         }
         if let Some(end) = end {
@@ -134,7 +157,7 @@ pub fn run_lockstep<E: Endoscope>(
 /// wakes.
 struct TickOut<'a> {
     utime: i64,
-    messages: &'a [(String, Vec<u8>)],
+    messages: &'a TickMessages,
     due: BTreeSet<String>,
 }
 
@@ -152,6 +175,7 @@ fn await_acks<E: Endoscope>(
     out: &TickOut<'_>,
     end: &mut Option<Ending>,
     publish_error: &mut Option<String>,
+    publisher: &mut TickPublisher<'_>,
 ) -> Result<Option<Ending>, TrialError> {
     let utime = out.utime;
     let (first_sent, mut last_sent) = (Instant::now(), Instant::now());
@@ -218,7 +242,7 @@ fn await_acks<E: Endoscope>(
         }
         if last_sent.elapsed() >= remote.retry {
             tracing::warn!(tick = sim_node.tick, missing = ?missing(), "no ack: publishing the tick again");
-            publish_all(lcm, out.messages, publish_error);
+            publisher.publish(out.messages);
             sim_node.republished_ticks += 1;
             last_sent = Instant::now();
         }
@@ -285,12 +309,4 @@ fn join<E: Endoscope>(
     }
     tracing::info!(peers = ?joined, "every peer joined");
     Ok(())
-}
-
-fn publish_all(lcm: &Lcm, messages: &[(String, Vec<u8>)], error: &mut Option<String>) {
-    for (channel, bytes) in messages {
-        if let Err(e) = lcm.publish(channel, bytes) {
-            error.get_or_insert(e.to_string());
-        }
-    }
 }

@@ -20,6 +20,7 @@ pub mod setup;
 pub mod sim_node;
 pub mod sim_server;
 pub mod summary;
+pub mod tick_publisher;
 pub mod wake;
 pub mod wiring;
 
