@@ -47,13 +47,16 @@ pub struct Perception {
     config: PerceptionConfig,
     projection_left: Mat,
     projection_right: Mat,
-    open_kernel: Mat,
-    close_kernel: Mat,
+    morphology: Morphology,
     hsv: Mat,
     mask: Mat,
     range_mask: Mat,
     scratch: Mat,
-    /// Every pixel's classes in one pass; `None` (one `inRange` per range) past its range count.
+    /// A class region's mask and morphology scratch (with the classifier).
+    mask_bytes: Vec<u8>,
+    scratch_bytes: Vec<u8>,
+    /// Every pixel's classes in one pass; `None` (`cvtColor` and one `inRange` per range over the
+    /// whole image) past its range count.
     pub(super) classifier: Option<HsvClassifier>,
 }
 
@@ -76,13 +79,19 @@ impl Perception {
         Ok(Perception {
             projection_left: projection(Eye::Left)?,
             projection_right: projection(Eye::Right)?,
-            open_kernel: kernel(config.mask.open_kernel_px)?,
-            close_kernel: kernel(config.mask.close_kernel_px)?,
+            morphology: Morphology {
+                open_kernel_px: config.mask.open_kernel_px,
+                close_kernel_px: config.mask.close_kernel_px,
+                open_kernel: kernel(config.mask.open_kernel_px)?,
+                close_kernel: kernel(config.mask.close_kernel_px)?,
+            },
             hsv: Mat::default(),
             mask: Mat::default(),
             range_mask: Mat::default(),
             scratch: Mat::default(),
-            classifier: HsvClassifier::new(&config),
+            mask_bytes: Vec::new(),
+            scratch_bytes: Vec::new(),
+            classifier: HsvClassifier::new(&config)?,
             camera,
             config,
         })
@@ -163,10 +172,10 @@ impl Perception {
     /// Blobs of each class (in the file's class order) in one BGR image. Blobs touching the image border
     /// are dropped: part of the object is out of view, so their centroid is not the object's.
     pub fn blobs(&mut self, bgr: &impl Image) -> Result<Vec<Vec<Blob>>, CameraError> {
-        imgproc::cvt_color(bgr, &mut self.hsv, imgproc::COLOR_BGR2HSV, 0)?;
         let (width, height) = (bgr.cols(), bgr.rows());
-        if let Some(classifier) = &mut self.classifier {
-            classifier.classify(&self.hsv)?;
+        match &mut self.classifier {
+            Some(classifier) => classifier.classify(bgr)?,
+            None => imgproc::cvt_color(bgr, &mut self.hsv, imgproc::COLOR_BGR2HSV, 0)?,
         }
         // Beyond this from a class's pixels, its mask stays 0 through opening and closing and no
         // neighbourhood of the morphology reaches past the region processed (both are kernel-wide).
@@ -175,11 +184,19 @@ impl Perception {
             + 2;
         let mut out = Vec::with_capacity(self.config.classes.len());
         for (index, class) in self.config.classes.iter().enumerate() {
-            let offset = match &self.classifier {
+            let contours = match &self.classifier {
                 Some(classifier) => match classifier.region(index, margin, width, height) {
                     Some(region) => {
-                        classifier.mask_into(index, region, &mut self.mask)?;
-                        Point::new(region.x, region.y)
+                        // The region's mask and scratch in buffers kept between calls (OpenCV
+                        // would allocate a new image per region size).
+                        classifier.mask_into(index, region, &mut self.mask_bytes);
+                        self.scratch_bytes.resize(self.mask_bytes.len(), 0);
+                        let (rows, cols) = (region.height, region.width);
+                        let view = Mat::new_rows_cols_with_data_mut::<u8>;
+                        let mut mask = view(rows, cols, &mut self.mask_bytes)?;
+                        let mut scratch = view(rows, cols, &mut self.scratch_bytes)?;
+                        let offset = Point::new(region.x, region.y);
+                        self.morphology.contours(&mut mask, &mut scratch, offset)?
                     }
                     None => {
                         out.push(Vec::new());
@@ -192,45 +209,11 @@ impl Perception {
                         &class.ranges,
                         [&mut self.mask, &mut self.range_mask, &mut self.scratch],
                     )?;
-                    Point::new(0, 0)
+                    let origin = Point::new(0, 0);
+                    self.morphology
+                        .contours(&mut self.mask, &mut self.scratch, origin)?
                 }
             };
-            let border = imgproc::morphology_default_border_value()?;
-            let anchor = Point::new(-1, -1);
-            if self.config.mask.open_kernel_px > 1 {
-                imgproc::morphology_ex(
-                    &self.mask,
-                    &mut self.scratch,
-                    imgproc::MORPH_OPEN,
-                    &self.open_kernel,
-                    anchor,
-                    1,
-                    core::BORDER_CONSTANT,
-                    border,
-                )?;
-                std::mem::swap(&mut self.mask, &mut self.scratch);
-            }
-            if self.config.mask.close_kernel_px > 1 {
-                imgproc::morphology_ex(
-                    &self.mask,
-                    &mut self.scratch,
-                    imgproc::MORPH_CLOSE,
-                    &self.close_kernel,
-                    anchor,
-                    1,
-                    core::BORDER_CONSTANT,
-                    border,
-                )?;
-                std::mem::swap(&mut self.mask, &mut self.scratch);
-            }
-            let mut contours = Vector::<Vector<Point>>::new();
-            imgproc::find_contours(
-                &self.mask,
-                &mut contours,
-                imgproc::RETR_EXTERNAL,
-                imgproc::CHAIN_APPROX_SIMPLE,
-                offset,
-            )?;
             let mut blobs = Vec::new();
             for contour in contours.iter() {
                 let rect = imgproc::bounding_rect(&contour)?;
@@ -316,6 +299,62 @@ impl Perception {
             points.push(Point3::new(h(0)? / w, h(1)? / w, h(2)? / w));
         }
         Ok(points)
+    }
+}
+
+/// A class mask's opening and closing (elliptic kernels), then its outer contours.
+struct Morphology {
+    open_kernel_px: i32,
+    close_kernel_px: i32,
+    open_kernel: Mat,
+    close_kernel: Mat,
+}
+
+impl Morphology {
+    /// Opens and closes `mask` (using `scratch`; the result may end in either), then finds its outer
+    /// contours, shifted by `offset` (the mask's place in the image).
+    fn contours<M>(
+        &self,
+        mask: &mut M,
+        scratch: &mut M,
+        offset: Point,
+    ) -> Result<Vector<Vector<Point>>, CameraError>
+    where
+        M: core::ToInputArray + core::ToOutputArray,
+    {
+        let border = imgproc::morphology_default_border_value()?;
+        let anchor = Point::new(-1, -1);
+        for (op, kernel, size) in [
+            (imgproc::MORPH_OPEN, &self.open_kernel, self.open_kernel_px),
+            (
+                imgproc::MORPH_CLOSE,
+                &self.close_kernel,
+                self.close_kernel_px,
+            ),
+        ] {
+            if size > 1 {
+                imgproc::morphology_ex(
+                    &*mask,
+                    &mut *scratch,
+                    op,
+                    kernel,
+                    anchor,
+                    1,
+                    core::BORDER_CONSTANT,
+                    border,
+                )?;
+                std::mem::swap(mask, scratch);
+            }
+        }
+        let mut contours = Vector::<Vector<Point>>::new();
+        imgproc::find_contours(
+            &*mask,
+            &mut contours,
+            imgproc::RETR_EXTERNAL,
+            imgproc::CHAIN_APPROX_SIMPLE,
+            offset,
+        )?;
+        Ok(contours)
     }
 }
 

@@ -2,7 +2,6 @@
 //! images of an `ECM/stereo` message.
 
 use opencv::core::{Mat, Vec3b};
-use opencv::prelude::*;
 
 use super::perception_node::Perceive;
 use std::path::Path;
@@ -35,12 +34,9 @@ impl Perceive for OpenCvPerception {
         left: &[u8],
         right: &[u8],
     ) -> Result<Vec<crate::camera::Detection>, CameraError> {
-        let mat = |bytes: &[u8]| -> Result<Mat, CameraError> {
-            Ok(
-                Mat::new_rows_cols_with_bytes::<Vec3b>(height as i32, width as i32, bytes)
-                    .and_then(|m| m.try_clone())?,
-            )
-        };
+        // Views of the message's bytes, not copies.
+        let mat =
+            |bytes| Mat::new_rows_cols_with_bytes::<Vec3b>(height as i32, width as i32, bytes);
         let (l, r) = (mat(left)?, mat(right)?);
         self.inner.detect(&l, &r)
     }
