@@ -1,10 +1,17 @@
 //! Criterion benchmarks of the endoscope, per stereo pair, on both scenes (debridement, suturing):
 //! rendering the frames of a sim run with both arms moving, as the sim's endoscope does (one renderer,
-//! whose still layer holds what does not move) and in full (every shape drawn, in list order: the
+//! whose still layer holds what does not move; the images copied out) and in full (every shape drawn, in list order: the
 //! renderer before the still layer); perceiving (HSV, contours, association, triangulation) the scene's
 //! start frame and the frames of that run.
+//!
+//! With `PARSURG_BENCH_CPU_TIME=1` the same benchmarks also run measured in the process's CPU time
+//! (all threads), named `cpu_time/…`: on a machine shared with other work, wall time includes the
+//! time the process waited for a core, CPU time much less so.
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use std::time::Duration;
+
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
+use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use parsurg::camera::{Eye, Perception, PerceptionConfig, Renderer, StereoCamera, StereoFrame};
 use parsurg::world::arm::{ArmCommand, OperatingState};
 use parsurg::world::{SceneConfig, Sim, SimOptions, VisualShape};
@@ -41,7 +48,7 @@ fn moving_shapes(sim: &mut Sim) -> Vec<Vec<VisualShape>> {
     out
 }
 
-fn benches(c: &mut Criterion) {
+fn benches<M: Measurement + 'static>(c: &mut Criterion<M>, prefix: &str) {
     let models = parsurg::models::models_dir(None);
     for scene in ["debridement", "mts"] {
         let layout = SceneConfig::load(&models.join("scenes").join(format!("{scene}.toml")))
@@ -57,14 +64,16 @@ fn benches(c: &mut Criterion) {
         let mut renderer = Renderer::new(camera.clone());
         let mut frames = renderer.render(&runs[0]);
         let mut k = 0;
-        c.bench_function(&format!("render_stereo_pair_{scene}"), |b| {
+        // As the sim's endoscope does: the images copied out for the message.
+        c.bench_function(&format!("{prefix}render_stereo_pair_{scene}"), |b| {
             b.iter(|| {
                 k = (k + 1) % runs.len();
-                renderer.render_into(black_box(&runs[k]), &mut frames)
+                let view = renderer.render_view(black_box(&runs[k]));
+                (view.left.bgr.clone(), view.right.bgr.clone())
             })
         });
         let mut full = Renderer::new(camera.clone());
-        c.bench_function(&format!("render_stereo_pair_{scene}_full"), |b| {
+        c.bench_function(&format!("{prefix}render_stereo_pair_{scene}_full"), |b| {
             b.iter(|| {
                 k = (k + 1) % runs.len();
                 full.render_eye(Eye::Left, black_box(&runs[k]), &mut frames.left);
@@ -76,7 +85,7 @@ fn benches(c: &mut Criterion) {
             .for_task(layout.task);
         let mut perception = Perception::new(camera, config).expect("perception builds");
         let start = renderer.render(&start_shapes);
-        c.bench_function(&format!("perceive_stereo_pair_{scene}"), |b| {
+        c.bench_function(&format!("{prefix}perceive_stereo_pair_{scene}"), |b| {
             b.iter(|| {
                 perception
                     .detect_frames(black_box(&start))
@@ -104,16 +113,93 @@ fn benches(c: &mut Criterion) {
             100.0 * share
         );
         assert!(share > 0.02, "the instruments are out of view");
-        c.bench_function(&format!("perceive_stereo_pair_{scene}_moving"), |b| {
-            b.iter(|| {
-                k = (k + 1) % moving.len();
-                perception
-                    .detect_frames(black_box(&moving[k]))
-                    .expect("perceives")
-            })
-        });
+        c.bench_function(
+            &format!("{prefix}perceive_stereo_pair_{scene}_moving"),
+            |b| {
+                b.iter(|| {
+                    k = (k + 1) % moving.len();
+                    perception
+                        .detect_frames(black_box(&moving[k]))
+                        .expect("perceives")
+                })
+            },
+        );
     }
 }
 
-criterion_group!(camera, benches);
-criterion_main!(camera);
+fn wall_time(c: &mut Criterion<WallTime>) {
+    benches(c, "");
+}
+
+fn cpu_time(c: &mut Criterion<ProcessCpuTime>) {
+    if std::env::var_os("PARSURG_BENCH_CPU_TIME").is_some() {
+        benches(c, "cpu_time/");
+    }
+}
+
+/// The CPU time of the whole process, every thread (OpenCV may use several).
+struct ProcessCpuTime;
+
+fn process_cpu_time() -> Duration {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec to write; the clock id is a constant the kernel knows.
+    let status = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    assert_eq!(status, 0, "clock_gettime(CLOCK_PROCESS_CPUTIME_ID)");
+    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
+}
+
+impl Measurement for ProcessCpuTime {
+    type Intermediate = Duration;
+    type Value = Duration;
+    fn start(&self) -> Duration {
+        process_cpu_time()
+    }
+    fn end(&self, start: Duration) -> Duration {
+        process_cpu_time() - start
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, value: &Duration) -> f64 {
+        value.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &Nanoseconds
+    }
+}
+
+/// Values in nanoseconds, shown in the unit that suits them.
+struct Nanoseconds;
+
+impl ValueFormatter for Nanoseconds {
+    fn scale_values(&self, typical_ns: f64, values: &mut [f64]) -> &'static str {
+        let (factor, unit) = match typical_ns {
+            t if t < 1e3 => (1.0, "ns"),
+            t if t < 1e6 => (1e-3, "µs"),
+            t if t < 1e9 => (1e-6, "ms"),
+            _ => (1e-9, "s"),
+        };
+        values.iter_mut().for_each(|v| *v *= factor);
+        unit
+    }
+    fn scale_throughputs(&self, _: f64, _: &Throughput, _: &mut [f64]) -> &'static str {
+        "ns"
+    }
+    fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+criterion_group!(camera, wall_time);
+criterion_group! {
+    name = camera_cpu;
+    config = Criterion::default().with_measurement(ProcessCpuTime);
+    targets = cpu_time
+}
+criterion_main!(camera, camera_cpu);

@@ -36,13 +36,44 @@ struct ScreenVertex {
 /// (largest 1/z as `f32`) and of equally near ones the first drawn: the shape earliest in the list, and
 /// of one shape its earliest triangle. Each fragment's values depend only on its triangle, so drawing
 /// some shapes out of list order gives the same frame if ties are settled by list position instead.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum DepthTest {
+#[derive(Debug, PartialEq, Eq)]
+pub(crate) enum DepthTest<'a> {
     /// Shapes are drawn in list order: a fragment wins only if nearer.
     InOrder,
     /// Shapes later in the list may already be drawn: a fragment also wins if as near and its shape
-    /// comes earlier in the list than the pixel's (never over nothing drawn, [`BACKGROUND`]).
-    OutOfOrder,
+    /// comes earlier in the list than the pixel's (never over nothing drawn, [`BACKGROUND`]). The
+    /// columns each row's spans cover are added to the `RowSpans`.
+    OutOfOrder(&'a mut RowSpans),
+}
+
+/// Per row of a frame, the columns that drawing may have written since the last `reset`.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub(crate) struct RowSpans {
+    /// `[first, last]` column per row; empty where `first > last`.
+    rows: Vec<[u32; 2]>,
+}
+
+impl RowSpans {
+    /// No column of any of `rows` rows.
+    pub(crate) fn reset(&mut self, rows: usize) {
+        self.rows.clear();
+        self.rows.resize(rows, [u32::MAX, 0]);
+    }
+
+    fn add(&mut self, row: usize, first: u32, last: u32) {
+        let span = &mut self.rows[row];
+        span[0] = span[0].min(first);
+        span[1] = span[1].max(last);
+    }
+
+    /// `(row, first column, last column)` of each row with columns.
+    pub(crate) fn spans(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        self.rows
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s[0] <= s[1])
+            .map(|(row, s)| (row, s[0] as usize, s[1] as usize))
+    }
 }
 
 /// Draws one triangle of colour `albedo_bgr` (0–255, before shading), tagging its pixels with `shape`.
@@ -52,11 +83,11 @@ pub(crate) fn draw_triangle(
     tri: &[EyeVertex; 3],
     albedo_bgr: [f32; 3],
     shape: u32,
-    test: DepthTest,
+    test: &mut DepthTest<'_>,
 ) {
-    let fill = |frame: &mut Frame, v: [ScreenVertex; 3]| match test {
-        DepthTest::InOrder => fill::<false>(frame, v, albedo_bgr, shape),
-        DepthTest::OutOfOrder => fill::<true>(frame, v, albedo_bgr, shape),
+    let mut fill = |frame: &mut Frame, v: [ScreenVertex; 3]| match test {
+        DepthTest::InOrder => fill::<false>(frame, v, albedo_bgr, shape, None),
+        DepthTest::OutOfOrder(spans) => fill::<true>(frame, v, albedo_bgr, shape, Some(spans)),
     };
     if tri.iter().all(|v| v.p[2] >= NEAR_M) {
         fill(frame, tri.map(|v| project(k, &v)));
@@ -105,12 +136,13 @@ fn project(k: &Intrinsics, v: &EyeVertex) -> ScreenVertex {
 }
 
 /// Scan-converts a projected triangle: per row, the span where all three edge functions are ≥ 0.
-/// `OUT_OF_ORDER` is [`DepthTest::OutOfOrder`].
+/// `OUT_OF_ORDER` is [`DepthTest::OutOfOrder`], whose spans are given.
 fn fill<const OUT_OF_ORDER: bool>(
     frame: &mut Frame,
     v: [ScreenVertex; 3],
     albedo_bgr: [f32; 3],
     shape: u32,
+    mut spans: Option<&mut RowSpans>,
 ) {
     let area2 = (v[1].x - v[0].x) * (v[2].y - v[0].y) - (v[2].x - v[0].x) * (v[1].y - v[0].y);
     if !area2.is_finite() || area2.abs() < 1e-12 {
@@ -118,18 +150,8 @@ fn fill<const OUT_OF_ORDER: bool>(
     }
     let sign = area2.signum();
     let (width, height) = (frame.width as i64, frame.height as i64);
-    let y_min = v
-        .iter()
-        .map(|p| p.y)
-        .fold(f64::INFINITY, f64::min)
-        .ceil()
-        .max(0.0) as i64;
-    let y_max = (v
-        .iter()
-        .map(|p| p.y)
-        .fold(f64::NEG_INFINITY, f64::max)
-        .floor() as i64)
-        .min(height - 1);
+    let y_min = ceil_i64(v.iter().map(|p| p.y).fold(f64::INFINITY, f64::min)).max(0);
+    let y_max = floor_i64(v.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max)).min(height - 1);
     if y_min > y_max {
         return;
     }
@@ -162,9 +184,12 @@ fn fill<const OUT_OF_ORDER: bool>(
                 hi = -1.0;
             }
         }
-        let (x_lo, x_hi) = (lo.ceil() as i64, hi.floor() as i64);
+        let (x_lo, x_hi) = (ceil_i64(lo), floor_i64(hi));
         if x_lo > x_hi {
             continue;
+        }
+        if let Some(spans) = spans.as_deref_mut() {
+            spans.add(y as usize, x_lo as u32, x_hi as u32);
         }
         let (start, end) = (
             y as usize * row_len + x_lo as usize,
@@ -199,21 +224,34 @@ fn fill<const OUT_OF_ORDER: bool>(
 }
 
 /// `x.round().clamp(0.0, 255.0) as u8` for every `f32` (NaN → 0), without the `roundf` call that
-/// `f32::round` costs on baseline x86-64 (a fifth of the render time): truncate, then compare the
-/// fraction, which `x - trunc(x)` gives exactly, with one half (ties away from zero, as `round`).
+/// `f32::round` costs on baseline x86-64 (a fifth of the render time) and without branches: truncate
+/// (`as u8` saturates, NaN → 0), then add one if the fraction, which `x - trunc(x)` gives exactly, is at
+/// least one half (ties away from zero, as `round`).
 fn round_to_u8(x: f32) -> u8 {
-    // `x <= 0.0` would let NaN through: NaN rounds to NaN, which `as u8` makes 0.
-    if x.is_nan() || x <= 0.0 {
-        return 0;
-    }
-    if x >= 255.0 {
-        return 255;
-    }
-    let t = x as u32;
-    if x - t as f32 >= 0.5 {
-        (t + 1) as u8
+    let t = x as u8;
+    t.saturating_add(u8::from(x - f32::from(t) >= 0.5))
+}
+
+/// Below this magnitude an `f64` truncated to `i64` and back is exact (2^52).
+const EXACT_I64: f64 = 4_503_599_627_370_496.0;
+
+/// `x.ceil() as i64` for every `f64`, without the `ceil` call baseline x86-64 makes (no SSE4.1).
+fn ceil_i64(x: f64) -> i64 {
+    if x.abs() < EXACT_I64 {
+        let t = x as i64;
+        t + i64::from((t as f64) < x)
     } else {
-        t as u8
+        x.ceil() as i64
+    }
+}
+
+/// `x.floor() as i64` for every `f64`, without the `floor` call.
+fn floor_i64(x: f64) -> i64 {
+    if x.abs() < EXACT_I64 {
+        let t = x as i64;
+        t - i64::from((t as f64) > x)
+    } else {
+        x.floor() as i64
     }
 }
 
@@ -272,6 +310,41 @@ mod tests {
         }
     }
 
+    #[test]
+    fn ceil_and_floor_to_i64_are_the_library_ones_exactly() {
+        let mut values = vec![
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            EXACT_I64,
+            -EXACT_I64,
+            EXACT_I64 - 0.5,
+            -EXACT_I64 + 0.5,
+            1e300,
+            -1e300,
+            9.3e18,
+            -9.3e18,
+        ];
+        // Near every integer and half of the image range and beyond, to the last bit.
+        for k in -4000..=4000 {
+            let centre = k as f64 / 2.0;
+            values.push(centre);
+            for ulps in 1..4u64 {
+                values.push(f64::from_bits(centre.to_bits().wrapping_add(ulps)));
+                values.push(f64::from_bits(centre.to_bits().wrapping_sub(ulps)));
+            }
+        }
+        values.extend((0..1_000_000).map(|i| (i as f64 - 500_000.0) * 0.001_7));
+        for x in values {
+            assert_eq!(ceil_i64(x), x.ceil() as i64, "ceil {x:e}");
+            assert_eq!(floor_i64(x), x.floor() as i64, "floor {x:e}");
+        }
+    }
+
     const K: Intrinsics = Intrinsics {
         width: 64,
         height: 48,
@@ -308,7 +381,7 @@ mod tests {
                 order[0],
                 [10.0, 20.0, 30.0],
                 if order[0] == &far { 0 } else { 1 },
-                DepthTest::InOrder,
+                &mut DepthTest::InOrder,
             );
             draw_triangle(
                 &mut frame,
@@ -316,7 +389,7 @@ mod tests {
                 order[1],
                 [10.0, 20.0, 30.0],
                 if order[1] == &far { 0 } else { 1 },
-                DepthTest::InOrder,
+                &mut DepthTest::InOrder,
             );
             // The principal point sees the near triangle at z = 0.5.
             assert_eq!(frame.shape_index[23 * 64 + 32], 1);
@@ -334,7 +407,7 @@ mod tests {
             vertex(0.0, 0.5, 1.5),
         ];
         let mut frame = Frame::new(64, 48, [0, 0, 0]);
-        draw_triangle(&mut frame, &K, &tri, [255.0; 3], 0, DepthTest::InOrder);
+        draw_triangle(&mut frame, &K, &tri, [255.0; 3], 0, &mut DepthTest::InOrder);
         for v in [20u32, 23, 30] {
             let expected = 1.0 / (1.0 - (f64::from(v) - K.cy) / K.fy);
             assert!(
@@ -352,7 +425,7 @@ mod tests {
             vertex(0.0, 0.05, 0.5),
         ];
         let mut frame = Frame::new(64, 48, [0, 0, 0]);
-        draw_triangle(&mut frame, &K, &tri, [255.0; 3], 7, DepthTest::InOrder);
+        draw_triangle(&mut frame, &K, &tri, [255.0; 3], 7, &mut DepthTest::InOrder);
         assert!(frame.visible_pixels(7) > 0);
         let behind = [
             vertex(-1.0, 0.0, -0.5),
@@ -360,7 +433,14 @@ mod tests {
             vertex(0.0, 1.0, -0.2),
         ];
         let mut empty = Frame::new(64, 48, [0, 0, 0]);
-        draw_triangle(&mut empty, &K, &behind, [255.0; 3], 7, DepthTest::InOrder);
+        draw_triangle(
+            &mut empty,
+            &K,
+            &behind,
+            [255.0; 3],
+            7,
+            &mut DepthTest::InOrder,
+        );
         assert_eq!(empty.visible_pixels(7), 0);
     }
 }

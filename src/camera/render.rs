@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use super::frame::Frame;
 use super::mesh::{shape_key, tessellate, Mesh};
 use super::model::{Eye, StereoCamera};
-use super::raster::{draw_triangle, DepthTest, EyeVertex};
+use super::raster::{draw_triangle, DepthTest, EyeVertex, RowSpans};
 use super::still::{DrawKey, Layer, StillLayer};
 use crate::world::{Shape, VisualShape};
 
@@ -37,12 +37,14 @@ struct CachedMesh {
 }
 
 /// Renders shape lists for one camera; meshes are tessellated once per distinct shape and kept, and so
-/// is each eye's frame of the shapes that have not moved (`still::StillLayer`): a render copies it and
-/// draws only the rest over it. Every frame equals a full render of the list in order, bit for bit.
+/// is each eye's frame of the shapes that have not moved (`still::StillLayer`): a render starts from
+/// it and draws only the rest over it. Every frame equals a full render of the list in order, bit for
+/// bit.
 #[derive(Debug)]
 pub struct Renderer {
     painter: Painter,
     still: StillLayer,
+    view: View,
 }
 
 /// The camera, the meshes and the drawing of shapes into an eye's frame.
@@ -53,8 +55,19 @@ struct Painter {
     scratch: Vec<EyeVertex>,
 }
 
+/// The frames of the last render, kept: the still layer's with the moving shapes drawn over it in
+/// the columns `spans` lists per row, so the next render restores only those from the layer.
+#[derive(Debug)]
+struct View {
+    frames: StereoFrame,
+    spans: [RowSpans; 2],
+    /// The frames are the current layer's but for `spans`.
+    over_layer: bool,
+}
+
 impl Renderer {
     pub fn new(camera: StereoCamera) -> Self {
+        let empty = || Frame::new(0, 0, BACKGROUND_BGR);
         Renderer {
             painter: Painter {
                 camera,
@@ -62,6 +75,14 @@ impl Renderer {
                 scratch: Vec::new(),
             },
             still: StillLayer::default(),
+            view: View {
+                frames: StereoFrame {
+                    left: empty(),
+                    right: empty(),
+                },
+                spans: Default::default(),
+                over_layer: false,
+            },
         }
     }
 
@@ -71,41 +92,60 @@ impl Renderer {
 
     /// Renders both eyes into new frames.
     pub fn render(&mut self, shapes: &[VisualShape]) -> StereoFrame {
-        // Empty frames: `render_into` sizes and fills each one once.
-        let mut out = StereoFrame {
-            left: Frame::new(0, 0, BACKGROUND_BGR),
-            right: Frame::new(0, 0, BACKGROUND_BGR),
-        };
-        self.render_into(shapes, &mut out);
-        out
+        self.render_view(shapes).clone()
     }
 
-    /// Renders both eyes, reusing the frames' buffers: a copy of the still layer (redrawn first if one
-    /// of its shapes changed), then the other shapes over it.
+    /// Renders both eyes into `out`, reusing its buffers.
     pub fn render_into(&mut self, shapes: &[VisualShape], out: &mut StereoFrame) {
+        let view = self.render_view(shapes);
+        out.left.copy_from(&view.left);
+        out.right.copy_from(&view.right);
+    }
+
+    /// Renders both eyes into the renderer's own frames (kept until the next render): the still
+    /// layer (redrawn first if one of its shapes changed), then the other shapes over it.
+    pub fn render_view(&mut self, shapes: &[VisualShape]) -> &StereoFrame {
         let keys: Vec<DrawKey> = shapes.iter().map(DrawKey::of).collect();
-        let Renderer { painter, still } = self;
+        let Renderer {
+            painter,
+            still,
+            view,
+        } = self;
         let layer = still.update(&keys);
         let members = &still.members;
+        let [left_spans, right_spans] = &mut view.spans;
         let eyes = [
-            (Eye::Left, &mut out.left, &mut still.frames.left),
-            (Eye::Right, &mut out.right, &mut still.frames.right),
+            (
+                Eye::Left,
+                &mut view.frames.left,
+                left_spans,
+                &mut still.frames.left,
+            ),
+            (
+                Eye::Right,
+                &mut view.frames.right,
+                right_spans,
+                &mut still.frames.right,
+            ),
         ];
-        for (eye, frame, still_frame) in eyes {
+        for (eye, frame, spans, still_frame) in eyes {
             match layer {
                 Layer::Empty => painter.clear(frame),
-                Layer::Redraw | Layer::Reuse => {
-                    if layer == Layer::Redraw {
-                        painter.clear(still_frame);
-                        let still_shapes = shapes.iter().enumerate().filter(|(i, _)| members[*i]);
-                        painter.draw(eye, still_shapes, still_frame, DepthTest::InOrder);
-                    }
+                Layer::Redraw => {
+                    painter.clear(still_frame);
+                    let still_shapes = shapes.iter().enumerate().filter(|(i, _)| members[*i]);
+                    painter.draw(eye, still_shapes, still_frame, &mut DepthTest::InOrder);
                     frame.copy_from(still_frame);
                 }
+                Layer::Reuse if view.over_layer => restore(frame, still_frame, spans),
+                Layer::Reuse => frame.copy_from(still_frame),
             }
+            spans.reset(frame.height as usize);
             let moving = shapes.iter().enumerate().filter(|(i, _)| !members[*i]);
-            painter.draw(eye, moving, frame, DepthTest::OutOfOrder);
+            painter.draw(eye, moving, frame, &mut DepthTest::OutOfOrder(spans));
         }
+        view.over_layer = layer != Layer::Empty;
+        &view.frames
     }
 
     /// Renders one eye in full (without the still layer); `shape_index` in the frame refers to
@@ -113,12 +153,23 @@ impl Renderer {
     pub fn render_eye(&mut self, eye: Eye, shapes: &[VisualShape], frame: &mut Frame) {
         self.painter.clear(frame);
         let all = shapes.iter().enumerate();
-        self.painter.draw(eye, all, frame, DepthTest::InOrder);
+        self.painter.draw(eye, all, frame, &mut DepthTest::InOrder);
     }
 
     /// How many shapes of the last render came from the still layer (the rest were drawn).
     pub fn still_shapes(&self) -> usize {
         self.still.len()
+    }
+}
+
+/// Copies the columns `spans` lists of each row from `from` back into `frame` (the same size).
+fn restore(frame: &mut Frame, from: &Frame, spans: &RowSpans) {
+    let width = frame.width as usize;
+    for (row, first, last) in spans.spans() {
+        let (start, end) = (row * width + first, row * width + last + 1);
+        frame.bgr[3 * start..3 * end].copy_from_slice(&from.bgr[3 * start..3 * end]);
+        frame.inv_depth[start..end].copy_from_slice(&from.inv_depth[start..end]);
+        frame.shape_index[start..end].copy_from_slice(&from.shape_index[start..end]);
     }
 }
 
@@ -134,7 +185,7 @@ impl Painter {
         eye: Eye,
         shapes: impl Iterator<Item = (usize, &'a VisualShape)>,
         frame: &mut Frame,
-        test: DepthTest,
+        test: &mut DepthTest<'_>,
     ) {
         let k = self.camera.eye;
         let eye_from_world = self.camera.world_from_eye(eye).inverse();

@@ -29,12 +29,13 @@ impl RenderedEndoscope {
 
 impl Endoscope for RenderedEndoscope {
     fn render(&mut self, sim: &Sim) -> (u32, u32, Vec<u8>, Vec<u8>) {
-        let frame = self.renderer.render(&sim.visual_shapes());
+        // The renderer keeps its frames (depth and shape index too); the message gets the images.
+        let frame = self.renderer.render_view(&sim.visual_shapes());
         (
             frame.left.width,
             frame.left.height,
-            frame.left.bgr,
-            frame.right.bgr,
+            frame.left.bgr.clone(),
+            frame.right.bgr.clone(),
         )
     }
 }
