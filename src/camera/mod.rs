@@ -12,6 +12,7 @@ mod perception_config;
 mod raster;
 mod render;
 mod still;
+mod undo;
 
 pub use error::CameraError;
 pub use frame::{Frame, BACKGROUND};

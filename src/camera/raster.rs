@@ -3,6 +3,7 @@
 
 use super::frame::{Frame, BACKGROUND};
 use super::model::Intrinsics;
+use super::undo::Undo;
 
 /// Nothing closer than this to the eye is drawn (metres). An instrument passing the lens is clipped here.
 pub(crate) const NEAR_M: f32 = 0.001;
@@ -36,44 +37,14 @@ struct ScreenVertex {
 /// (largest 1/z as `f32`) and of equally near ones the first drawn: the shape earliest in the list, and
 /// of one shape its earliest triangle. Each fragment's values depend only on its triangle, so drawing
 /// some shapes out of list order gives the same frame if ties are settled by list position instead.
-#[derive(Debug, PartialEq, Eq)]
+#[derive(Debug)]
 pub(crate) enum DepthTest<'a> {
     /// Shapes are drawn in list order: a fragment wins only if nearer.
     InOrder,
     /// Shapes later in the list may already be drawn: a fragment also wins if as near and its shape
-    /// comes earlier in the list than the pixel's (never over nothing drawn, [`BACKGROUND`]). The
-    /// columns each row's spans cover are added to the `RowSpans`.
-    OutOfOrder(&'a mut RowSpans),
-}
-
-/// Per row of a frame, the columns that drawing may have written since the last `reset`.
-#[derive(Debug, Default, Clone, PartialEq, Eq)]
-pub(crate) struct RowSpans {
-    /// `[first, last]` column per row; empty where `first > last`.
-    rows: Vec<[u32; 2]>,
-}
-
-impl RowSpans {
-    /// No column of any of `rows` rows.
-    pub(crate) fn reset(&mut self, rows: usize) {
-        self.rows.clear();
-        self.rows.resize(rows, [u32::MAX, 0]);
-    }
-
-    fn add(&mut self, row: usize, first: u32, last: u32) {
-        let span = &mut self.rows[row];
-        span[0] = span[0].min(first);
-        span[1] = span[1].max(last);
-    }
-
-    /// `(row, first column, last column)` of each row with columns.
-    pub(crate) fn spans(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
-        self.rows
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| s[0] <= s[1])
-            .map(|(row, s)| (row, s[0] as usize, s[1] as usize))
-    }
+    /// comes earlier in the list than the pixel's (never over nothing drawn, [`BACKGROUND`]). Each
+    /// row's span is saved into the `Undo` before it is written.
+    OutOfOrder(&'a mut Undo),
 }
 
 /// Draws one triangle of colour `albedo_bgr` (0–255, before shading), tagging its pixels with `shape`.
@@ -87,7 +58,7 @@ pub(crate) fn draw_triangle(
 ) {
     let mut fill = |frame: &mut Frame, v: [ScreenVertex; 3]| match test {
         DepthTest::InOrder => fill::<false>(frame, v, albedo_bgr, shape, None),
-        DepthTest::OutOfOrder(spans) => fill::<true>(frame, v, albedo_bgr, shape, Some(spans)),
+        DepthTest::OutOfOrder(undo) => fill::<true>(frame, v, albedo_bgr, shape, Some(undo)),
     };
     if tri.iter().all(|v| v.p[2] >= NEAR_M) {
         fill(frame, tri.map(|v| project(k, &v)));
@@ -136,13 +107,13 @@ fn project(k: &Intrinsics, v: &EyeVertex) -> ScreenVertex {
 }
 
 /// Scan-converts a projected triangle: per row, the span where all three edge functions are ≥ 0.
-/// `OUT_OF_ORDER` is [`DepthTest::OutOfOrder`], whose spans are given.
+/// `OUT_OF_ORDER` is [`DepthTest::OutOfOrder`], whose `Undo` is given.
 fn fill<const OUT_OF_ORDER: bool>(
     frame: &mut Frame,
     v: [ScreenVertex; 3],
     albedo_bgr: [f32; 3],
     shape: u32,
-    mut spans: Option<&mut RowSpans>,
+    mut undo: Option<&mut Undo>,
 ) {
     let area2 = (v[1].x - v[0].x) * (v[2].y - v[0].y) - (v[2].x - v[0].x) * (v[1].y - v[0].y);
     if !area2.is_finite() || area2.abs() < 1e-12 {
@@ -188,8 +159,8 @@ fn fill<const OUT_OF_ORDER: bool>(
         if x_lo > x_hi {
             continue;
         }
-        if let Some(spans) = spans.as_deref_mut() {
-            spans.add(y as usize, x_lo as u32, x_hi as u32);
+        if let Some(undo) = undo.as_deref_mut() {
+            undo.save(frame, y as usize, x_lo as u32, x_hi as u32);
         }
         let (start, end) = (
             y as usize * row_len + x_lo as usize,

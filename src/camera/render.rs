@@ -8,8 +8,9 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use super::frame::Frame;
 use super::mesh::{shape_key, tessellate, Mesh};
 use super::model::{Eye, StereoCamera};
-use super::raster::{draw_triangle, DepthTest, EyeVertex, RowSpans};
+use super::raster::{draw_triangle, DepthTest, EyeVertex};
 use super::still::{DrawKey, Layer, StillLayer};
+use super::undo::Undo;
 use crate::world::{Shape, VisualShape};
 
 /// Share of a surface's colour lit by ambient light; the rest is Lambert (|n·l|, two-sided).
@@ -37,14 +38,15 @@ struct CachedMesh {
 }
 
 /// Renders shape lists for one camera; meshes are tessellated once per distinct shape and kept, and so
-/// is each eye's frame of the shapes that have not moved (`still::StillLayer`): a render starts from
-/// it and draws only the rest over it. Every frame equals a full render of the list in order, bit for
-/// bit.
+/// is each eye's frame of the shapes that have not moved (`still::StillLayer`): a render draws only
+/// the rest over it, saving what they overwrite, and the next render puts that back first. Every
+/// frame equals a full render of the list in order, bit for bit.
 #[derive(Debug)]
 pub struct Renderer {
     painter: Painter,
     still: StillLayer,
-    view: View,
+    /// Per eye, what the last render's moving shapes overwrote in the layer's frame.
+    undo: [Undo; 2],
 }
 
 /// The camera, the meshes and the drawing of shapes into an eye's frame.
@@ -55,19 +57,8 @@ struct Painter {
     scratch: Vec<EyeVertex>,
 }
 
-/// The frames of the last render, kept: the still layer's with the moving shapes drawn over it in
-/// the columns `spans` lists per row, so the next render restores only those from the layer.
-#[derive(Debug)]
-struct View {
-    frames: StereoFrame,
-    spans: [RowSpans; 2],
-    /// The frames are the current layer's but for `spans`.
-    over_layer: bool,
-}
-
 impl Renderer {
     pub fn new(camera: StereoCamera) -> Self {
-        let empty = || Frame::new(0, 0, BACKGROUND_BGR);
         Renderer {
             painter: Painter {
                 camera,
@@ -75,14 +66,7 @@ impl Renderer {
                 scratch: Vec::new(),
             },
             still: StillLayer::default(),
-            view: View {
-                frames: StereoFrame {
-                    left: empty(),
-                    right: empty(),
-                },
-                spans: Default::default(),
-                over_layer: false,
-            },
+            undo: Default::default(),
         }
     }
 
@@ -102,50 +86,41 @@ impl Renderer {
         out.right.copy_from(&view.right);
     }
 
-    /// Renders both eyes into the renderer's own frames (kept until the next render): the still
-    /// layer (redrawn first if one of its shapes changed), then the other shapes over it.
+    /// Renders both eyes into the renderer's own frames, valid until the next render: the still layer
+    /// (redrawn first if one of its shapes changed), then the other shapes over it.
     pub fn render_view(&mut self, shapes: &[VisualShape]) -> &StereoFrame {
         let keys: Vec<DrawKey> = shapes.iter().map(DrawKey::of).collect();
         let Renderer {
             painter,
             still,
-            view,
+            undo,
         } = self;
+        let [left_undo, right_undo] = undo;
+        left_undo.restore(&mut still.frames.left);
+        right_undo.restore(&mut still.frames.right);
         let layer = still.update(&keys);
         let members = &still.members;
-        let [left_spans, right_spans] = &mut view.spans;
         let eyes = [
-            (
-                Eye::Left,
-                &mut view.frames.left,
-                left_spans,
-                &mut still.frames.left,
-            ),
-            (
-                Eye::Right,
-                &mut view.frames.right,
-                right_spans,
-                &mut still.frames.right,
-            ),
+            (Eye::Left, &mut still.frames.left, left_undo),
+            (Eye::Right, &mut still.frames.right, right_undo),
         ];
-        for (eye, frame, spans, still_frame) in eyes {
-            match layer {
-                Layer::Empty => painter.clear(frame),
-                Layer::Redraw => {
-                    painter.clear(still_frame);
-                    let still_shapes = shapes.iter().enumerate().filter(|(i, _)| members[*i]);
-                    painter.draw(eye, still_shapes, still_frame, &mut DepthTest::InOrder);
-                    frame.copy_from(still_frame);
-                }
-                Layer::Reuse if view.over_layer => restore(frame, still_frame, spans),
-                Layer::Reuse => frame.copy_from(still_frame),
+        for (eye, frame, undo) in eyes {
+            if layer != Layer::Reuse {
+                painter.clear(frame);
+                let still_shapes = shapes.iter().enumerate().filter(|(i, _)| members[*i]);
+                painter.draw(eye, still_shapes, frame, &mut DepthTest::InOrder);
             }
-            spans.reset(frame.height as usize);
+            undo.reset(frame.height as usize);
             let moving = shapes.iter().enumerate().filter(|(i, _)| !members[*i]);
-            painter.draw(eye, moving, frame, &mut DepthTest::OutOfOrder(spans));
+            if layer == Layer::Empty {
+                // Every shape, in list order, over cleared frames: nothing to undo (the next
+                // render clears them again or draws a layer into them).
+                painter.draw(eye, moving, frame, &mut DepthTest::InOrder);
+            } else {
+                painter.draw(eye, moving, frame, &mut DepthTest::OutOfOrder(undo));
+            }
         }
-        view.over_layer = layer != Layer::Empty;
-        &view.frames
+        &still.frames
     }
 
     /// Renders one eye in full (without the still layer); `shape_index` in the frame refers to
@@ -159,17 +134,6 @@ impl Renderer {
     /// How many shapes of the last render came from the still layer (the rest were drawn).
     pub fn still_shapes(&self) -> usize {
         self.still.len()
-    }
-}
-
-/// Copies the columns `spans` lists of each row from `from` back into `frame` (the same size).
-fn restore(frame: &mut Frame, from: &Frame, spans: &RowSpans) {
-    let width = frame.width as usize;
-    for (row, first, last) in spans.spans() {
-        let (start, end) = (row * width + first, row * width + last + 1);
-        frame.bgr[3 * start..3 * end].copy_from_slice(&from.bgr[3 * start..3 * end]);
-        frame.inv_depth[start..end].copy_from_slice(&from.inv_depth[start..end]);
-        frame.shape_index[start..end].copy_from_slice(&from.shape_index[start..end]);
     }
 }
 

@@ -1,5 +1,5 @@
 //! The renderer's still layer: each eye's frame of the shapes that have not moved between renders,
-//! kept so that a render copies it and draws only what moves (instruments, carried pieces, needles).
+//! kept so that a render draws only what moves (instruments, carried pieces, needles) over it.
 //!
 //! Exactness: a pixel of a frame drawn in list order keeps the nearest fragment, ties going to the
 //! shape earliest in the list (`raster::DepthTest`), and a fragment's values depend only on its
@@ -46,7 +46,8 @@ pub(crate) struct StillLayer {
     drawn: Vec<(usize, DrawKey)>,
     /// Per list position of the current render: its shape is in the layer.
     pub(crate) members: Vec<bool>,
-    /// The layer's frames; valid only while `drawn` is not empty.
+    /// The layer's frames (cleared when `drawn` is empty); between renders, with the last render's
+    /// moving shapes drawn over them, which the renderer undoes first.
     pub(crate) frames: StereoFrame,
 }
 
@@ -69,11 +70,11 @@ impl Default for StillLayer {
 /// What a render must do with the layer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Layer {
-    /// Its frames hold the members as they are now: copy them.
+    /// Its frames hold the members as they are now.
     Reuse,
-    /// The members changed: draw them into the frames, then copy.
+    /// The members changed: draw them into cleared frames.
     Redraw,
-    /// No member: start from cleared frames.
+    /// No member: the frames are cleared.
     Empty,
 }
 
