@@ -33,12 +33,19 @@ impl From<Arm> for String {
     }
 }
 
+/// A name that is not an arm of a plan.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{name}` is not an arm (expected PSM1 … PSM9)")]
+pub struct ArmNameError {
+    pub name: String,
+}
+
 impl FromStr for Arm {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ArmNameError;
+    fn from_str(s: &str) -> Result<Self, ArmNameError> {
         match s.strip_prefix("PSM").and_then(|n| n.parse::<u8>().ok()) {
             Some(n @ 1..=9) if s.len() == 4 => Ok(Arm(n)),
-            _ => Err(format!("`{s}` is not an arm (expected PSM1 … PSM9)")),
+            _ => Err(ArmNameError { name: s.to_owned() }),
         }
     }
 }
@@ -54,6 +61,11 @@ pub enum MoveTarget {
     Piece,
     /// At the clearance height above the bowl's midpoint (where the jaw opens to drop).
     AboveBowl,
+    /// At the clearance height above a drop spot on the arm's own side of the bowl: the two ring
+    /// spots nearest that side, taken in turn by each arm's own drops, so two arms can drop at once
+    /// (the side points from the bowl's midpoint away from the mean of the arms' directions to
+    /// their RCMs; `src/skills/drop_spots.rs`).
+    AboveBowlOwnSide,
     /// Just outside the bowl area, on the arm's own side, at the clearance height.
     ClearOfBowl,
     /// The needle tip at the entry point of the arm's current throw, oriented along the throw's arc.
@@ -257,21 +269,40 @@ fn snake<T: Serialize>(value: &T) -> String {
         .unwrap_or_default()
 }
 
+impl MoveTarget {
+    /// Over the bowl, where a piece is dropped (`above_bowl`, `above_bowl_own_side`).
+    pub fn is_over_bowl(self) -> bool {
+        matches!(self, Self::AboveBowl | Self::AboveBowlOwnSide)
+    }
+}
+
+/// A keyword that is none of the values an attribute takes (`known`, in their order).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{value}` is not one of {}", known.join(", "))]
+pub struct KeywordError {
+    pub value: String,
+    pub known: Vec<String>,
+}
+
 /// Parses a snake_case keyword into one of a unit enum's values.
-pub(crate) fn parse_keyword<T: Serialize + Copy>(value: &str, all: &[T]) -> Result<T, String> {
+pub(crate) fn parse_keyword<T: Serialize + Copy>(
+    value: &str,
+    all: &[T],
+) -> Result<T, KeywordError> {
     all.iter()
         .copied()
         .find(|v| snake(v) == value)
-        .ok_or_else(|| {
-            let names: Vec<String> = all.iter().map(snake).collect();
-            format!("`{value}` is not one of {}", names.join(", "))
+        .ok_or_else(|| KeywordError {
+            value: value.to_owned(),
+            known: all.iter().map(snake).collect(),
         })
 }
 
-pub(crate) const MOVE_TARGETS: [MoveTarget; 8] = [
+pub(crate) const MOVE_TARGETS: [MoveTarget; 9] = [
     MoveTarget::AbovePiece,
     MoveTarget::Piece,
     MoveTarget::AboveBowl,
+    MoveTarget::AboveBowlOwnSide,
     MoveTarget::ClearOfBowl,
     MoveTarget::Entry,
     MoveTarget::Needle,
@@ -336,6 +367,10 @@ mod tests {
         for bad in ["PSM0", "PSM10", "psm1", "ECM", "PSM", "PSM+1"] {
             assert!(bad.parse::<Arm>().is_err(), "{bad}");
         }
+        assert_eq!(
+            "ECM".parse::<Arm>().unwrap_err().to_string(),
+            "`ECM` is not an arm (expected PSM1 … PSM9)"
+        );
     }
 
     #[test]
@@ -377,7 +412,12 @@ mod tests {
             parse_keyword("above_bowl", &MOVE_TARGETS).unwrap(),
             MoveTarget::AboveBowl
         );
-        let err = parse_keyword("bowl", &MOVE_TARGETS).unwrap_err();
-        assert!(err.contains("above_bowl"), "{err}");
+        let err = parse_keyword("bowl", &MOVE_TARGETS)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("`bowl` is not one of above_piece, piece, above_bowl"),
+            "{err}"
+        );
     }
 }

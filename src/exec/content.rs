@@ -4,9 +4,11 @@
 use std::collections::BTreeSet;
 
 use roxmltree::Node;
+use serde::Serialize;
 
 use super::action::{
-    parse_keyword, Action, Arm, SkillAction, EXTRACT_UNTIL, JAW_TARGETS, MOVE_TARGETS,
+    parse_keyword, Action, Arm, ArmNameError, KeywordError, SkillAction, EXTRACT_UNTIL,
+    JAW_TARGETS, MOVE_TARGETS,
 };
 use super::document::{Document, StateKind};
 use super::event::{descriptor_matches, is_valid_descriptor, is_valid_event_name};
@@ -27,21 +29,10 @@ impl Loader<'_, '_> {
         actions
     }
 
+    /// One action element: its shape checked, then its attribute values, then read by its kind.
+    /// `None` if it is unknown or anything about it is wrong (reported).
     fn action(&mut self, node: Node, parent: Node) -> Option<Action> {
-        let (ns, name) = (node.tag_name().namespace(), node.tag_name().name());
-        let spec: Option<(&[&str], &[&str])> = match (ns, name) {
-            (Some(SCXML_NS), "raise") => Some((&["event"], &[])),
-            (Some(PS_NS), "move") => Some((&["arm", "to"], &[])),
-            (Some(PS_NS), "jaw") => Some((&["arm", "to"], &[])),
-            (Some(PS_NS), "look") => Some((&[], &["arm"])),
-            (Some(PS_NS), "assign") => Some((&["arms"], &[])),
-            (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
-            (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
-            (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
-            (Some(PS_NS), "coordinate") => Some((&["arms"], &["yield"])),
-            _ => None,
-        };
-        let Some((required, optional)) = spec else {
+        let Some((required, optional)) = attributes_of(node) else {
             self.error(
                 node.range().start,
                 format!(
@@ -52,12 +43,33 @@ impl Loader<'_, '_> {
             );
             return None;
         };
+        if !self.action_shape(node, required, optional) {
+            return None;
+        }
+        let common_ok = self.common_values(node);
+        let action = match node.tag_name().name() {
+            "raise" => raise(node),
+            "acquire" | "release" => lock(node),
+            "coordinate" => self.coordinate(node),
+            "move" => self.move_to(node),
+            "jaw" => self.jaw(node),
+            "look" => Some(Action::Skill(SkillAction::Look { arm: arm_of(node) })),
+            "assign" => assign(node),
+            "pick" | "next_throw" | "insert" => arm_only(node),
+            _ => self.extract(node),
+        };
+        action.filter(|_| common_ok)
+    }
+
+    /// An action element's attributes (none unknown, each required one there) and content (none);
+    /// `false` if a required attribute is missing (then its content is not looked at).
+    fn action_shape(&mut self, node: Node, required: &[&str], optional: &[&str]) -> bool {
         let all: Vec<&str> = required.iter().chain(optional).copied().collect();
         self.check_attrs(node, &all, &[]);
         for r in required {
             if node.attribute(*r).is_none() {
                 self.error(node.range().start, format!("<{}> needs `{r}`", qname(node)));
-                return None;
+                return false;
             }
         }
         for child in node.children() {
@@ -70,104 +82,80 @@ impl Loader<'_, '_> {
                 );
             }
         }
-        let mut bad = false;
-        let mut value =
-            |loader: &mut Self, key: &str, parse: &dyn Fn(&str) -> Result<(), String>| {
-                if let Some(attr) = find_attr(node, None, key) {
-                    if let Err(msg) = parse(attr.value()) {
-                        loader.attr_error(&attr, format!("<{}> {key}: {msg}", qname(node)));
-                        bad = true;
-                    }
-                }
-            };
-        let arm_ok = |s: &str| s.parse::<Arm>().map(|_| ());
-        value(self, "arm", &arm_ok);
-        value(self, "arms", &|s: &str| {
-            if s.split_whitespace().next().is_none() {
-                return Err("name at least one arm".into());
-            }
-            s.split_whitespace().try_for_each(arm_ok)
-        });
-        let resource_ok = |s: &str| {
-            if is_valid_id(s) {
-                Ok(())
-            } else {
-                Err(format!("`{s}` is not a resource name"))
-            }
+        true
+    }
+
+    /// The values of `arm`, `arms`, `resource` and `event`, checked on every action element that
+    /// has them (allowed there or not); whether all are good.
+    fn common_values(&mut self, node: Node) -> bool {
+        let good = [
+            self.value(node, "arm", arm_name).is_ok(),
+            self.value(node, "arms", arm_list).is_ok(),
+            self.value(node, "resource", resource_name).is_ok(),
+            self.value(node, "event", event_name).is_ok(),
+        ];
+        good.iter().all(|g| *g)
+    }
+
+    /// `key`'s value read by `parse` (`Ok(None)` if the element has no such attribute); a bad value
+    /// is reported at the value, as `<ps:NAME> KEY: what is wrong`.
+    fn value<T>(
+        &mut self,
+        node: Node,
+        key: &str,
+        parse: impl FnOnce(&str) -> Result<T, AttrError>,
+    ) -> Result<Option<T>, Reported> {
+        let Some(attr) = find_attr(node, None, key) else {
+            return Ok(None);
         };
-        value(self, "resource", &resource_ok);
-        value(self, "event", &|s: &str| {
-            if is_valid_event_name(s) {
-                Ok(())
-            } else {
-                Err(format!("`{s}` is not an event name"))
-            }
-        });
-        let to = node.attribute("to").unwrap_or("");
-        match name {
-            "move" => value(self, "to", &|s| parse_keyword(s, &MOVE_TARGETS).map(|_| ())),
-            "coordinate" => value(self, "yield", &|s| {
-                parse_keyword(s, &MOVE_TARGETS).map(|_| ())
-            }),
-            "jaw" => value(self, "to", &|s| parse_keyword(s, &JAW_TARGETS).map(|_| ())),
-            "extract" => value(self, "until", &|s| {
-                parse_keyword(s, &EXTRACT_UNTIL).map(|_| ())
-            }),
-            _ => {}
-        }
-        if bad {
-            return None;
-        }
-        let arm = || node.attribute("arm").and_then(|a| a.parse::<Arm>().ok());
-        let resource = || node.attribute("resource").unwrap_or_default().to_owned();
-        Some(match name {
-            "raise" => Action::Raise {
-                event: node.attribute("event")?.to_owned(),
-            },
-            "acquire" => Action::Acquire {
-                resource: resource(),
-                arm: arm()?,
-            },
-            "release" => Action::Release {
-                resource: resource(),
-                arm: arm()?,
-            },
-            "coordinate" => Action::Coordinate {
-                arms: node
-                    .attribute("arms")?
-                    .split_whitespace()
-                    .filter_map(|a| a.parse().ok())
-                    .collect(),
-                yield_to: node
-                    .attribute("yield")
-                    .and_then(|y| parse_keyword(y, &MOVE_TARGETS).ok()),
-            },
-            other => Action::Skill(match other {
-                "move" => SkillAction::Move {
-                    arm: arm()?,
-                    to: parse_keyword(to, &MOVE_TARGETS).ok()?,
-                },
-                "jaw" => SkillAction::Jaw {
-                    arm: arm()?,
-                    to: parse_keyword(to, &JAW_TARGETS).ok()?,
-                },
-                "look" => SkillAction::Look { arm: arm() },
-                "assign" => SkillAction::Assign {
-                    arms: node
-                        .attribute("arms")?
-                        .split_whitespace()
-                        .filter_map(|a| a.parse().ok())
-                        .collect(),
-                },
-                "pick" => SkillAction::Pick { arm: arm()? },
-                "next_throw" => SkillAction::NextThrow { arm: arm()? },
-                "insert" => SkillAction::Insert { arm: arm()? },
-                _ => SkillAction::Extract {
-                    arm: arm()?,
-                    until: parse_keyword(node.attribute("until")?, &EXTRACT_UNTIL).ok()?,
-                },
-            }),
+        parse(attr.value()).map(Some).map_err(|e| {
+            self.attr_error(&attr, format!("<{}> {key}: {e}", qname(node)));
+            Reported
         })
+    }
+
+    /// `<ps:coordinate arms=".." yield=".."/>`.
+    fn coordinate(&mut self, node: Node) -> Option<Action> {
+        let yield_to = self
+            .value(node, "yield", |s| keyword(s, &MOVE_TARGETS))
+            .ok()?;
+        Some(Action::Coordinate {
+            arms: arms_of(node)?,
+            yield_to,
+        })
+    }
+
+    /// `<ps:move arm=".." to=".."/>`.
+    fn move_to(&mut self, node: Node) -> Option<Action> {
+        let to = self
+            .value(node, "to", |s| keyword(s, &MOVE_TARGETS))
+            .ok()??;
+        Some(Action::Skill(SkillAction::Move {
+            arm: arm_of(node)?,
+            to,
+        }))
+    }
+
+    /// `<ps:jaw arm=".." to="open|closed"/>`.
+    fn jaw(&mut self, node: Node) -> Option<Action> {
+        let to = self
+            .value(node, "to", |s| keyword(s, &JAW_TARGETS))
+            .ok()??;
+        Some(Action::Skill(SkillAction::Jaw {
+            arm: arm_of(node)?,
+            to,
+        }))
+    }
+
+    /// `<ps:extract arm=".." until="partial|out"/>`.
+    fn extract(&mut self, node: Node) -> Option<Action> {
+        let until = self
+            .value(node, "until", |s| keyword(s, &EXTRACT_UNTIL))
+            .ok()??;
+        Some(Action::Skill(SkillAction::Extract {
+            arm: arm_of(node)?,
+            until,
+        }))
     }
 
     /// Every transition's descriptors must match an event this plan can raise.
@@ -201,6 +189,118 @@ impl Loader<'_, '_> {
             }
         }
     }
+}
+
+/// What is wrong with an action attribute's value (the loader puts `<ps:NAME> KEY: ` before it).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+enum AttrError {
+    #[error(transparent)]
+    Arm(#[from] ArmNameError),
+    #[error("name at least one arm")]
+    NoArm,
+    #[error("`{0}` is not a resource name")]
+    NotAResource(String),
+    #[error("`{0}` is not an event name")]
+    NotAnEvent(String),
+    #[error(transparent)]
+    Keyword(#[from] KeywordError),
+}
+
+fn arm_name(s: &str) -> Result<Arm, AttrError> {
+    Ok(s.parse::<Arm>()?)
+}
+
+/// `arms`: one arm or more, separated by white space.
+fn arm_list(s: &str) -> Result<(), AttrError> {
+    if s.split_whitespace().next().is_none() {
+        return Err(AttrError::NoArm);
+    }
+    s.split_whitespace().try_for_each(|a| arm_name(a).map(drop))
+}
+
+fn resource_name(s: &str) -> Result<(), AttrError> {
+    if is_valid_id(s) {
+        Ok(())
+    } else {
+        Err(AttrError::NotAResource(s.to_owned()))
+    }
+}
+
+fn event_name(s: &str) -> Result<(), AttrError> {
+    if is_valid_event_name(s) {
+        Ok(())
+    } else {
+        Err(AttrError::NotAnEvent(s.to_owned()))
+    }
+}
+
+fn keyword<T: Serialize + Copy>(s: &str, all: &[T]) -> Result<T, AttrError> {
+    Ok(parse_keyword(s, all)?)
+}
+
+/// The attributes an action element takes (required, optional); `None`: not an action.
+fn attributes_of(node: Node) -> Option<(&'static [&'static str], &'static [&'static str])> {
+    let (ns, name) = (node.tag_name().namespace(), node.tag_name().name());
+    match (ns, name) {
+        (Some(SCXML_NS), "raise") => Some((&["event"], &[])),
+        (Some(PS_NS), "move") => Some((&["arm", "to"], &[])),
+        (Some(PS_NS), "jaw") => Some((&["arm", "to"], &[])),
+        (Some(PS_NS), "look") => Some((&[], &["arm"])),
+        (Some(PS_NS), "assign") => Some((&["arms"], &[])),
+        (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
+        (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
+        (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
+        (Some(PS_NS), "coordinate") => Some((&["arms"], &["yield"])),
+        _ => None,
+    }
+}
+
+/// A bad attribute value, already in the loader's errors.
+struct Reported;
+
+/// The element's `arm` (its value checked before).
+fn arm_of(node: Node) -> Option<Arm> {
+    node.attribute("arm").and_then(|a| a.parse::<Arm>().ok())
+}
+
+/// The element's `arms` (its value checked before).
+fn arms_of(node: Node) -> Option<Vec<Arm>> {
+    let arms = node.attribute("arms")?.split_whitespace();
+    Some(arms.filter_map(|a| a.parse().ok()).collect())
+}
+
+/// `<raise event=".."/>`.
+fn raise(node: Node) -> Option<Action> {
+    Some(Action::Raise {
+        event: node.attribute("event")?.to_owned(),
+    })
+}
+
+/// `<ps:acquire resource=".." arm=".."/>` and `<ps:release ../>`.
+fn lock(node: Node) -> Option<Action> {
+    let resource = node.attribute("resource").unwrap_or_default().to_owned();
+    let arm = arm_of(node)?;
+    Some(match node.tag_name().name() {
+        "acquire" => Action::Acquire { resource, arm },
+        _ => Action::Release { resource, arm },
+    })
+}
+
+/// `<ps:assign arms=".."/>`.
+fn assign(node: Node) -> Option<Action> {
+    Some(Action::Skill(SkillAction::Assign {
+        arms: arms_of(node)?,
+    }))
+}
+
+/// `<ps:pick arm=".."/>`, `<ps:next_throw ../>` and `<ps:insert ../>`.
+fn arm_only(node: Node) -> Option<Action> {
+    let arm = arm_of(node)?;
+    Some(Action::Skill(match node.tag_name().name() {
+        "pick" => SkillAction::Pick { arm },
+        "next_throw" => SkillAction::NextThrow { arm },
+        _ => SkillAction::Insert { arm },
+    }))
 }
 
 /// Whether a descriptor matches one of the events: the event itself, or one under it (`d.` prefix),

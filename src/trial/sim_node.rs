@@ -8,9 +8,10 @@ use super::channels::{ArmVerb, Message, ACK, CAPTURE, CLOCK, COLLISION, GROUND_T
 use super::convert::{self, ExecEventKind};
 use super::run_filter::{new_run_id, reason, Ignored};
 use super::summary::RunEnd;
+use super::wake::{TickFacts, Wake};
 use crate::arm_api::OperatingState;
 use crate::bus::LcmMessage;
-use crate::world::sim::{Sim, CONTROL_PERIOD_UTIME};
+use crate::world::sim::{Sim, SimError, CONTROL_PERIOD_UTIME};
 
 /// `request_utime` of a frame the sim streams at its configured rate rather than for a capture request.
 pub const STREAMED_FRAME: i64 = -1;
@@ -21,11 +22,38 @@ pub trait Endoscope {
     fn render(&mut self, sim: &Sim) -> (u32, u32, Vec<u8>, Vec<u8>);
 }
 
+/// Why the sim cannot use a message it heard (counted and warned about, never fatal).
+#[derive(Debug, thiserror::Error)]
+enum Unusable {
+    #[error("exec/event of unknown kind {0}")]
+    ExecEventKind(i8),
+    #[error("no arm `{0}` in this scene")]
+    NoSuchArm(String),
+    #[error(transparent)]
+    BadCommand(#[from] convert::BadArmCommand),
+    /// A message on an arm channel that carries no command (`message` as Rust shows it).
+    #[error("{arm}: not a command: {message}")]
+    NotACommand { arm: String, message: String },
+    #[error(transparent)]
+    Refused(#[from] SimError),
+    /// The message as Rust shows it.
+    #[error("unexpected message {0}")]
+    Unexpected(String),
+}
+
 /// What one message did to the sim.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Input {
-    Ack { tick: i64, peer: String },
-    RunEnded { end: RunEnd, reason: String },
+    /// A peer acknowledged `tick` and waits for `wake` next.
+    Ack {
+        tick: i64,
+        peer: String,
+        wake: Wake,
+    },
+    RunEnded {
+        end: RunEnd,
+        reason: String,
+    },
     None,
 }
 
@@ -80,6 +108,9 @@ pub struct SimNode<E: Endoscope> {
     last_joints: Vec<Option<[f64; 7]>>,
     /// Ticks published again because an ack did not come (lost message or slow peer).
     pub republished_ticks: u64,
+    /// Ticks at which the sim waited for at least one peer's ack, and the wall time it waited.
+    pub ticks_waited: u64,
+    pub ack_wait: std::time::Duration,
     /// The plan named by the executive's `exec/event`s (for a sim that was not told it).
     pub plan_heard: Option<String>,
     /// The executive's active states as its `enter`/`exit` events tell them, in entry order.
@@ -92,6 +123,11 @@ pub struct SimNode<E: Endoscope> {
     captured_this_tick: BTreeSet<String>,
     /// Messages of other runs, stale or past the per-tick limits (counted, ignored).
     pub ignored: Ignored,
+    /// Each arm's operating state as published at this tick: (command_id, busy).
+    tick_arm_states: Vec<(i64, bool)>,
+    /// What each lockstep peer waits for, from its last ack the sim waited for (none yet: the next
+    /// tick).
+    peer_wakes: BTreeMap<String, Wake>,
 }
 
 impl<E: Endoscope> SimNode<E> {
@@ -113,13 +149,46 @@ impl<E: Endoscope> SimNode<E> {
             max_concurrent_moving_arms: 0,
             last_joints,
             republished_ticks: 0,
+            ticks_waited: 0,
+            ack_wait: std::time::Duration::ZERO,
             plan_heard: None,
             exec_active_states: Vec::new(),
             run_id: new_run_id(),
             capture_peers: BTreeSet::new(),
             captured_this_tick: BTreeSet::new(),
             ignored: Ignored::default(),
+            tick_arm_states: Vec::new(),
+            peer_wakes: BTreeMap::new(),
         }
+    }
+
+    /// What the tick just published shows a peer's wake can depend on: its time, each arm's
+    /// operating state, and `channels`, those it was published on.
+    pub fn tick_facts<'a>(&'a self, channels: Vec<&'a str>) -> TickFacts<'a> {
+        TickFacts {
+            utime: self.sim.utime(),
+            arms: self
+                .arm_names
+                .iter()
+                .zip(&self.tick_arm_states)
+                .map(|(name, &(id, busy))| (name.as_str(), id, busy))
+                .collect(),
+            channels,
+        }
+    }
+
+    /// The peers of `peers` that the tick of `facts` wakes (whose ack the sim waits for).
+    pub fn peers_due(&self, peers: &BTreeSet<String>, facts: &TickFacts<'_>) -> BTreeSet<String> {
+        peers
+            .iter()
+            .filter(|p| self.peer_wakes.get(*p).is_none_or(|w| w.due(facts)))
+            .cloned()
+            .collect()
+    }
+
+    /// Takes what `peer` waits for next, from the ack the sim waited for.
+    pub fn set_wake(&mut self, peer: &str, wake: Wake) {
+        self.peer_wakes.insert(peer.to_owned(), wake);
     }
 
     /// The peers whose capture requests are taken (one each per tick; others are ignored).
@@ -146,7 +215,7 @@ impl<E: Endoscope> SimNode<E> {
     pub fn handle(&mut self, message: &Message) -> Input {
         match self.try_handle(message) {
             Ok(input) => input,
-            Err(detail) => {
+            Err(unusable) => {
                 self.bad_messages += 1;
                 let channel = match message {
                     Message::Arm { arm, message } => message.verb().channel(arm),
@@ -155,23 +224,33 @@ impl<E: Endoscope> SimNode<E> {
                     _ => "?".to_owned(),
                 };
                 self.ignored
-                    .count("sim", &channel, reason::UNUSABLE, &detail);
+                    .count("sim", &channel, reason::UNUSABLE, &unusable.to_string());
                 Input::None
             }
         }
     }
 
-    fn try_handle(&mut self, message: &Message) -> Result<Input, String> {
+    fn try_handle(&mut self, message: &Message) -> Result<Input, Unusable> {
         match message {
             Message::Ack(ack) if ack.run_id != self.run_id => {
                 let detail = format!("{} of run {:016x}", ack.peer, ack.run_id);
                 self.ignored.count("sim", ACK, reason::OTHER_RUN, &detail);
                 Ok(Input::None)
             }
-            Message::Ack(ack) => Ok(Input::Ack {
-                tick: ack.tick,
-                peer: ack.peer.clone(),
-            }),
+            Message::Ack(ack) => {
+                // If in doubt, wake: an ack that cannot say what it waits for asks for every tick.
+                let wake = Wake::from_ack(ack).unwrap_or_else(|detail| {
+                    let detail = format!("{}: {detail}", ack.peer);
+                    self.ignored
+                        .count("sim", ACK, reason::UNKNOWN_WAKE, &detail);
+                    Wake::NextTick
+                });
+                Ok(Input::Ack {
+                    tick: ack.tick,
+                    peer: ack.peer.clone(),
+                    wake,
+                })
+            }
             Message::Capture(req) => {
                 self.capture(req);
                 Ok(Input::None)
@@ -196,23 +275,26 @@ impl<E: Endoscope> SimNode<E> {
                         })
                     }
                     ExecEventKind::Other => {}
-                    ExecEventKind::Unknown(kind) => {
-                        return Err(format!("exec/event of unknown kind {kind}"))
-                    }
+                    ExecEventKind::Unknown(kind) => return Err(Unusable::ExecEventKind(kind)),
                 }
                 Ok(Input::None)
             }
             Message::Arm { arm, message } => {
                 if !self.arm_names.iter().any(|a| a == arm) {
-                    return Err(format!("no arm `{arm}` in this scene"));
+                    return Err(Unusable::NoSuchArm(arm.clone()));
                 }
-                let (command_id, command) = convert::arm_command_from_msg(message)?
-                    .ok_or_else(|| format!("{arm}: not a command: {message:?}"))?;
-                self.sim.command(arm, command).map_err(|e| e.to_string())?;
+                let (command_id, command) =
+                    convert::arm_command_from_msg(message)?.ok_or_else(|| {
+                        Unusable::NotACommand {
+                            arm: arm.clone(),
+                            message: format!("{message:?}"),
+                        }
+                    })?;
+                self.sim.command(arm, command)?;
                 self.command_ids.insert(arm.to_owned(), command_id);
                 Ok(Input::None)
             }
-            other => Err(format!("unexpected message {other:?}")),
+            other => Err(Unusable::Unexpected(format!("{other:?}"))),
         }
     }
 
@@ -237,6 +319,7 @@ impl<E: Endoscope> SimNode<E> {
     pub fn publish_tick(&mut self, publish: &mut dyn FnMut(&str, Vec<u8>)) {
         let utime = self.sim.utime();
         let mut moving = 0;
+        self.tick_arm_states.clear();
         for (i, (name, channels)) in self.arm_names.iter().zip(&self.arm_channels).enumerate() {
             let state = self.sim.arm_state(i);
             let q = &state.measured_js;
@@ -247,6 +330,8 @@ impl<E: Endoscope> SimNode<E> {
                 moving += 1;
             }
             let id = self.command_ids.get(name).copied().unwrap_or(0);
+            self.tick_arm_states
+                .push((id, state.operating_state == OperatingState::Busy));
             let names = &convert::JOINT_NAMES;
             publish(
                 &channels.measured_js,
@@ -298,6 +383,7 @@ impl<E: Endoscope> SimNode<E> {
 mod tests {
     use super::*;
     use crate::bus::msg;
+    use crate::trial::channels::ArmMessage;
     use crate::world::{SceneConfig, SimOptions};
 
     /// Counts renders; the frames are blank (the rate, not the picture, is under test).
@@ -346,6 +432,48 @@ mod tests {
         sent
     }
 
+    /// What the sim cannot use is counted, and the warning says why in these words.
+    #[test]
+    fn unusable_messages_are_counted_saying_why() {
+        let mut n = node();
+        let arm = |arm: &str, message| Message::Arm {
+            arm: arm.into(),
+            message,
+        };
+        let cases = [
+            (
+                arm("PSM7", ArmMessage::MoveJp(msg::JointCommand::default())),
+                "no arm `PSM7` in this scene",
+            ),
+            (
+                arm("PSM1", ArmMessage::MoveJp(msg::JointCommand::default())),
+                "move_jp needs 6 joints, got 0",
+            ),
+            (
+                arm("PSM1", ArmMessage::MeasuredJs(msg::JointState::default())),
+                "PSM1: not a command: MeasuredJs(JointState {",
+            ),
+            (
+                Message::ExecEvent(msg::ExecEvent {
+                    kind: 99,
+                    ..Default::default()
+                }),
+                "exec/event of unknown kind 99",
+            ),
+            (
+                Message::Clock(msg::ClockTick::default()),
+                "unexpected message Clock(ClockTick {",
+            ),
+        ];
+        for (message, why) in &cases {
+            let err = n.try_handle(message).unwrap_err().to_string();
+            assert!(err.starts_with(why), "{err}");
+            assert_eq!(n.handle(message), Input::None);
+        }
+        assert_eq!(n.ignored.of(reason::UNUSABLE), cases.len() as u64);
+        assert_eq!(n.bad_messages, cases.len() as u64);
+    }
+
     #[test]
     fn frames_go_out_only_when_asked_unless_a_rate_is_set() {
         let mut n = node();
@@ -381,6 +509,69 @@ mod tests {
         // The limit is per tick: the next tick takes a request again.
         n.handle(&capture(&n, "executive"));
         assert_eq!(frames(&mut n, 1).len(), 1);
+    }
+
+    #[test]
+    fn the_sim_waits_for_a_sleeping_peer_only_at_the_ticks_that_wake_it() {
+        use crate::trial::wake::WakeOn;
+        let mut n = node();
+        let peers: BTreeSet<String> = ["executive".into(), "perception".into()].into();
+        // Publishes a tick; returns who it wakes.
+        let tick = |n: &mut SimNode<CountingEndoscope>| {
+            let mut channels = Vec::new();
+            n.publish_tick(&mut |channel, _| channels.push(channel.to_owned()));
+            let channels = channels.iter().map(String::as_str).collect();
+            let due = n.peers_due(&peers, &n.tick_facts(channels));
+            n.sim.step().unwrap();
+            n.tick += 1;
+            due
+        };
+        assert_eq!(tick(&mut n), peers, "no ack yet: every peer, every tick");
+        // The executive moves PSM1 (command 7) and sleeps until it is done; perception until a frame.
+        let goal = n.sim.arm_state(0).measured_js;
+        let mut goal = [goal[0], goal[1], goal[2], goal[3], goal[4], goal[5]];
+        goal[0] += 0.05;
+        n.sim
+            .command("PSM1", crate::arm_api::ArmCommand::MoveJp(goal))
+            .unwrap();
+        n.command_ids.insert("PSM1".into(), 7);
+        let exec_wake = WakeOn {
+            at_utime: 5_000_000,
+            arms: vec![("PSM1".into(), 7)],
+            channels: Vec::new(),
+        };
+        n.set_wake("executive", Wake::On(exec_wake));
+        let frames = WakeOn {
+            at_utime: 5_000_000,
+            arms: Vec::new(),
+            channels: vec![STEREO.into()],
+        };
+        n.set_wake("perception", Wake::On(frames));
+        let mut woken = Vec::new();
+        for _ in 0..200 {
+            let due = tick(&mut n);
+            if due.contains("executive") {
+                // Its ack of that tick: now only a deadline.
+                let later = WakeOn {
+                    at_utime: 5_000_000,
+                    ..WakeOn::default()
+                };
+                n.set_wake("executive", Wake::On(later));
+            }
+            if !due.is_empty() {
+                woken.push((n.tick - 1, due));
+            }
+        }
+        // PSM1's move of 0.05 rad ends within the 200 ticks; nothing else wakes anyone.
+        assert_eq!(woken.len(), 1, "{woken:?}");
+        assert_eq!(woken[0].1, ["executive".to_owned()].into());
+        assert!(
+            n.sim.arm_state(0).operating_state != OperatingState::Busy,
+            "the move ended"
+        );
+        // A capture wakes perception at the frame's tick.
+        n.handle(&capture(&n, "executive"));
+        assert_eq!(tick(&mut n), ["perception".to_owned()].into());
     }
 
     #[test]
