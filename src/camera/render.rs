@@ -10,6 +10,7 @@ use super::mesh::{shape_key, tessellate, Mesh};
 use super::model::{Eye, StereoCamera};
 use super::raster::{draw_triangle, DepthTest, EyeVertex};
 use super::still::{DrawKey, Layer, StillLayer};
+use super::undo::Undo;
 use crate::world::{Shape, VisualShape};
 
 /// Share of a surface's colour lit by ambient light; the rest is Lambert (|n·l|, two-sided).
@@ -37,12 +38,15 @@ struct CachedMesh {
 }
 
 /// Renders shape lists for one camera; meshes are tessellated once per distinct shape and kept, and so
-/// is each eye's frame of the shapes that have not moved (`still::StillLayer`): a render copies it and
-/// draws only the rest over it. Every frame equals a full render of the list in order, bit for bit.
+/// is each eye's frame of the shapes that have not moved (`still::StillLayer`): a render draws only
+/// the rest over it, saving what they overwrite, and the next render puts that back first. Every
+/// frame equals a full render of the list in order, bit for bit.
 #[derive(Debug)]
 pub struct Renderer {
     painter: Painter,
     still: StillLayer,
+    /// Per eye, what the last render's moving shapes overwrote in the layer's frame.
+    undo: [Undo; 2],
 }
 
 /// The camera, the meshes and the drawing of shapes into an eye's frame.
@@ -62,6 +66,7 @@ impl Renderer {
                 scratch: Vec::new(),
             },
             still: StillLayer::default(),
+            undo: Default::default(),
         }
     }
 
@@ -71,41 +76,51 @@ impl Renderer {
 
     /// Renders both eyes into new frames.
     pub fn render(&mut self, shapes: &[VisualShape]) -> StereoFrame {
-        // Empty frames: `render_into` sizes and fills each one once.
-        let mut out = StereoFrame {
-            left: Frame::new(0, 0, BACKGROUND_BGR),
-            right: Frame::new(0, 0, BACKGROUND_BGR),
-        };
-        self.render_into(shapes, &mut out);
-        out
+        self.render_view(shapes).clone()
     }
 
-    /// Renders both eyes, reusing the frames' buffers: a copy of the still layer (redrawn first if one
-    /// of its shapes changed), then the other shapes over it.
+    /// Renders both eyes into `out`, reusing its buffers.
     pub fn render_into(&mut self, shapes: &[VisualShape], out: &mut StereoFrame) {
+        let view = self.render_view(shapes);
+        out.left.copy_from(&view.left);
+        out.right.copy_from(&view.right);
+    }
+
+    /// Renders both eyes into the renderer's own frames, valid until the next render: the still layer
+    /// (redrawn first if one of its shapes changed), then the other shapes over it.
+    pub fn render_view(&mut self, shapes: &[VisualShape]) -> &StereoFrame {
         let keys: Vec<DrawKey> = shapes.iter().map(DrawKey::of).collect();
-        let Renderer { painter, still } = self;
+        let Renderer {
+            painter,
+            still,
+            undo,
+        } = self;
+        let [left_undo, right_undo] = undo;
+        left_undo.restore(&mut still.frames.left);
+        right_undo.restore(&mut still.frames.right);
         let layer = still.update(&keys);
         let members = &still.members;
         let eyes = [
-            (Eye::Left, &mut out.left, &mut still.frames.left),
-            (Eye::Right, &mut out.right, &mut still.frames.right),
+            (Eye::Left, &mut still.frames.left, left_undo),
+            (Eye::Right, &mut still.frames.right, right_undo),
         ];
-        for (eye, frame, still_frame) in eyes {
-            match layer {
-                Layer::Empty => painter.clear(frame),
-                Layer::Redraw | Layer::Reuse => {
-                    if layer == Layer::Redraw {
-                        painter.clear(still_frame);
-                        let still_shapes = shapes.iter().enumerate().filter(|(i, _)| members[*i]);
-                        painter.draw(eye, still_shapes, still_frame, DepthTest::InOrder);
-                    }
-                    frame.copy_from(still_frame);
-                }
+        for (eye, frame, undo) in eyes {
+            if layer != Layer::Reuse {
+                painter.clear(frame);
+                let still_shapes = shapes.iter().enumerate().filter(|(i, _)| members[*i]);
+                painter.draw(eye, still_shapes, frame, &mut DepthTest::InOrder);
             }
+            undo.reset(frame.height as usize);
             let moving = shapes.iter().enumerate().filter(|(i, _)| !members[*i]);
-            painter.draw(eye, moving, frame, DepthTest::OutOfOrder);
+            if layer == Layer::Empty {
+                // Every shape, in list order, over cleared frames: nothing to undo (the next
+                // render clears them again or draws a layer into them).
+                painter.draw(eye, moving, frame, &mut DepthTest::InOrder);
+            } else {
+                painter.draw(eye, moving, frame, &mut DepthTest::OutOfOrder(undo));
+            }
         }
+        &still.frames
     }
 
     /// Renders one eye in full (without the still layer); `shape_index` in the frame refers to
@@ -113,7 +128,7 @@ impl Renderer {
     pub fn render_eye(&mut self, eye: Eye, shapes: &[VisualShape], frame: &mut Frame) {
         self.painter.clear(frame);
         let all = shapes.iter().enumerate();
-        self.painter.draw(eye, all, frame, DepthTest::InOrder);
+        self.painter.draw(eye, all, frame, &mut DepthTest::InOrder);
     }
 
     /// How many shapes of the last render came from the still layer (the rest were drawn).
@@ -134,7 +149,7 @@ impl Painter {
         eye: Eye,
         shapes: impl Iterator<Item = (usize, &'a VisualShape)>,
         frame: &mut Frame,
-        test: DepthTest,
+        test: &mut DepthTest<'_>,
     ) {
         let k = self.camera.eye;
         let eye_from_world = self.camera.world_from_eye(eye).inverse();
