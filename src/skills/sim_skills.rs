@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -538,7 +538,9 @@ impl SimSkills {
                         .drop_spots
                         .offset_on_side(slot.drops, side)
                         .push(0.0);
-                self.at_height(&spot, clearance)
+                let mut goal = self.at_height(&spot, clearance);
+                goal.rotation = jaws_across(side) * goal.rotation;
+                goal
             }
             MoveTarget::ClearOfBowl => {
                 let bowl = self.bowl()?;
@@ -767,5 +769,56 @@ impl Skills for SimSkills {
 
     fn coordinate(&mut self, arms: &[Arm], yield_to: Option<MoveTarget>) -> Result<(), SkillError> {
         self.start_coordinating(arms, yield_to)
+    }
+}
+
+/// The turn about the vertical that makes an arm dropping on its own side of the bowl (`side`, xy,
+/// from the midpoint towards it) open its jaws across that direction instead of along it. The
+/// jaws open in the tool-tip frame's y–z plane (`world::geometry`), and the tool pointing down
+/// ([`tool_down_rotation`]) has the tip's y along the world's x: with the arms on either side of
+/// the bowl in x, open jaws reach towards each other. Turned so the tip's y is perpendicular to
+/// `side` (the smaller of the two turns that do it, within ±90°), two arms standing at their own
+/// spots spread their jaws past each other. No turn for a zero `side`.
+fn jaws_across(side: Vector2<f64>) -> UnitQuaternion<f64> {
+    if side.norm() < 1e-12 {
+        return UnitQuaternion::identity();
+    }
+    let half_turn = std::f64::consts::PI;
+    let mut angle = side.y.atan2(side.x) + half_turn / 2.0;
+    while angle > half_turn / 2.0 {
+        angle -= half_turn;
+    }
+    while angle <= -half_turn / 2.0 {
+        angle += half_turn;
+    }
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tip's y (the direction the jaws spread in) after the turn, in the world.
+    fn jaw_spread(side: Vector2<f64>) -> Vector3<f64> {
+        (jaws_across(side) * tool_down_rotation()) * Vector3::y()
+    }
+
+    #[test]
+    fn jaws_open_across_the_side_and_the_tool_still_points_down() {
+        for deg in [0.0_f64, 30.0, 90.0, 135.0, 180.0, 250.0, -60.0] {
+            let side = Vector2::new(deg.to_radians().cos(), deg.to_radians().sin());
+            let spread = jaw_spread(side);
+            assert!(
+                spread.xy().dot(&side).abs() < 1e-12,
+                "side {deg} deg: jaws spread along {spread:?}"
+            );
+            let z = (jaws_across(side) * tool_down_rotation()) * Vector3::z();
+            assert!((z - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12);
+            // The smaller of the two turns: at most a quarter turn from pointing down as usual.
+            assert!(jaws_across(side).angle() <= std::f64::consts::FRAC_PI_2 + 1e-12);
+        }
+        // Two arms facing each other in x: untouched the jaws would spread along x, at each other.
+        assert!((tool_down_rotation() * Vector3::y() - Vector3::x()).norm() < 1e-12);
+        assert_eq!(jaws_across(Vector2::zeros()), UnitQuaternion::identity());
     }
 }
