@@ -18,12 +18,8 @@ fn finishing_in_the_bowl() -> String {
     std::fs::read_to_string(plan_path("coordinated"))
         .unwrap()
         .replace(
-            r#"<transition target="PSM1_park"/>"#,
-            r#"<transition target="PSM1_finished"/>"#,
-        )
-        .replace(
-            r#"<transition target="PSM2_park"/>"#,
-            r#"<transition target="PSM2_finished"/>"#,
+            r#"<transition target="{arm}_park"/>"#,
+            r#"<transition target="{arm}_finished"/>"#,
         )
 }
 
@@ -53,7 +49,7 @@ fn plan_check_reports_arms_that_can_finish_in_the_bowl_as_a_deadlock() {
     assert!(lines[1].contains("coordinated PSM2 can finish"), "{stderr}");
     // Without <ps:coordinate> the same plan is Case III: no reservation, nothing to deadlock.
     let free = finishing_in_the_bowl().replace(
-        r#"<ps:coordinate arms="PSM1 PSM2" yield="clear_of_bowl"/>"#,
+        r#"<ps:coordinate arms="{arms}" yield="clear_of_bowl"/>"#,
         "",
     );
     load_plan_str(&free, Path::new("free.scxml")).unwrap();

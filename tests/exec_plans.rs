@@ -337,7 +337,7 @@ fn plan_check_and_export_on_the_command_line() {
     assert_eq!(
         String::from_utf8_lossy(&out.stdout)
             .lines()
-            .filter(|l| l.contains(": ok ("))
+            .filter(|l| l.contains(": ok for PSM1,PSM2 ("))
             .count(),
         files.len()
     );

@@ -1,11 +1,15 @@
-//! `parsurg plan check|export`: validate an SCXML plan (errors as `file:line:column: message`) or
-//! draw it as Graphviz DOT or Mermaid, from the same file the executive runs.
+//! `parsurg plan check|export|generate`: validate an SCXML plan (errors as `file:line:column:
+//! message`), draw it as Graphviz DOT or Mermaid, or print a template's expansion for some arms as
+//! plain SCXML; each works on the same expansion the executive runs.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use clap::{Subcommand, ValueEnum};
-use parsurg::exec::{check_arms, export, load_plan, StateKind};
+use anyhow::Context as _;
+use clap::{Args, Subcommand, ValueEnum};
+use parsurg::exec::{
+    check_arms, export, load_expansion, Arm, Document, Expansion, PlanErrors, StateKind, Template,
+};
 
 #[derive(Subcommand)]
 pub enum PlanCommand {
@@ -15,9 +19,12 @@ pub enum PlanCommand {
         #[arg(required = true, value_name = "FILE")]
         files: Vec<PathBuf>,
         /// Also check the plans against this scene (a name under models/scenes/, e.g. debridement, or
-        /// a .toml file): every arm a plan names must be one of the scene's
+        /// a .toml file): every arm a plan names must be one of the scene's; templates are expanded
+        /// for the scene's arms
         #[arg(long, value_name = "NAME|FILE")]
         scene: Option<String>,
+        #[command(flatten)]
+        arms: ArmsArg,
     },
     /// Draw a plan on stdout (e.g. `| dot -Tpng -o hcsm.png`)
     Export {
@@ -25,7 +32,25 @@ pub enum PlanCommand {
         file: PathBuf,
         #[arg(long, value_enum, default_value = "dot")]
         format: Format,
+        #[command(flatten)]
+        arms: ArmsArg,
     },
+    /// Print a plan template expanded for some arms as plain W3C SCXML (with parsurg's action
+    /// elements); exit 1, printing nothing, if the expansion does not check
+    Generate {
+        #[arg(value_name = "TEMPLATE")]
+        file: PathBuf,
+        #[command(flatten)]
+        arms: ArmsArg,
+    },
+}
+
+#[derive(Args)]
+pub struct ArmsArg {
+    /// The arms to expand a template for, in order, e.g. PSM1,PSM2,PSM3 (default: the arms of the
+    /// plan's task's scene, models/scenes/TASK.toml)
+    #[arg(long, value_name = "ARM,ARM,…", value_delimiter = ',')]
+    arms: Option<Vec<Arm>>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -34,32 +59,127 @@ pub enum Format {
     Mermaid,
 }
 
-/// The scene's name and its arms, for `--scene`.
-fn scene_arms(ctx: &super::Context, scene: &str) -> anyhow::Result<(String, Vec<String>)> {
-    let path = super::scene::scene_file(&ctx.models, scene)?;
-    let config = parsurg::world::scene::SceneConfig::load(&path)?;
+/// A scene's name and its arms.
+fn scene_arms_at(path: &Path, scene: &str) -> anyhow::Result<(String, Vec<String>)> {
+    let config = parsurg::world::scene::SceneConfig::load(path)?;
     let name = path
         .file_stem()
         .map_or_else(|| scene.to_owned(), |s| s.to_string_lossy().into_owned());
     Ok((name, config.arms.keys().cloned().collect()))
 }
 
+/// The scene's name and its arms, for `--scene`.
+fn scene_arms(ctx: &super::Context, scene: &str) -> anyhow::Result<(String, Vec<String>)> {
+    let path = super::scene::scene_file(&ctx.models, scene)?;
+    scene_arms_at(&path, scene)
+}
+
+fn parse_arms(names: &[String], what: &str) -> anyhow::Result<Vec<Arm>> {
+    names
+        .iter()
+        .map(|n| n.parse::<Arm>().with_context(|| format!("{what}'s arms")))
+        .collect()
+}
+
+/// What a plan's template is expanded for: `--arms`, else the `--scene`'s arms, else those of the
+/// scene named after the plan's task (`ps:task`). A plain plan needs none.
+fn arms_for(
+    ctx: &super::Context,
+    template: &Template,
+    given: &Option<Vec<Arm>>,
+    scene: Option<&(String, Vec<String>)>,
+) -> anyhow::Result<Vec<Arm>> {
+    if let Some(arms) = given {
+        return Ok(arms.clone());
+    }
+    if let Some((name, arms)) = scene {
+        return parse_arms(arms, &format!("scene `{name}`"));
+    }
+    if !template.is_template() {
+        return Ok(Vec::new());
+    }
+    let Some(task) = template.task() else {
+        anyhow::bail!(
+            "{}: a template without ps:task has no default scene: give --arms (e.g. --arms PSM1,PSM2)",
+            template.file().display()
+        );
+    };
+    let path = ctx.models.join("scenes").join(format!("{task}.toml"));
+    let (name, arms) = scene_arms_at(&path, task)
+        .with_context(|| format!("the arms of the `{task}` scene, {}", path.display()))?;
+    parse_arms(&arms, &format!("scene `{name}`"))
+}
+
+/// A plan file expanded and loaded: the expansion and the document, or the plan's errors.
+type Loaded = Result<(Expansion, Document), PlanErrors>;
+
+fn load(
+    ctx: &super::Context,
+    file: &Path,
+    given: &Option<Vec<Arm>>,
+    scene: Option<&(String, Vec<String>)>,
+) -> anyhow::Result<Loaded> {
+    let text = std::fs::read_to_string(file)
+        .with_context(|| format!("cannot read the plan {}", file.display()))?;
+    let template = match Template::parse(&text, file) {
+        Ok(t) => t,
+        Err(e) => return Ok(Err(e)),
+    };
+    let arms = arms_for(ctx, &template, given, scene)?;
+    Ok(template
+        .expand(&arms)
+        .and_then(|ex| load_expansion(&template, &ex).map(|doc| (ex, doc))))
+}
+
+fn print_errors(errors: &PlanErrors) {
+    for e in &errors.0 {
+        eprintln!("{e}");
+    }
+}
+
+fn arm_list(arms: &[Arm]) -> String {
+    arms.iter()
+        .map(Arm::to_string)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// The expansion with a note before its `<scxml>` saying where it comes from.
+fn generated(file: &Path, expansion: &Expansion) -> String {
+    // `--` may not appear inside an XML comment.
+    let template = file.display().to_string().replace("--", "- -");
+    let note = format!(
+        "<!-- Expanded from the template {template} for {} (`parsurg plan generate`): edit the \
+         template, not this file. -->\n",
+        arm_list(&expansion.arms)
+    );
+    let (head, tail) = expansion.text.split_at(expansion.root_start);
+    format!("{head}{note}{tail}")
+}
+
 pub fn run(ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
     match cmd {
-        PlanCommand::Check { files, scene } => {
+        PlanCommand::Check { files, scene, arms } => {
             let scene = scene.map(|s| scene_arms(ctx, &s)).transpose()?;
             let mut failed = false;
             for file in files {
-                let checked = load_plan(&file).and_then(|doc| match &scene {
-                    Some((name, arms)) => check_arms(&doc, name, arms).map(|()| doc),
-                    None => Ok(doc),
-                });
+                let checked = load(ctx, &file, &arms.arms, scene.as_ref())?.and_then(
+                    |(ex, doc)| match &scene {
+                        Some((name, arms)) => check_arms(&doc, name, arms).map(|()| (ex, doc)),
+                        None => Ok((ex, doc)),
+                    },
+                );
                 match checked {
-                    Ok(doc) => {
+                    Ok((ex, doc)) => {
                         let count =
                             |k: StateKind| doc.states.iter().filter(|s| s.kind == k).count();
+                        let expanded = if ex.is_plain() {
+                            String::new()
+                        } else {
+                            format!(" for {}", arm_list(&ex.arms))
+                        };
                         outln!(
-                            "{}: ok ({} states: {} compound, {} parallel, {} final; {} transitions; {} actions)",
+                            "{}: ok{expanded} ({} states: {} compound, {} parallel, {} final; {} transitions; {} actions)",
                             file.display(),
                             doc.states.len() - 1,
                             count(StateKind::Compound),
@@ -71,9 +191,7 @@ pub fn run(ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
                     }
                     Err(errors) => {
                         failed = true;
-                        for e in &errors.0 {
-                            eprintln!("{e}");
-                        }
+                        print_errors(&errors);
                     }
                 }
             }
@@ -83,8 +201,8 @@ pub fn run(ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
                 ExitCode::SUCCESS
             })
         }
-        PlanCommand::Export { file, format } => match load_plan(&file) {
-            Ok(doc) => {
+        PlanCommand::Export { file, format, arms } => match load(ctx, &file, &arms.arms, None)? {
+            Ok((_, doc)) => {
                 let text = match format {
                     Format::Dot => export::to_dot(&doc),
                     Format::Mermaid => export::to_mermaid(&doc),
@@ -93,9 +211,17 @@ pub fn run(ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
                 Ok(ExitCode::SUCCESS)
             }
             Err(errors) => {
-                for e in &errors.0 {
-                    eprintln!("{e}");
-                }
+                print_errors(&errors);
+                Ok(ExitCode::FAILURE)
+            }
+        },
+        PlanCommand::Generate { file, arms } => match load(ctx, &file, &arms.arms, None)? {
+            Ok((ex, _)) => {
+                out!("{}", generated(&file, &ex))?;
+                Ok(ExitCode::SUCCESS)
+            }
+            Err(errors) => {
+                print_errors(&errors);
                 Ok(ExitCode::FAILURE)
             }
         },

@@ -7,10 +7,11 @@ use std::path::{Path, PathBuf};
 
 use roxmltree::{Attribute, Node};
 
-use super::action::Action;
+use super::action::{Action, Arm};
 use super::document::{Document, SourcePos, StateIdx, StateKind, StateNode, Transition};
 use super::event::is_valid_descriptor;
 use super::guard::parse_guard;
+use super::template::{Expansion, Template, DEFAULT_ARMS};
 
 /// The W3C SCXML namespace (every SCXML element lives in it).
 pub const SCXML_NS: &str = "http://www.w3.org/2005/07/scxml";
@@ -52,10 +53,16 @@ impl fmt::Display for PlanErrors {
     }
 }
 
-/// Loads and checks a plan file.
+/// Loads and checks a plan file, a template expanded for [`DEFAULT_ARMS`] (the paper's two-arm
+/// scenes); [`load_plan_for`] expands it for a scene's arms.
 pub fn load_plan(path: &Path) -> Result<Document, PlanErrors> {
+    load_plan_for(path, &DEFAULT_ARMS)
+}
+
+/// Loads and checks a plan file, a template expanded for `arms` (a plain plan is read as it is).
+pub fn load_plan_for(path: &Path, arms: &[Arm]) -> Result<Document, PlanErrors> {
     match std::fs::read_to_string(path) {
-        Ok(text) => load_plan_str(&text, path),
+        Ok(text) => load_plan_str_for(&text, path, arms),
         Err(e) => Err(PlanErrors(vec![PlanError {
             file: path.to_owned(),
             pos: SourcePos::default(),
@@ -64,25 +71,48 @@ pub fn load_plan(path: &Path) -> Result<Document, PlanErrors> {
     }
 }
 
-/// Loads and checks plan text; `file` names it in errors.
+/// Loads and checks plan text (a template expanded for [`DEFAULT_ARMS`]); `file` names it in errors.
 pub fn load_plan_str(text: &str, file: &Path) -> Result<Document, PlanErrors> {
-    let xml = roxmltree::Document::parse(text).map_err(|e| {
-        let pos = e.pos();
-        PlanErrors(vec![PlanError {
-            file: file.to_owned(),
-            pos: SourcePos {
-                line: pos.row,
-                column: pos.col,
-            },
-            message: format!("not well-formed XML: {e}"),
-        }])
-    })?;
-    let lines = LineIndex::new(text);
-    if let Some(too_deep) = nested_too_deep(&xml) {
-        let pos = lines.pos(text, too_deep.range().start);
+    load_plan_str_for(text, file, &DEFAULT_ARMS)
+}
+
+/// Loads and checks plan text, a template expanded for `arms`; `file` names it in errors.
+pub fn load_plan_str_for(text: &str, file: &Path, arms: &[Arm]) -> Result<Document, PlanErrors> {
+    let template = Template::parse(text, file)?;
+    let expansion = template.expand(arms)?;
+    load_expansion(&template, &expansion)
+}
+
+/// Loads and checks a template's expansion; errors name the template's file, line and column.
+pub fn load_expansion(template: &Template, expansion: &Expansion) -> Result<Document, PlanErrors> {
+    let file = template.file();
+    let parsed;
+    let (xml, map) = if template.text() == expansion.text {
+        (template.xml(), None)
+    } else {
+        // The template parsed and replaced values are escaped, so this holds but for a bug.
+        parsed = roxmltree::Document::parse(&expansion.text).map_err(|e| {
+            let arms: Vec<String> = expansion.arms.iter().map(Arm::to_string).collect();
+            PlanErrors(vec![PlanError {
+                file: file.to_owned(),
+                pos: SourcePos::default(),
+                message: format!(
+                    "the expansion for {} is not well-formed XML: {e}",
+                    arms.join(",")
+                ),
+            }])
+        })?;
+        (&parsed, Some(expansion))
+    };
+    let positions = Positions {
+        text: template.text(),
+        lines: template.lines(),
+        map,
+    };
+    if let Some(too_deep) = nested_too_deep(xml) {
         return Err(PlanErrors(vec![PlanError {
             file: file.to_owned(),
-            pos,
+            pos: positions.pos(too_deep.range().start),
             message: format!(
                 "<{}> is nested {} elements deep: plans nest at most {MAX_NESTING} deep",
                 qname(too_deep),
@@ -91,8 +121,8 @@ pub fn load_plan_str(text: &str, file: &Path) -> Result<Document, PlanErrors> {
         }]));
     }
     let mut loader = Loader {
-        xml: &xml,
-        lines,
+        xml,
+        positions,
         file: file.to_owned(),
         errors: Vec::new(),
         states: Vec::new(),
@@ -105,7 +135,23 @@ pub fn load_plan_str(text: &str, file: &Path) -> Result<Document, PlanErrors> {
         Ok(doc)
     } else {
         loader.errors.sort_by_key(|e| (e.pos.line, e.pos.column));
+        // The copies of one template line for several arms can make the same error.
+        loader.errors.dedup();
         Err(PlanErrors(loader.errors))
+    }
+}
+
+/// Template positions of offsets in the text the loader reads.
+pub(super) struct Positions<'x> {
+    text: &'x str,
+    lines: &'x LineIndex,
+    map: Option<&'x Expansion>,
+}
+
+impl Positions<'_> {
+    fn pos(&self, offset: usize) -> SourcePos {
+        let offset = self.map.map_or(offset, |m| m.template_offset(offset));
+        self.lines.pos(self.text, offset)
     }
 }
 
@@ -134,7 +180,7 @@ pub(super) struct LineIndex {
 }
 
 impl LineIndex {
-    fn new(text: &str) -> Self {
+    pub(super) fn new(text: &str) -> Self {
         let mut starts = vec![0];
         starts.extend(
             text.bytes()
@@ -146,7 +192,7 @@ impl LineIndex {
     }
 
     /// As roxmltree's `text_pos_at`: 1-based line, and column in characters.
-    fn pos(&self, text: &str, offset: usize) -> SourcePos {
+    pub(super) fn pos(&self, text: &str, offset: usize) -> SourcePos {
         let offset = offset.min(text.len());
         let line = self.starts.partition_point(|&s| s <= offset);
         let start = self.starts[line - 1];
@@ -169,7 +215,7 @@ struct Raw {
 
 pub(super) struct Loader<'x, 'i> {
     xml: &'x roxmltree::Document<'i>,
-    lines: LineIndex,
+    positions: Positions<'x>,
     file: PathBuf,
     errors: Vec<PlanError>,
     states: Vec<StateNode>,
@@ -191,7 +237,7 @@ const STATE_CHILDREN: &[&str] = &[
 
 impl Loader<'_, '_> {
     fn pos(&self, offset: usize) -> SourcePos {
-        self.lines.pos(self.xml.input_text(), offset)
+        self.positions.pos(offset)
     }
 
     pub(super) fn error(&mut self, offset: usize, message: String) {
@@ -393,10 +439,15 @@ impl Loader<'_, '_> {
                 );
             } else if let Some(&prev) = self.ids.get(&id) {
                 let p = self.states[prev].pos;
-                self.attr_error(
-                    &attr,
-                    format!("state id `{id}` is already used at {}:{}", p.line, p.column),
-                );
+                let message = if p == self.pos(node.range().start) {
+                    // Two copies of one <ps:each-arm> state.
+                    format!(
+                        "state id `{id}` is the same in every arm's copy of this state: put `{{arm}}` in it"
+                    )
+                } else {
+                    format!("state id `{id}` is already used at {}:{}", p.line, p.column)
+                };
+                self.attr_error(&attr, message);
             }
         }
         id

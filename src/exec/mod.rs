@@ -14,6 +14,7 @@ pub mod loader;
 pub mod locks;
 pub mod reach;
 pub mod skills;
+pub mod template;
 pub mod trace;
 
 pub use action::{
@@ -23,7 +24,11 @@ pub use arms::{check_arms, plan_arms};
 pub use document::{Document, SourcePos, StateIdx, StateKind};
 pub use guard::{Guard, GuardError, NamedGuard};
 pub use interpreter::{ExecError, Interpreter, Status};
-pub use loader::{load_plan, load_plan_str, PlanError, PlanErrors, PS_NS, SCXML_NS};
+pub use loader::{
+    load_expansion, load_plan, load_plan_for, load_plan_str, load_plan_str_for, PlanError,
+    PlanErrors, PS_NS, SCXML_NS,
+};
 pub use locks::{LockChange, LockError, Locks};
 pub use skills::{ActionId, SkillError, Skills};
+pub use template::{Expansion, Template, DEFAULT_ARMS};
 pub use trace::{max_concurrent_moving_arms, TraceEntry, TraceStep};

@@ -32,8 +32,15 @@ impl TrialSetup {
         let layout = config.layout(seed)?;
         let plan = match plan {
             Some(path) => {
-                let document =
-                    crate::exec::load_plan(path).map_err(|e| TrialError::Plan(e.to_string()))?;
+                // A template is expanded for the scene's arms.
+                let scene_arms = config
+                    .arms
+                    .keys()
+                    .map(|a| a.parse::<crate::exec::Arm>())
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|e| TrialError::Plan(format!("the scene's arms: {e}")))?;
+                let document = crate::exec::load_plan_for(path, &scene_arms)
+                    .map_err(|e| TrialError::Plan(e.to_string()))?;
                 let name = plan_name(path);
                 let scene_task = layout.task.as_str();
                 if let Some(plan_task) = document.task.as_deref() {
