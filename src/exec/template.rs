@@ -35,6 +35,11 @@ pub const EACH_ARM: &str = "each-arm";
 /// The `<scxml>` attribute naming the arm roles (`ps:roles`).
 pub const ROLES: &str = "roles";
 
+/// The longest attribute value a placeholder may make, and the longest expansion: nested
+/// placeholders and `<ps:each-arm>`s multiply, and a plan file must not be able to exhaust memory.
+const MAX_VALUE_BYTES: usize = 64 * 1024;
+const MAX_EXPANSION_BYTES: usize = 4 * 1024 * 1024;
+
 /// Set names a role may not take.
 const RESERVED: &[&str] = &["arm", "arms", "others", "next", "prev"];
 
@@ -180,6 +185,7 @@ impl<'t> Template<'t> {
             },
             dedent: 0,
             root_start: 0,
+            too_long: false,
         };
         let doc_root = self.xml.root();
         let mut cursor = 0;
@@ -363,6 +369,12 @@ impl Scope<'_> {
             i = end + 1;
         }
         out.push_str(&value[i..]);
+        if out.len() > MAX_VALUE_BYTES {
+            return Err((
+                base,
+                format!("the value expands to more than {MAX_VALUE_BYTES} bytes"),
+            ));
+        }
         Ok(out)
     }
 
@@ -466,6 +478,7 @@ struct Expander<'e, 't, 'a> {
     /// Spaces taken off each line's start (the indentation of the `<ps:each-arm>` bodies we are in).
     dedent: usize,
     root_start: usize,
+    too_long: bool,
 }
 
 impl Expander<'_, '_, '_> {
@@ -543,6 +556,14 @@ impl Expander<'_, '_, '_> {
     }
 
     fn node(&mut self, node: Node) {
+        if self.out.len() > MAX_EXPANSION_BYTES {
+            if !self.too_long {
+                self.too_long = true;
+                let message = format!("the plan expands to more than {MAX_EXPANSION_BYTES} bytes");
+                self.error(node.range().start, message);
+            }
+            return;
+        }
         if !node.is_element() {
             self.copy(node.range().start, node.range().end);
             return;
@@ -835,6 +856,25 @@ mod tests {
             &[Arm::PSM1],
         );
         assert_eq!(got, ["[true]", "[]"]);
+    }
+
+    #[test]
+    fn nested_repetition_cannot_exhaust_memory() {
+        let mut value = String::from("{arm}");
+        for _ in 0..12 {
+            value = format!("{{arms|{value}}}");
+        }
+        let nine: Vec<Arm> = (1..=9)
+            .map(|i| format!("PSM{i}").parse().unwrap())
+            .collect();
+        let err = expand(&wrap(&format!("<x v=\"{value}\"/>")), &nine).unwrap_err();
+        assert!(err.contains("expands to more than 65536 bytes"), "{err}");
+        let mut body = String::from("<x/>");
+        for _ in 0..12 {
+            body = format!("<ps:each-arm>{body}</ps:each-arm>");
+        }
+        let err = expand(&wrap(&body), &nine).unwrap_err();
+        assert!(err.contains("the plan expands to more than"), "{err}");
     }
 
     #[test]
