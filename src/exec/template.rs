@@ -572,10 +572,10 @@ impl Expander<'_, '_, '_> {
             self.each_arm(node);
             return;
         }
-        if node == self.template.xml.root_element() {
+        let is_root = node == self.template.xml.root_element();
+        if is_root {
             self.root_start = self.out.len();
         }
-        let is_root = node == self.template.xml.root_element();
         let mut cursor = node.range().start;
         for attr in node.attributes() {
             let range = attr.range();
