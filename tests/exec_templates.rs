@@ -12,7 +12,7 @@ use parsurg::exec::document::Transition;
 use parsurg::exec::fake_skills::{run_fake, FakeScript};
 use parsurg::exec::{
     load_plan, load_plan_for, load_plan_str, load_plan_str_for, max_concurrent_moving_arms,
-    plan_arms, Arm, Document, Status,
+    plan_arms, Arm, Document, Status, TraceStep,
 };
 
 use crate::support::parsurg_output;
@@ -252,6 +252,56 @@ fn three_arm_expansions_run_to_the_end() {
             assert_eq!(max, max_moving, "{name} seed {seed}");
         }
     }
+}
+
+/// The bowl lock among three arms: first come first served, so hcsm_clear never has two arms in the
+/// bowl area; when all three close their jaws in the same instant exactly one goes first (the
+/// seeded draw), each arm in some trial.
+#[test]
+fn three_arms_take_the_bowl_in_turn() {
+    let script = |seed: u64, jitter_ms: u32| FakeScript {
+        pieces_total: 9,
+        jitter_ms,
+        seed,
+        bowl_distance_m: arms(3).into_iter().map(|a| (a, 0.05)).collect(),
+        ..Default::default()
+    };
+    let clear = Arc::new(load_plan_for(&template("hcsm_clear"), &arms(3)).unwrap());
+    let hcsm = Arc::new(load_plan_for(&template("hcsm"), &arms(3)).unwrap());
+    let mut firsts = BTreeSet::new();
+    for seed in 0..12 {
+        let r = run_fake(clear.clone(), script(seed, 300), LIMIT_UTIME);
+        assert!(
+            finished(r.status()),
+            "hcsm_clear seed {seed}: {:?}",
+            r.status()
+        );
+        assert_eq!(r.skills.pieces_delivered(), 9, "hcsm_clear seed {seed}");
+        assert_eq!(r.skills.max_in_bowl_area, 1, "hcsm_clear seed {seed}");
+        // No jitter: the three jaws close in the same instant.
+        let r = run_fake(hcsm.clone(), script(seed, 0), LIMIT_UTIME);
+        assert!(finished(r.status()), "hcsm seed {seed}: {:?}", r.status());
+        assert_eq!(r.skills.pieces_delivered(), 9, "hcsm seed {seed}");
+        let granted: Vec<String> = r
+            .interpreter
+            .trace()
+            .iter()
+            .filter_map(|e| match &e.step {
+                TraceStep::LockGranted { arm, .. } => Some(arm.to_string()),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(granted.len(), 9, "hcsm seed {seed}: one grant per piece");
+        // The first three grants go to three different arms: the tie's winner, then the others.
+        let round: BTreeSet<&String> = granted[..3].iter().collect();
+        assert_eq!(round.len(), 3, "hcsm seed {seed}: {granted:?}");
+        firsts.insert(granted[0].clone());
+    }
+    assert_eq!(
+        firsts.len(),
+        3,
+        "every arm wins a tie in some trial: {firsts:?}"
+    );
 }
 
 #[test]

@@ -386,30 +386,34 @@ impl Skills for FakeSkills {
                 a.throws_done < a.throws_assigned
             }
             NamedGuard::GraspedTogether => {
-                let (a, b) = (get(&Arm::PSM1), get(&Arm::PSM2));
-                a.holding
-                    && b.holding
-                    && a.last_grasp_utime.is_some()
-                    && a.last_grasp_utime == b.last_grasp_utime
+                // Every arm the double knows holds, all closed in the same instant.
+                let first = self.arms.values().next().and_then(|a| a.last_grasp_utime);
+                first.is_some()
+                    && self
+                        .arms
+                        .values()
+                        .all(|a| a.holding && a.last_grasp_utime == first)
             }
             NamedGuard::BowlFirst(arm) => {
-                let other = if *arm == Arm::PSM1 {
-                    Arm::PSM2
-                } else {
-                    Arm::PSM1
-                };
                 let d = |a: &Arm| self.script.bowl_distance_m.get(a).copied().unwrap_or(0.0);
-                let (mine, theirs) = (d(arm), d(&other));
-                if mine != theirs {
-                    mine < theirs
+                let nearest = self.arms.keys().map(d).fold(f64::INFINITY, f64::min);
+                let tied: Vec<Arm> = self
+                    .arms
+                    .keys()
+                    .copied()
+                    .filter(|a| d(a) == nearest)
+                    .collect();
+                if let [only] = tied.as_slice() {
+                    *only == *arm
                 } else {
                     let winner = match self.tie_draw {
                         Some((t, w)) if t == self.now_utime => w,
                         _ => {
-                            let w = if self.rng.gen_bool(0.5) {
-                                Arm::PSM1
+                            // One draw per tie; for two arms a coin, as the double always drew.
+                            let w = if tied.len() == 2 {
+                                tied[usize::from(!self.rng.gen_bool(0.5))]
                             } else {
-                                Arm::PSM2
+                                tied[self.rng.gen_range(0..tied.len())]
                             };
                             self.tie_draw = Some((self.now_utime, w));
                             w
