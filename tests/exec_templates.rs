@@ -440,6 +440,17 @@ fn plan_check_and_export_take_the_arms() {
 
     let out = parsurg_output(&[
         "plan",
+        "check",
+        hcsm.to_str().unwrap(),
+        "--arms",
+        "PSM2,PSM2",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--arms names PSM2 twice"), "{err}");
+
+    let out = parsurg_output(&[
+        "plan",
         "generate",
         template("caseB_two_arm").to_str().unwrap(),
         "--arms",

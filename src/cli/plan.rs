@@ -90,6 +90,13 @@ fn arms_for(
     scene: Option<&(String, Vec<String>)>,
 ) -> anyhow::Result<Vec<Arm>> {
     if let Some(arms) = given {
+        let twice = arms
+            .iter()
+            .enumerate()
+            .find(|(i, a)| arms[..*i].contains(a));
+        if let Some((_, arm)) = twice {
+            anyhow::bail!("--arms names {arm} twice");
+        }
         return Ok(arms.clone());
     }
     if let Some((name, arms)) = scene {
