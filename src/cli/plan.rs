@@ -38,6 +38,7 @@ pub enum PlanCommand {
     /// Print a plan template expanded for some arms as plain W3C SCXML (with parsurg's action
     /// elements); exit 1, printing nothing, if the expansion does not check
     Generate {
+        /// The plan file (e.g. models/plans/hcsm.scxml)
         #[arg(value_name = "TEMPLATE")]
         file: PathBuf,
         #[command(flatten)]
