@@ -145,33 +145,11 @@ fn run_scene(scene: &str) -> Errors {
     errors
 }
 
-#[test]
-fn debridement_pieces_and_bowl_are_found_within_half_a_millimetre() {
-    let errors = run_scene("debridement");
+fn scene_objects_are_found_within_half_a_millimetre(scene: &str, what: &str) {
+    let errors = run_scene(scene);
     let (mean, max) = summary(&errors);
     eprintln!(
-        "debridement: {} objects, mean 3D error {:.3} mm, max {:.3} mm",
-        errors.errors_m.len(),
-        mean * 1e3,
-        max * 1e3
-    );
-    assert!(
-        errors.errors_m.len() as u64 >= SEEDS * 6,
-        "too few unoccluded pieces: {}",
-        errors.errors_m.len()
-    );
-    assert!(
-        mean <= MEAN_ERROR_M && max <= MAX_ERROR_M,
-        "mean {mean} max {max}"
-    );
-}
-
-#[test]
-fn suturing_marks_and_needles_are_found_within_half_a_millimetre() {
-    let errors = run_scene("mts");
-    let (mean, max) = summary(&errors);
-    eprintln!(
-        "mts: {} objects, mean 3D error {:.3} mm, max {:.3} mm",
+        "{scene}: {} objects, mean 3D error {:.3} mm, max {:.3} mm",
         errors.errors_m.len(),
         mean * 1e3,
         max * 1e3
@@ -179,13 +157,29 @@ fn suturing_marks_and_needles_are_found_within_half_a_millimetre() {
     // Not vacuous: at the start the needles and instruments hide a few marks, the rest must be there.
     assert!(
         errors.errors_m.len() as u64 >= SEEDS * 6,
-        "too few unoccluded marks: {}",
+        "{scene}: too few unoccluded {what}: {}",
         errors.errors_m.len()
     );
     assert!(
         mean <= MEAN_ERROR_M && max <= MAX_ERROR_M,
-        "mean {mean} max {max}"
+        "{scene}: mean {mean} max {max}"
     );
+}
+
+#[test]
+fn debridement_pieces_and_bowl_are_found_within_half_a_millimetre() {
+    scene_objects_are_found_within_half_a_millimetre("debridement", "pieces");
+}
+
+#[test]
+fn suturing_marks_and_needles_are_found_within_half_a_millimetre() {
+    scene_objects_are_found_within_half_a_millimetre("mts", "marks");
+}
+
+#[test]
+fn three_arm_scenes_objects_are_found_within_half_a_millimetre() {
+    scene_objects_are_found_within_half_a_millimetre("debridement3", "pieces");
+    scene_objects_are_found_within_half_a_millimetre("mts3", "marks");
 }
 
 #[test]

@@ -1,4 +1,5 @@
-//! The arms of both scenes reach what they serve, checked with the KDL IK (`Psm::ik`): every piece (and
+//! The arms of every scene (the two-arm `debridement` and `mts`, the three-arm `debridement3` and
+//! `mts3`) reach what they serve, checked with the KDL IK (`Psm::ik`): every piece (and
 //! the corners of the randomisation area), the bowl and every throw's entry and exit points with the tool
 //! pointing down, at grasp and clearance height, for every tissue rotation; and the needles' start poses.
 
@@ -56,9 +57,8 @@ fn check_all(layout: &Layout, points: &[Point3<f64>]) {
     }
 }
 
-#[test]
-fn both_arms_reach_every_piece_and_the_whole_area_and_the_bowl() {
-    let config = scene("debridement");
+fn every_arm_reaches_every_piece_and_the_whole_area_and_the_bowl(name: &str) {
+    let config = scene(name);
     let p = config.pieces.clone().unwrap();
     let mut points = Vec::new();
     for sx in [-1.0, 0.0, 1.0] {
@@ -87,8 +87,17 @@ fn both_arms_reach_every_piece_and_the_whole_area_and_the_bowl() {
 }
 
 #[test]
-fn both_arms_reach_every_throw_at_every_tissue_rotation() {
-    let config = scene("mts");
+fn both_arms_reach_every_piece_and_the_whole_area_and_the_bowl() {
+    every_arm_reaches_every_piece_and_the_whole_area_and_the_bowl("debridement");
+}
+
+#[test]
+fn three_arms_reach_every_piece_and_the_whole_area_and_the_bowl() {
+    every_arm_reaches_every_piece_and_the_whole_area_and_the_bowl("debridement3");
+}
+
+fn every_arm_reaches_every_throw_at_every_tissue_rotation(name: &str) {
+    let config = scene(name);
     let limit = config.tissue.random_rotation_deg.to_radians();
     let layout = config.layout(0).unwrap();
     let centre = layout.surfaces[0].world_from_surface.translation.vector;
@@ -106,14 +115,37 @@ fn both_arms_reach_every_throw_at_every_tissue_rotation() {
 }
 
 #[test]
+fn both_arms_reach_every_throw_at_every_tissue_rotation() {
+    every_arm_reaches_every_throw_at_every_tissue_rotation("mts");
+}
+
+#[test]
+fn three_arms_reach_every_throw_at_every_tissue_rotation() {
+    every_arm_reaches_every_throw_at_every_tissue_rotation("mts3");
+}
+
+#[test]
 fn needle_holders_reach_their_start_poses() {
-    let layout = scene("mts").layout(0).unwrap();
+    for name in ["mts", "mts3"] {
+        needle_holders_reach_their_start_poses_in(name);
+    }
+}
+
+fn needle_holders_reach_their_start_poses_in(name: &str) {
+    let layout = scene(name).layout(0).unwrap();
+    // Every arm holds a needle: one per arm, as the parallel plan drives them all at once.
+    let holders: Vec<&str> = layout.needles.iter().map(|n| n.held_by.as_str()).collect();
+    let arms: Vec<&str> = layout.arms.iter().map(|a| a.name.as_str()).collect();
+    assert_eq!(holders, arms, "{name}");
     for n in &layout.needles {
         let arm = layout.arm(&n.held_by).unwrap();
         let psm = Psm::load(&arm.arm_file).unwrap();
         let goal = arm.world_from_rcm.inverse() * n.world_from_jaw();
         psm.ik(&goal, &START).unwrap_or_else(|e| {
-            panic!("{} cannot hold needle {} at its start: {e}", arm.name, n.id)
+            panic!(
+                "{name}: {} cannot hold needle {} at its start: {e}",
+                arm.name, n.id
+            )
         });
     }
 }
@@ -124,5 +156,58 @@ fn a_point_out_of_the_workspace_is_refused() {
     let layout = scene("debridement").layout(0).unwrap();
     for (arm, psm) in arms(&layout) {
         assert!(reach_tool_down(&arm, &psm, Point3::new(0.0, 0.3, 0.0)).is_err());
+    }
+}
+
+#[test]
+fn the_three_arm_scenes_add_psm3_to_the_two_arm_rig() {
+    for (two, three) in [("debridement", "debridement3"), ("mts", "mts3")] {
+        let (two, three) = (scene(two), scene(three));
+        let names: Vec<&String> = three.arms.keys().collect();
+        assert_eq!(names, ["PSM1", "PSM2", "PSM3"]);
+        for (name, arm) in &two.arms {
+            assert_eq!(
+                three.arms[name], *arm,
+                "{name} placed as in the two-arm scene"
+            );
+        }
+        assert_eq!(three.scene.task, two.scene.task);
+    }
+    let pieces = scene("debridement3").pieces.unwrap().count;
+    assert_eq!(
+        pieces % 3,
+        0,
+        "{pieces} pieces do not split evenly over three arms"
+    );
+}
+
+#[test]
+fn three_arm_homes_stand_apart_and_out_of_the_camera_view() {
+    use parsurg::camera::{Eye, StereoCamera};
+    let models = parsurg::models::models_dir(None);
+    let layout = scene("debridement3").layout(0).unwrap();
+    let camera = StereoCamera::load(&models.join("ecm.toml"))
+        .unwrap()
+        .with_world_from_camera(layout.world_from_camera);
+    let homes: Vec<(String, Point3<f64>)> = layout
+        .arms
+        .iter()
+        .map(|a| {
+            let home = a.world_from_home.expect("every arm has a home");
+            (a.name.clone(), Point3::from(home.translation.vector))
+        })
+        .collect();
+    assert_eq!(homes.len(), 3);
+    for (i, (name, p)) in homes.iter().enumerate() {
+        for eye in [Eye::Left, Eye::Right] {
+            if let Some(px) = camera.project_world(eye, p) {
+                let inside = (0.0..640.0).contains(&px.x) && (0.0..480.0).contains(&px.y);
+                assert!(!inside, "{name}'s home {p:?} is in view at {px:?}");
+            }
+        }
+        for (other, q) in &homes[i + 1..] {
+            let d = (p - q).norm();
+            assert!(d > 0.04, "{name}'s and {other}'s homes only {d} m apart");
+        }
     }
 }

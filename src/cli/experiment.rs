@@ -52,6 +52,11 @@ pub struct ExperimentArgs {
     /// report's table of collisions with consequences; `off`: not
     #[arg(long, value_name = "stop:SECONDS|none|off", default_value = "stop:1")]
     consequences: String,
+    /// Run a subtask's trials in another scene (comma-separated, one per subtask): a name under
+    /// models/scenes/ or a .toml file, e.g. debridement3 or debridement3,mts3 for the three-arm
+    /// scenes; each is matched to its subtask by its [scene] task. Default: models/scenes/TASK.toml
+    #[arg(long, value_delimiter = ',', value_name = "NAME|FILE,..")]
+    scene: Vec<String>,
 }
 
 impl ExperimentArgs {
@@ -76,6 +81,12 @@ impl ExperimentArgs {
         }
         config.shard = self.shard;
         config.collision_response = self.collision_response;
+        for name in &self.scene {
+            let file = super::scene::scene_file(models, name)?;
+            let scene = parsurg::world::SceneConfig::load(&file)
+                .with_context(|| format!("--scene `{name}`"))?;
+            config = config.with_scene(scene.scene.task, file)?;
+        }
         Ok(config)
     }
 }

@@ -26,7 +26,8 @@ pub struct FakeScript {
     pub pieces_total: u32,
     /// MTS throws along the wound (split in contiguous blocks by `<ps:assign>`).
     pub throws_total: u32,
-    /// Each arm's distance to the bowl (m) for `bowl_first`; equal values make a tie for the RNG.
+    /// Each arm's distance to the bowl (m) for `bowl_first`; equal values make a tie for the RNG. Its
+    /// arms are the double's arms from the start.
     pub bowl_distance_m: BTreeMap<Arm, f64>,
     /// `(arm, k)`: the arm's k-th (0-based) jaw close closes on nothing.
     pub misses: BTreeSet<(Arm, u32)>,
@@ -115,9 +116,11 @@ pub struct FakeSkills {
 impl FakeSkills {
     pub fn new(script: FakeScript) -> Self {
         let rng = ChaCha8Rng::seed_from_u64(script.seed);
-        let arms = [Arm::PSM1, Arm::PSM2]
-            .into_iter()
-            .map(|a| (a, ArmState::default()))
+        // The arms the script places; an arm a plan names besides is added when it first acts.
+        let arms = script
+            .bowl_distance_m
+            .keys()
+            .map(|a| (*a, ArmState::default()))
             .collect();
         Self {
             script,
@@ -130,6 +133,22 @@ impl FakeSkills {
             max_in_bowl_area: 0,
             faults: Vec::new(),
         }
+    }
+
+    /// The arms holding a piece grasped at the latest instant any holding arm closed its jaws on
+    /// one (more than one: a tie at the bowl).
+    fn tied_grasp(&self) -> Vec<Arm> {
+        let latest = self
+            .arms
+            .values()
+            .filter(|a| a.holding)
+            .filter_map(|a| a.last_grasp_utime)
+            .max();
+        self.arms
+            .iter()
+            .filter(|(_, a)| a.holding && latest.is_some() && a.last_grasp_utime == latest)
+            .map(|(arm, _)| *arm)
+            .collect()
     }
 
     pub fn pieces_delivered(&self) -> u32 {
@@ -385,38 +404,40 @@ impl Skills for FakeSkills {
                 let a = get(arm);
                 a.throws_done < a.throws_assigned
             }
-            NamedGuard::GraspedTogether => {
-                let (a, b) = (get(&Arm::PSM1), get(&Arm::PSM2));
-                a.holding
-                    && b.holding
-                    && a.last_grasp_utime.is_some()
-                    && a.last_grasp_utime == b.last_grasp_utime
-            }
+            NamedGuard::GraspedTogether => self.tied_grasp().len() > 1,
             NamedGuard::BowlFirst(arm) => {
-                let other = if *arm == Arm::PSM1 {
-                    Arm::PSM2
+                // Among the arms of the tie; outside a tie, among all.
+                let tied = self.tied_grasp();
+                let candidates: Vec<Arm> = if tied.len() > 1 {
+                    tied
                 } else {
-                    Arm::PSM1
+                    self.arms.keys().copied().collect()
                 };
                 let d = |a: &Arm| self.script.bowl_distance_m.get(a).copied().unwrap_or(0.0);
-                let (mine, theirs) = (d(arm), d(&other));
-                if mine != theirs {
-                    mine < theirs
-                } else {
-                    let winner = match self.tie_draw {
+                let nearest = candidates.iter().map(d).fold(f64::INFINITY, f64::min);
+                let at_nearest: Vec<Arm> =
+                    candidates.into_iter().filter(|a| d(a) == nearest).collect();
+                let winner = match at_nearest[..] {
+                    [only] => only,
+                    _ => match self.tie_draw {
                         Some((t, w)) if t == self.now_utime => w,
                         _ => {
-                            let w = if self.rng.gen_bool(0.5) {
-                                Arm::PSM1
-                            } else {
-                                Arm::PSM2
+                            let w = match at_nearest[..] {
+                                [first, second] => {
+                                    if self.rng.gen_bool(0.5) {
+                                        first
+                                    } else {
+                                        second
+                                    }
+                                }
+                                _ => at_nearest[self.rng.gen_range(0..at_nearest.len())],
                             };
                             self.tie_draw = Some((self.now_utime, w));
                             w
                         }
-                    };
-                    winner == *arm
-                }
+                    },
+                };
+                winner == *arm
             }
         })
     }

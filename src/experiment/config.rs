@@ -1,7 +1,9 @@
 //! An experiment's settings ([`ExperimentConfig`]), the trials they stand for in their one canonical
 //! order, the `--shard i/n` slice of them, and `experiment.json`, the record of the settings in a folder.
 
+use std::collections::BTreeMap;
 use std::fmt;
+use std::path::PathBuf;
 use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
@@ -91,6 +93,9 @@ pub struct ExperimentConfig {
     /// The debridement plans also run with this collision response on the same layouts (paired), for
     /// the report's table of collisions with consequences; `None`: not ([`CONSEQUENCES`] by default).
     pub consequences: Option<CollisionResponse>,
+    /// The scene file of a subtask when it is not `models/scenes/TASK.toml` (`--scene`), e.g. a
+    /// three-arm scene.
+    pub scenes: BTreeMap<Task, PathBuf>,
     pub progress: ProgressMode,
 }
 
@@ -122,8 +127,36 @@ impl ExperimentConfig {
             shard: None,
             collision_response: CollisionResponse::None,
             consequences: Some(CONSEQUENCES),
+            scenes: BTreeMap::new(),
             progress: ProgressMode::Auto,
         })
+    }
+
+    /// Runs `task`'s trials in the scene `file` (a scene of that subtask) instead of
+    /// `models/scenes/TASK.toml`.
+    pub fn with_scene(mut self, task: Task, file: PathBuf) -> Result<Self, ExperimentError> {
+        if !self.suite.tasks().contains(&task) {
+            return Err(ExperimentError::config(
+                "scene",
+                file.display(),
+                format!(
+                    "a {task} scene; `experiment {}` runs no {task} trials",
+                    self.suite
+                ),
+            ));
+        }
+        if let Some(other) = self.scenes.get(&task) {
+            return Err(ExperimentError::config(
+                "scene",
+                file.display(),
+                format!(
+                    "a second {task} scene (`{}` is one already); give one scene per subtask",
+                    other.display()
+                ),
+            ));
+        }
+        self.scenes.insert(task, file);
+        Ok(self)
     }
 
     /// Keeps only the named plans (`--plans a,b`), which must be parsurg's plans of the suite's
@@ -227,6 +260,7 @@ impl ExperimentConfig {
                             trial,
                             seed: trial_seed(self.seed, task, trial),
                             collision_response,
+                            scene_file: self.scenes.get(&task).cloned(),
                         });
                     }
                 }
@@ -260,6 +294,7 @@ impl ExperimentConfig {
             seed: self.seed,
             collision_response: self.collision_response,
             consequences: self.consequences,
+            scenes: self.scenes.clone(),
             trial_seeds: SEED_DERIVATION.to_owned(),
             shard: self.shard.map(|s| s.to_string()),
         }
@@ -285,6 +320,9 @@ pub struct Manifest {
     /// The collision response of the debridement plans' extra paired run (absent: none was run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub consequences: Option<CollisionResponse>,
+    /// The scene files that are not `models/scenes/TASK.toml`, by subtask (absent: none).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub scenes: BTreeMap<Task, PathBuf>,
     /// How trial seeds follow from `seed` (so a reader can re-derive them).
     pub trial_seeds: String,
     /// `i/n` for one shard's folder; absent for a whole experiment.
@@ -310,6 +348,7 @@ impl Manifest {
         config = config.with_plan_files(self.plan_files.clone())?;
         config.collision_response = self.collision_response;
         config.consequences = self.consequences;
+        config.scenes = self.scenes.clone();
         config.shard = self.shard.as_deref().map(str::parse).transpose()?;
         config.jobs = 1;
         config.progress = ProgressMode::Quiet;

@@ -23,6 +23,9 @@ pub struct TrialSpec {
     /// The seed of the trial's one RNG (tissue positions, wound rotation…), from [`trial_seed`].
     pub seed: u64,
     pub collision_response: CollisionResponse,
+    /// The scene file when it is not `models/scenes/TASK.toml` (`experiment --scene`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene_file: Option<std::path::PathBuf>,
 }
 
 /// The seed of trial `trial` of `task` in an experiment seeded with `experiment_seed`.

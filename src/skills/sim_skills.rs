@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::coordination::gate::{GatedCommand, MotionGate};
 use super::drop_spots::DropSpots;
+use super::piece_split::{split_evenly_by_distance, xy_distance};
 use super::suture_params::SutureParams;
 use super::suturing::{SutureError, Suturing};
 use super::view::{ArmView, DetectionSet, ExecCommand, SkillWaits};
@@ -372,6 +373,23 @@ impl SimSkills {
             .ok_or_else(|| SkillError::new(format!("the scene has no arm {arm}")))
     }
 
+    /// The arms (indices, in the scene's order) holding a piece grasped at the latest instant any
+    /// holding arm closed its jaws on one: more than one is a tie at the bowl (`grasped_together`).
+    fn tied_grasp(&self) -> Vec<usize> {
+        let latest = self
+            .arms
+            .iter()
+            .filter(|(_, s)| s.holding)
+            .filter_map(|(_, s)| s.last_grasp_utime)
+            .max();
+        (0..self.arms.len())
+            .filter(|&k| {
+                let s = &self.arms[k].1;
+                s.holding && latest.is_some() && s.last_grasp_utime == latest
+            })
+            .collect()
+    }
+
     fn tip(&self, i: usize) -> Result<Point3<f64>, SkillError> {
         self.arms[i]
             .1
@@ -410,10 +428,13 @@ impl SimSkills {
             .collect())
     }
 
-    /// Pieces split evenly between the arms by how close they are to each (paper IV-A): sorted by the
-    /// difference of distances to the two tool tips, the first half to the first arm.
+    /// Pieces split evenly among the arms by how close they are to each tool tip (paper IV-A;
+    /// [`split_evenly_by_distance`]).
     fn assign(&mut self, arms: &[Arm]) -> Result<(), SkillError> {
-        let mut pieces = self.pieces_on_tissue()?;
+        if arms.is_empty() {
+            return Err(SkillError::new("assign names no arm"));
+        }
+        let pieces = self.pieces_on_tissue()?;
         let indices: Vec<usize> = arms
             .iter()
             .map(|a| self.arm_index(*a))
@@ -422,24 +443,7 @@ impl SimSkills {
             .iter()
             .map(|&i| self.tip(i))
             .collect::<Result<_, _>>()?;
-        let mut groups: Vec<Vec<Point3<f64>>> = vec![Vec::new(); arms.len()];
-        match arms.len() {
-            0 => return Err(SkillError::new("assign names no arm")),
-            1 => groups[0] = pieces,
-            _ => {
-                // The first two arms share the pieces; any further arm gets none in these tasks.
-                pieces.sort_by(|a, b| {
-                    let ka = xy_distance(a, &tips[0]) - xy_distance(a, &tips[1]);
-                    let kb = xy_distance(b, &tips[0]) - xy_distance(b, &tips[1]);
-                    ka.total_cmp(&kb)
-                        .then(a.x.total_cmp(&b.x))
-                        .then(a.y.total_cmp(&b.y))
-                });
-                let half = pieces.len().div_ceil(2);
-                groups[1] = pieces.split_off(half);
-                groups[0] = pieces;
-            }
-        }
+        let groups = split_evenly_by_distance(pieces, &tips);
         for (i, group) in indices.into_iter().zip(groups) {
             let slot = &mut self.arms[i].1;
             slot.pieces = group
@@ -642,10 +646,6 @@ impl SimSkills {
     }
 }
 
-fn xy_distance(a: &Point3<f64>, b: &Point3<f64>) -> f64 {
-    ((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt()
-}
-
 impl Skills for SimSkills {
     fn start(&mut self, id: ActionId, action: &SkillAction) -> Result<(), SkillError> {
         self.starting = action.to_string();
@@ -723,28 +723,27 @@ impl Skills for SimSkills {
                     .map_err(|e| SkillError::new(e.to_string())),
                 None => Err(SkillError::new("throws_left: this scene has no throws")),
             },
-            NamedGuard::GraspedTogether => {
-                let first = self.arms.first().and_then(|(_, s)| s.last_grasp_utime);
-                Ok(first.is_some()
-                    && self
-                        .arms
-                        .iter()
-                        .all(|(_, s)| s.holding && s.last_grasp_utime == first))
-            }
+            NamedGuard::GraspedTogether => Ok(self.tied_grasp().len() > 1),
             NamedGuard::BowlFirst(arm) => {
-                let tie_utime = self
-                    .arms
+                let tied = self.tied_grasp();
+                let tie_utime = tied
                     .first()
-                    .and_then(|(_, s)| s.last_grasp_utime)
+                    .and_then(|&k| self.arms[k].1.last_grasp_utime)
                     .unwrap_or(self.utime);
                 if let Some((utime, first)) = self.tie {
                     if utime == tie_utime {
                         return Ok(first == *arm);
                     }
                 }
+                // Among the arms of the tie; outside a tie, among all.
+                let candidates: Vec<usize> = if tied.len() > 1 {
+                    tied
+                } else {
+                    (0..self.arms.len()).collect()
+                };
                 let bowl = self.bowl()?;
                 let mut best: Vec<(f64, Arm)> = Vec::new();
-                for k in 0..self.arms.len() {
+                for k in candidates {
                     let d = (self.tip(k)? - bowl).norm();
                     best.push((d, self.arms[k].0));
                 }

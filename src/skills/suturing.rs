@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::{Isometry3, Translation3};
+use nalgebra::{Isometry3, Point3, Translation3};
 
 mod error;
 mod streaming;
@@ -65,6 +65,8 @@ pub struct Suturing {
     marks: ThrowMarks,
     /// Throws as assigned: their marks, and whether each was completed.
     slots: Vec<(ThrowSlot, bool)>,
+    /// The end of the wound the slots are counted from (the first assigned arm's RCM).
+    first_end: Option<Point3<f64>>,
     streams: Vec<streaming::Stream>,
 }
 
@@ -104,6 +106,7 @@ impl Suturing {
             arms,
             needles,
             slots: Vec::new(),
+            first_end: None,
             streams: Vec::new(),
         })
     }
@@ -140,15 +143,18 @@ impl Suturing {
         }
     }
 
-    /// Splits the throws in contiguous blocks along the wound: the first arm from the end on its side,
-    /// the next from the middle, both moving the same way (III-B).
+    /// Splits the throws in contiguous blocks along the wound, one per arm, all moving the same way
+    /// (III-B): counted from the end on the first named arm's side, the blocks go to the arms in the
+    /// order their RCMs lie along the wound (with two arms: the first from its end, the other from the
+    /// middle; with three, the one between them takes the middle block).
     pub fn assign(&mut self, arms: &[Arm]) -> Result<(), SutureError> {
         let first = arms.first().ok_or(SutureError::AssignNoArm)?;
-        let first_end = self.arms[self.arm_index(*first)?]
+        let first_end: Point3<f64> = self.arms[self.arm_index(*first)?]
             .world_from_rcm
             .translation
-            .vector;
-        let slots = self.marks.slots(&first_end.into())?;
+            .vector
+            .into();
+        let slots = self.marks.slots(&first_end)?;
         let n = self.params.throw_count;
         if slots.len() != n {
             return Err(SutureError::ThrowCount {
@@ -158,11 +164,20 @@ impl Suturing {
             });
         }
         self.slots = slots.into_iter().map(|s| (s, false)).collect();
-        let indices: Vec<usize> = arms
+        let mut indices: Vec<usize> = arms
             .iter()
             .map(|a| self.arm_index(*a))
             .collect::<Result<_, _>>()?;
-        let block = n.div_ceil(indices.len().min(2));
+        let mut along = Vec::with_capacity(indices.len());
+        for &i in &indices {
+            let rcm: Point3<f64> = self.arms[i].world_from_rcm.translation.vector.into();
+            along.push((self.marks.along_of(&rcm, &first_end)?, i));
+        }
+        // Stable: arms level along the wound keep the plan's order.
+        along.sort_by(|a, b| a.0.total_cmp(&b.0));
+        indices = along.into_iter().map(|(_, i)| i).collect();
+        self.first_end = Some(first_end);
+        let block = n.div_ceil(indices.len());
         for (k, &i) in indices.iter().enumerate() {
             let from = (k * block).min(n);
             let to = ((k + 1) * block).min(n);
@@ -185,8 +200,10 @@ impl Suturing {
             .iter()
             .find(|&&s| !self.slots[s].1)
             .ok_or(SutureError::NoThrowLeft(arm))?;
-        let first_end = self.arms[0].world_from_rcm.translation.vector;
-        let fresh = self.marks.slots(&first_end.into())?;
+        let first_end = self
+            .first_end
+            .unwrap_or_else(|| self.arms[0].world_from_rcm.translation.vector.into());
+        let fresh = self.marks.slots(&first_end)?;
         let along = self.slots[slot].0.along_m;
         if let Some(seen) = fresh
             .into_iter()

@@ -107,10 +107,23 @@ impl ThrowMarks {
         self.marks.is_empty()
     }
 
-    /// The throws, ordered along the wound starting at the end nearer `first_end` (xy). The wound's
-    /// direction is the marks' principal axis; entries lie on its −y side, exits on its +y side (the
-    /// scenes' convention, models/scenes/mts.toml `[throws]`). Errors if fewer than two marks were seen.
-    pub fn slots(&self, first_end: &Point3<f64>) -> Result<Vec<ThrowSlot>, TooFewMarks> {
+    /// Where `point` (xy) lies along the wound, as [`ThrowSlot::along_m`] does: from the marks'
+    /// centroid, growing away from the end nearer `first_end`.
+    pub fn along_of(
+        &self,
+        point: &Point3<f64>,
+        first_end: &Point3<f64>,
+    ) -> Result<f64, TooFewMarks> {
+        let (mean, along) = self.wound_axis(first_end)?;
+        Ok((point.xy().coords - mean).dot(&along))
+    }
+
+    /// The marks' centroid and the wound's direction (their principal axis), pointing away from the
+    /// end nearer `first_end`.
+    fn wound_axis(
+        &self,
+        first_end: &Point3<f64>,
+    ) -> Result<(Vector2<f64>, Vector2<f64>), TooFewMarks> {
         if self.marks.len() < 2 {
             return Err(TooFewMarks {
                 seen: self.marks.len(),
@@ -138,6 +151,14 @@ impl ThrowMarks {
         if along.dot(&(first_end.xy().coords - mean)) > 0.0 {
             along = -along;
         }
+        Ok((mean, along))
+    }
+
+    /// The throws, ordered along the wound starting at the end nearer `first_end` (xy). The wound's
+    /// direction is the marks' principal axis; entries lie on its −y side, exits on its +y side (the
+    /// scenes' convention, models/scenes/mts.toml `[throws]`). Errors if fewer than two marks were seen.
+    pub fn slots(&self, first_end: &Point3<f64>) -> Result<Vec<ThrowSlot>, TooFewMarks> {
+        let (mean, along) = self.wound_axis(first_end)?;
         let across = Vector3::z().cross(&Vector3::new(along.x, along.y, 0.0));
         let mut across = Vector2::new(across.x, across.y);
         if across.y < 0.0 {

@@ -19,7 +19,10 @@ impl SimTrialRunner {
     fn run_with_log(&self, spec: &TrialSpec, log: Option<&Path>) -> TrialResult {
         let task = spec.task.as_str();
         let config = TrialConfig {
-            scene: self.models.join("scenes").join(format!("{task}.toml")),
+            scene: spec
+                .scene_file
+                .clone()
+                .unwrap_or_else(|| self.models.join("scenes").join(format!("{task}.toml"))),
             plan: spec.plan_file.clone().unwrap_or_else(|| {
                 self.models
                     .join("plans")

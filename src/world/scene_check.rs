@@ -176,11 +176,15 @@ fn check_camera(c: &SceneConfig) -> Check {
 
 fn check_pieces(c: &SceneConfig) -> Check {
     let Some(p) = &c.pieces else { return Ok(()) };
-    if p.count == 0 || p.count % 2 != 0 {
+    let arms = c.arms.len().max(1);
+    if p.count == 0 || p.count % arms != 0 {
         return Err(c.invalid(
             "pieces.count",
             p.count,
-            "must be even and positive (pieces are shared evenly between two arms)",
+            format!(
+                "must be positive and a multiple of the scene's {arms} arms (pieces are shared \
+                 evenly between the arms)"
+            ),
         ));
     }
     for (i, s) in p.size_m.iter().enumerate() {
