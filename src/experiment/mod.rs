@@ -10,6 +10,7 @@ mod plan_set;
 mod plans;
 pub mod plots;
 mod report;
+pub mod report_arms;
 mod report_trade;
 mod result;
 mod resume;

@@ -396,8 +396,12 @@ mod tests {
     use nalgebra::Point3;
 
     fn suturing(seed: u64) -> (Suturing, Vec<Throw>) {
-        let scene =
-            SceneConfig::load(&crate::models::models_dir(None).join("scenes/mts.toml")).unwrap();
+        suturing_in("mts", seed)
+    }
+
+    fn suturing_in(scene: &str, seed: u64) -> (Suturing, Vec<Throw>) {
+        let file = crate::models::models_dir(None).join(format!("scenes/{scene}.toml"));
+        let scene = SceneConfig::load(&file).unwrap();
         let layout = scene.layout(seed).unwrap();
         let params = SutureParams::from_scene(&scene, &layout).unwrap().unwrap();
         (Suturing::new(params).unwrap(), layout.throws)
@@ -439,6 +443,37 @@ mod tests {
         assert!(!s.throws_left(Arm::PSM2).unwrap());
         assert!(s.next_throw(Arm::PSM2).is_err());
         assert!(s.throws_left(Arm::PSM1).unwrap());
+    }
+
+    #[test]
+    fn three_arms_take_three_blocks_in_the_order_they_stand_along_the_wound() {
+        // mts3: PSM1 at the +x end, PSM3 beside it further round, PSM2 at the -x end.
+        let psm3: Arm = "PSM3".parse().unwrap();
+        for seed in 0..4 {
+            let (mut s, throws) = suturing_in("mts3", seed);
+            s.observe(&[], Some(&marks(&throws)));
+            // Named in any order, the arms take the blocks on their sides, counted from the first
+            // named arm's end.
+            s.assign(&[Arm::PSM1, Arm::PSM2, psm3]).unwrap();
+            assert_eq!(s.arms[0].assigned, vec![0, 1], "seed {seed}: PSM1");
+            assert_eq!(s.arms[2].assigned, vec![2, 3], "seed {seed}: PSM3");
+            assert_eq!(s.arms[1].assigned, vec![4, 5], "seed {seed}: PSM2");
+            s.assign(&[psm3, Arm::PSM1, Arm::PSM2]).unwrap();
+            assert_eq!(s.arms[0].assigned, vec![0, 1], "seed {seed}: PSM1");
+            assert_eq!(s.arms[2].assigned, vec![2, 3], "seed {seed}: PSM3");
+            // From PSM2's end the order turns round: PSM2 first, PSM1 last.
+            s.assign(&[Arm::PSM2, Arm::PSM1, psm3]).unwrap();
+            assert_eq!(s.arms[1].assigned, vec![0, 1], "seed {seed}: PSM2");
+            assert_eq!(s.arms[2].assigned, vec![2, 3], "seed {seed}: PSM3");
+            assert_eq!(s.arms[0].assigned, vec![4, 5], "seed {seed}: PSM1");
+            // The throws a slot holds are those from the first named arm's end, also when the arm's
+            // next throw is refreshed from new detections.
+            s.next_throw(Arm::PSM2).unwrap();
+            let (slot, _) = s.arms[1].current.as_ref().unwrap();
+            assert_eq!(*slot, 0);
+            let t = s.slots[0].0.throw(1).unwrap();
+            assert!((t.entry - throws[5].entry).norm() < 1e-12, "seed {seed}");
+        }
     }
 
     #[test]

@@ -20,6 +20,8 @@ mod exec_plan_sizes;
 mod exec_plans;
 #[path = "../exec_semantics.rs"]
 mod exec_semantics;
+#[path = "../exec_three_arms.rs"]
+mod exec_three_arms;
 #[path = "../experiment_consequences.rs"]
 mod experiment_consequences;
 #[path = "../experiment_csv.rs"]

@@ -28,3 +28,5 @@ mod trial_seed_195;
 mod trial_signals;
 #[path = "../trial_sleep.rs"]
 mod trial_sleep;
+#[path = "../trial_three_arms.rs"]
+mod trial_three_arms;
