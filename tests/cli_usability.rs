@@ -116,10 +116,21 @@ fn spy_builds_its_jar_in_the_cache_folder_not_the_source_tree() {
 
 #[test]
 fn unknown_plan_and_scene_names_list_the_known_ones() {
-    let cases: [&[&str]; 4] = [
+    let out_dir = tempfile::tempdir().unwrap();
+    let out_dir = out_dir.path().join("results");
+    let out_arg = out_dir.to_str().unwrap();
+    let cases: [&[&str]; 5] = [
         &["run", "debridement", "--plan", "nosuch", "--seed", "1"],
         &["run", "debridement", "--plan", "hcsm", "--scene", "nosuch"],
         &["scene", "--scene", "nosuch", "--json"],
+        &[
+            "experiment",
+            "debridement",
+            "--scene",
+            "nosuch",
+            "--out",
+            out_arg,
+        ],
         &["exec", "mts", "--plan", "nosuch", "--url", "memq://"],
     ];
     for args in cases {
@@ -139,9 +150,14 @@ fn unknown_plan_and_scene_names_list_the_known_ones() {
             }
         } else {
             assert!(said.contains("unknown scene `nosuch`"), "{args:?}: {said}");
-            assert!(said.contains("debridement, mts"), "{args:?}: {said}");
+            assert!(
+                said.contains("debridement, debridement3, mts, mts3"),
+                "{args:?}: {said}"
+            );
         }
     }
+    // The experiment refused its --scene before writing anything.
+    assert!(!out_dir.exists());
 }
 
 /// A script whose only command is refused by the arm (far out of reach): the sim logs a WARN.

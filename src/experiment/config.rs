@@ -413,6 +413,37 @@ mod tests {
     }
 
     #[test]
+    fn a_scene_per_subtask_goes_into_every_trial_and_the_manifest() {
+        let three = std::path::PathBuf::from("models/scenes/debridement3.toml");
+        let config = ExperimentConfig::new(Suite::Paper, 2, 5)
+            .unwrap()
+            .with_scene(Task::Debridement, three.clone())
+            .unwrap();
+        for s in config.all_specs() {
+            let want = (s.task == Task::Debridement).then_some(&three);
+            assert_eq!(s.scene_file.as_ref(), want, "{s:?}");
+        }
+        let json = serde_json::to_string(&config.manifest()).unwrap();
+        let back: Manifest = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.to_config().unwrap().all_specs(), config.all_specs());
+        // A second scene for one subtask, or one for a subtask the suite does not run, is refused.
+        let err = config
+            .with_scene(Task::Debridement, three.clone())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("a second debridement scene"), "{err}");
+        let mts_only = ExperimentConfig::new(Suite::Mts, 2, 5).unwrap();
+        let err = mts_only
+            .with_scene(Task::Debridement, three)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("runs no debridement trials"), "{err}");
+        // Without --scene the manifest has no scenes field at all (older folders read the same).
+        let plain = ExperimentConfig::new(Suite::Mts, 2, 5).unwrap().manifest();
+        assert!(!serde_json::to_string(&plain).unwrap().contains("scenes"));
+    }
+
+    #[test]
     fn manifest_round_trips() {
         let mut config = ExperimentConfig::new(Suite::Paper, 2, 5)
             .unwrap()

@@ -194,6 +194,18 @@ pub fn render(summary: &Summary, timelines: &[TimelineFacts]) -> String {
          derived from experiment seed {}: {}). Collision response: `{}`. parsurg {}.\n",
         e.trials, e.trials, e.seed, e.trial_seeds, e.collision_response, e.parsurg_version
     );
+    if !e.scenes.is_empty() {
+        let scenes: Vec<String> = e
+            .scenes
+            .iter()
+            .map(|(task, file)| format!("{task} in `{}`", file.display()))
+            .collect();
+        let _ = writeln!(
+            s,
+            "Scenes other than the subtasks' own: {}.\n",
+            scenes.join(", ")
+        );
+    }
     s.push_str(
         "Raw data: `trials.csv`, `trials.jsonl`; numbers below: `summary.json`. Wall-clock times are only \
          in `trials.csv` and `timing.json`, so this report is the same for any `--jobs` and any sharding.\n\n",
