@@ -331,6 +331,18 @@ pub struct Manifest {
 }
 
 impl Manifest {
+    /// The scenes other than the subtasks' own, as `task=FILE` joined by commas (`default`: none).
+    pub fn scenes_text(&self) -> String {
+        if self.scenes.is_empty() {
+            return "default".into();
+        }
+        self.scenes
+            .iter()
+            .map(|(task, file)| format!("{task}={}", file.display()))
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+
     /// The configuration that produced this folder (with `jobs` 1 and no progress output).
     pub fn to_config(&self) -> Result<ExperimentConfig, ExperimentError> {
         let builtin: Vec<&String> = self

@@ -64,6 +64,7 @@ fn difference(a: &Manifest, b: &Manifest) -> Option<String> {
             format!("{:?}", a.plan_files),
             format!("{:?}", b.plan_files),
         ),
+        ("scenes", a.scenes_text(), b.scenes_text()),
     ];
     fields
         .into_iter()

@@ -131,6 +131,7 @@ fn check_manifest(dir: &Path, wanted: &Manifest) -> Result<(), ExperimentError> 
             wanted.trial_seeds.clone(),
         ),
         ("shard", shard(&found), shard(wanted)),
+        ("scenes", found.scenes_text(), wanted.scenes_text()),
     ];
     let differ: Vec<String> = fields
         .iter()
@@ -315,4 +316,30 @@ fn write_all(file: &mut (PathBuf, std::fs::File), bytes: &[u8]) -> Result<(), Ex
         .write_all(bytes)
         .and_then(|()| file.1.flush())
         .map_err(|e| ExperimentError::io("writing", &file.0, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::{ExperimentConfig, Suite, Task};
+
+    #[test]
+    fn a_folder_run_in_another_scene_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let three = ExperimentConfig::new(Suite::Debridement, 2, 1)
+            .unwrap()
+            .with_scene(Task::Debridement, "scenes/debridement3.toml".into())
+            .unwrap();
+        let json = serde_json::to_string(&three.manifest()).unwrap();
+        std::fs::write(dir.path().join(EXPERIMENT_JSON), json).unwrap();
+        check_manifest(dir.path(), &three.manifest()).unwrap();
+        let two = ExperimentConfig::new(Suite::Debridement, 2, 1).unwrap();
+        let err = check_manifest(dir.path(), &two.manifest())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("scenes is debridement=scenes/debridement3.toml there, default here"),
+            "{err}"
+        );
+    }
 }
