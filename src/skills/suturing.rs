@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::{Isometry3, Translation3};
+use nalgebra::{Isometry3, Point3, Translation3};
 
 mod error;
 mod streaming;
@@ -65,6 +65,8 @@ pub struct Suturing {
     marks: ThrowMarks,
     /// Throws as assigned: their marks, and whether each was completed.
     slots: Vec<(ThrowSlot, bool)>,
+    /// The end of the wound the slots are counted from (the first assigned arm's RCM).
+    first_end: Option<Point3<f64>>,
     streams: Vec<streaming::Stream>,
 }
 
@@ -104,6 +106,7 @@ impl Suturing {
             arms,
             needles,
             slots: Vec::new(),
+            first_end: None,
             streams: Vec::new(),
         })
     }
@@ -140,15 +143,18 @@ impl Suturing {
         }
     }
 
-    /// Splits the throws in contiguous blocks along the wound: the first arm from the end on its side,
-    /// the next from the middle, both moving the same way (III-B).
+    /// Splits the throws in contiguous blocks along the wound, one per arm, all moving the same way
+    /// (III-B): counted from the end on the first named arm's side, the blocks go to the arms in the
+    /// order their RCMs lie along the wound (with two arms: the first from its end, the other from the
+    /// middle; with three, the one between them takes the middle block).
     pub fn assign(&mut self, arms: &[Arm]) -> Result<(), SutureError> {
         let first = arms.first().ok_or(SutureError::AssignNoArm)?;
-        let first_end = self.arms[self.arm_index(*first)?]
+        let first_end: Point3<f64> = self.arms[self.arm_index(*first)?]
             .world_from_rcm
             .translation
-            .vector;
-        let slots = self.marks.slots(&first_end.into())?;
+            .vector
+            .into();
+        let slots = self.marks.slots(&first_end)?;
         let n = self.params.throw_count;
         if slots.len() != n {
             return Err(SutureError::ThrowCount {
@@ -158,11 +164,20 @@ impl Suturing {
             });
         }
         self.slots = slots.into_iter().map(|s| (s, false)).collect();
-        let indices: Vec<usize> = arms
+        let mut indices: Vec<usize> = arms
             .iter()
             .map(|a| self.arm_index(*a))
             .collect::<Result<_, _>>()?;
-        let block = n.div_ceil(indices.len().min(2));
+        let mut along = Vec::with_capacity(indices.len());
+        for &i in &indices {
+            let rcm: Point3<f64> = self.arms[i].world_from_rcm.translation.vector.into();
+            along.push((self.marks.along_of(&rcm, &first_end)?, i));
+        }
+        // Stable: arms level along the wound keep the plan's order.
+        along.sort_by(|a, b| a.0.total_cmp(&b.0));
+        indices = along.into_iter().map(|(_, i)| i).collect();
+        self.first_end = Some(first_end);
+        let block = n.div_ceil(indices.len());
         for (k, &i) in indices.iter().enumerate() {
             let from = (k * block).min(n);
             let to = ((k + 1) * block).min(n);
@@ -185,8 +200,10 @@ impl Suturing {
             .iter()
             .find(|&&s| !self.slots[s].1)
             .ok_or(SutureError::NoThrowLeft(arm))?;
-        let first_end = self.arms[0].world_from_rcm.translation.vector;
-        let fresh = self.marks.slots(&first_end.into())?;
+        let first_end = self
+            .first_end
+            .unwrap_or_else(|| self.arms[0].world_from_rcm.translation.vector.into());
+        let fresh = self.marks.slots(&first_end)?;
         let along = self.slots[slot].0.along_m;
         if let Some(seen) = fresh
             .into_iter()
@@ -379,8 +396,12 @@ mod tests {
     use nalgebra::Point3;
 
     fn suturing(seed: u64) -> (Suturing, Vec<Throw>) {
-        let scene =
-            SceneConfig::load(&crate::models::models_dir(None).join("scenes/mts.toml")).unwrap();
+        suturing_in("mts", seed)
+    }
+
+    fn suturing_in(scene: &str, seed: u64) -> (Suturing, Vec<Throw>) {
+        let file = crate::models::models_dir(None).join(format!("scenes/{scene}.toml"));
+        let scene = SceneConfig::load(&file).unwrap();
         let layout = scene.layout(seed).unwrap();
         let params = SutureParams::from_scene(&scene, &layout).unwrap().unwrap();
         (Suturing::new(params).unwrap(), layout.throws)
@@ -422,6 +443,37 @@ mod tests {
         assert!(!s.throws_left(Arm::PSM2).unwrap());
         assert!(s.next_throw(Arm::PSM2).is_err());
         assert!(s.throws_left(Arm::PSM1).unwrap());
+    }
+
+    #[test]
+    fn three_arms_take_three_blocks_in_the_order_they_stand_along_the_wound() {
+        // mts3: PSM1 at the +x end, PSM3 beside it further round, PSM2 at the -x end.
+        let psm3: Arm = "PSM3".parse().unwrap();
+        for seed in 0..4 {
+            let (mut s, throws) = suturing_in("mts3", seed);
+            s.observe(&[], Some(&marks(&throws)));
+            // Named in any order, the arms take the blocks on their sides, counted from the first
+            // named arm's end.
+            s.assign(&[Arm::PSM1, Arm::PSM2, psm3]).unwrap();
+            assert_eq!(s.arms[0].assigned, vec![0, 1], "seed {seed}: PSM1");
+            assert_eq!(s.arms[2].assigned, vec![2, 3], "seed {seed}: PSM3");
+            assert_eq!(s.arms[1].assigned, vec![4, 5], "seed {seed}: PSM2");
+            s.assign(&[psm3, Arm::PSM1, Arm::PSM2]).unwrap();
+            assert_eq!(s.arms[0].assigned, vec![0, 1], "seed {seed}: PSM1");
+            assert_eq!(s.arms[2].assigned, vec![2, 3], "seed {seed}: PSM3");
+            // From PSM2's end the order turns round: PSM2 first, PSM1 last.
+            s.assign(&[Arm::PSM2, Arm::PSM1, psm3]).unwrap();
+            assert_eq!(s.arms[1].assigned, vec![0, 1], "seed {seed}: PSM2");
+            assert_eq!(s.arms[2].assigned, vec![2, 3], "seed {seed}: PSM3");
+            assert_eq!(s.arms[0].assigned, vec![4, 5], "seed {seed}: PSM1");
+            // The throws a slot holds are those from the first named arm's end, also when the arm's
+            // next throw is refreshed from new detections.
+            s.next_throw(Arm::PSM2).unwrap();
+            let (slot, _) = s.arms[1].current.as_ref().unwrap();
+            assert_eq!(*slot, 0);
+            let t = s.slots[0].0.throw(1).unwrap();
+            assert!((t.entry - throws[5].entry).norm() < 1e-12, "seed {seed}");
+        }
     }
 
     #[test]

@@ -22,6 +22,8 @@ mod exec_plans;
 mod exec_semantics;
 #[path = "../exec_templates.rs"]
 mod exec_templates;
+#[path = "../exec_three_arms.rs"]
+mod exec_three_arms;
 #[path = "../experiment_consequences.rs"]
 mod experiment_consequences;
 #[path = "../experiment_csv.rs"]
