@@ -59,3 +59,21 @@ fn three_arms_complete_every_throw_each_with_its_needle() {
         assert_eq!(r.max_concurrent_moving_arms, 3, "seed {}", r.seed);
     }
 }
+
+/// Arms that look in the same tick share one `ECM/capture`: the sim takes one per peer per tick, and
+/// the executive no longer asks for more (three-arm MTS seed 1 has two arms look at 1.53 s).
+#[test]
+fn arms_looking_in_the_same_tick_ask_for_one_capture() {
+    let out = crate::support::parsurg()
+        .args([
+            "run", "mts", "--scene", "mts3", "--plan", "parallel", "--seed", "1", "--json",
+        ])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{said}");
+    assert!(
+        !said.contains("captures past one per peer per tick"),
+        "{said}"
+    );
+}

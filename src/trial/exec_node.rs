@@ -41,6 +41,8 @@ pub struct ExecNode {
     clock: Option<msg::ClockTick>,
     /// utime of an outstanding capture request.
     look_requested: Option<i64>,
+    /// The request time of the last `ECM/capture` published (one per tick).
+    last_capture_utime: Option<i64>,
     started: bool,
     ended: bool,
     /// The last tick run (a tick published again is acknowledged again, not run again).
@@ -66,6 +68,7 @@ impl ExecNode {
             detections: Vec::new(),
             clock: None,
             look_requested: None,
+            last_capture_utime: None,
             started: false,
             ended: false,
             last_tick: None,
@@ -317,9 +320,15 @@ impl ExecNode {
     ) {
         match command {
             ExecCommand::Capture { request_utime } => {
+                // Arms that look in the same tick share one capture: the sim takes one per peer
+                // per tick, and the frame answers every look asked for up to it.
+                let again = self.last_capture_utime == Some(request_utime);
                 self.look_requested = Some(request_utime);
-                let m = convert::capture_request(request_utime, PEER);
-                publish(CAPTURE, m.encode());
+                if !again {
+                    self.last_capture_utime = Some(request_utime);
+                    let m = convert::capture_request(request_utime, PEER);
+                    publish(CAPTURE, m.encode());
+                }
             }
             ExecCommand::Arm {
                 arm,
