@@ -53,7 +53,8 @@ fn main() -> ExitCode {
             out,
             channels,
             ack_as,
-        }) => cli::log::run_record(&ctx, url, &out, &channels, ack_as),
+            run_id,
+        }) => cli::log::run_record(&ctx, url, &out, &channels, ack_as, run_id),
         PeerCommand::Log(_) => Err(anyhow::anyhow!(
             "parsurg-peer only records (`log record`); use `parsurg log` for the rest"
         )),

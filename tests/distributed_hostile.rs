@@ -245,3 +245,55 @@ fn junk_forged_and_flooded_traffic_leave_the_trial_as_it_was() {
     );
     assert!(took < Duration::from_secs(120), "took {took:?}");
 }
+
+/// A program already on the bus when `run --processes` starts sends join ticks of another run: the
+/// four processes share one run id (`--run-id`), so no peer follows the forged run, and the trial
+/// ends with the clean run's summary (without the shared id, a peer that hears a forged join tick
+/// first follows that run, never acknowledges the real one, and the sim gives up on it).
+#[test]
+fn forged_join_ticks_before_the_sim_starts_do_not_capture_the_peers() {
+    let clean = in_process("1", None);
+    let url = private_url();
+    let stop = Arc::new(AtomicBool::new(false));
+    let forger = {
+        let (url, stop) = (url.clone(), Arc::clone(&stop));
+        std::thread::spawn(move || {
+            let bus = Lcm::new(&url).unwrap();
+            let forged = msg::ClockTick {
+                utime: 0,
+                tick: -1,
+                period_us: 10_000,
+                real_time: false,
+                run_id: 0x0bad_0bad_0bad_0bad,
+            };
+            let mut sent = 0_u64;
+            while !stop.load(Ordering::SeqCst) {
+                bus.publish("sim/clock", &forged.encode()).unwrap();
+                sent += 1;
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            sent
+        })
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    let out = crate::support::parsurg()
+        .args([
+            "run",
+            "debridement",
+            "--plan",
+            "hcsm",
+            "--seed",
+            "1",
+            "--processes",
+            "--url",
+            &url,
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    stop.store(true, Ordering::SeqCst);
+    let sent = forger.join().unwrap();
+    assert!(sent > 100, "forged join ticks sent: {sent}");
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(stdout(&out), clean, "the clean run's summary");
+}

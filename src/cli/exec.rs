@@ -28,6 +28,11 @@ pub struct ExecArgs {
     /// Give up after this many seconds without a message from the sim
     #[arg(long, default_value_t = 60.0, value_name = "S")]
     sim_timeout_s: f64,
+    /// The trial's run id (hex, as warnings print it): follow only this run's ticks, acks and summary,
+    /// not the first join tick heard (`parsurg sim --run-id` gives the sim the same; `run --processes`
+    /// sets both). Without it, traffic of another run heard before the sim's first tick can capture it
+    #[arg(long, value_name = "HEX", value_parser = parsurg::trial::run_filter::parse_run_id)]
+    run_id: Option<i64>,
 }
 
 pub fn run(ctx: &super::Context, args: ExecArgs) -> anyhow::Result<ExitCode> {
@@ -39,8 +44,15 @@ pub fn run(ctx: &super::Context, args: ExecArgs) -> anyhow::Result<ExitCode> {
     let plan = super::run::plan_file(&ctx.models, &args.plan)?;
     let setup = TrialSetup::load(&scene, args.seed, Some(&plan))?;
     let sim_timeout = super::sim::seconds("--sim-timeout-s", args.sim_timeout_s)?;
-    match run_exec_peer(&setup, args.seed, &args.url, sim_timeout, ctx.lockstep)
-        .context("the executive")?
+    match run_exec_peer(
+        &setup,
+        args.seed,
+        &args.url,
+        sim_timeout,
+        ctx.lockstep,
+        args.run_id,
+    )
+    .context("the executive")?
     {
         PeerEnd::TrialOver(summary) => {
             eprintln!(

@@ -42,6 +42,10 @@ pub enum LogCommand {
         /// never recorded
         #[arg(long, value_name = "NAME")]
         ack_as: Option<String>,
+        /// With --ack-as: the trial's run id (hex): follow only this run, not the first join tick
+        /// heard (`parsurg sim --run-id` gives the sim the same)
+        #[arg(long, value_name = "HEX", value_parser = parsurg::trial::run_filter::parse_run_id, requires = "ack_as")]
+        run_id: Option<i64>,
     },
     /// Writes a PNG per logged stereo pair (ECM/stereo), left and right: DIR/NNNNN_tSECONDS_left.png, …
     Frames {
@@ -105,7 +109,8 @@ pub fn run(ctx: &super::Context, cmd: LogCommand) -> anyhow::Result<ExitCode> {
             out,
             channels,
             ack_as,
-        } => run_record(ctx, url, &out, &channels, ack_as),
+            run_id,
+        } => run_record(ctx, url, &out, &channels, ack_as, run_id),
         LogCommand::Dump {
             file,
             channels,
@@ -143,20 +148,23 @@ pub(crate) fn run_record(
     out: &Path,
     channels: &str,
     ack_as: Option<String>,
+    run_id: Option<i64>,
 ) -> anyhow::Result<ExitCode> {
     let url = url.unwrap_or_else(parsurg::bus::default_url);
     let sleeper = FrameSleeper::new(ctx.lockstep).acking_repeats();
     let peer = ack_as.map(|name| (name, sleeper));
-    record(&url, out, channels, peer)
+    record(&url, out, channels, peer, run_id)
 }
 
 /// Records `url` into `out`; `peer`: as the lockstep peer of that name, acknowledging the ticks its
-/// sleeper says (frames and whole seconds, or every tick).
+/// sleeper says (frames and whole seconds, or every tick); of run `run_id` if given, else of the first
+/// join tick heard.
 fn record(
     url: &str,
     out: &Path,
     channels: &str,
     peer: Option<(String, FrameSleeper)>,
+    run_id: Option<i64>,
 ) -> anyhow::Result<ExitCode> {
     let (ack_as, sleeper) = match peer {
         Some((name, sleeper)) => (Some(name), sleeper),
@@ -176,7 +184,7 @@ fn record(
         trial_over: Arc::new(AtomicBool::new(false)),
     };
     let acking = ack_as.is_some();
-    shared.subscribe(&bus, channels, acking, sleeper)?;
+    shared.subscribe(&bus, channels, acking, sleeper, run_id)?;
     eprintln!(
         "parsurg log record: recording `{channels}` on {url} into {}; {} stops",
         out.display(),
@@ -224,12 +232,13 @@ impl Shared {
         channels: &str,
         acking: bool,
         mut sleeper: FrameSleeper,
+        run_id: Option<i64>,
     ) -> anyhow::Result<()> {
         let (sink, failed) = (Arc::clone(&self.writer), Arc::clone(&self.failure));
-        // A lockstep peer follows the run of the first join tick it hears; other runs' ticks, ticks
-        // out of order and summaries of other runs (or bytes that are not one) are recorded but not
-        // acted on.
-        let mut filter = RunFilter::new("logger", None);
+        // A lockstep peer follows its `--run-id`, else the run of the first join tick it hears;
+        // other runs' ticks, ticks out of order and summaries of other runs (or bytes that are not
+        // one) are recorded but not acted on.
+        let mut filter = RunFilter::new("logger", run_id);
         let heard_clock = Arc::clone(&self.clock);
         let mut stamping = if acking {
             Stamping::sim_time()

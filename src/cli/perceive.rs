@@ -49,6 +49,11 @@ pub struct PerceiveArgs {
     /// Live: give up after this many seconds without a message from the sim
     #[arg(long, default_value_t = 60.0, value_name = "S")]
     sim_timeout_s: f64,
+    /// Live: the trial's run id (hex, as warnings print it): follow only this run's ticks, acks and summary,
+    /// not the first join tick heard (`parsurg sim --run-id` gives the sim the same; `run --processes`
+    /// sets both). Without it, traffic of another run heard before the sim's first tick can capture it
+    #[arg(long, value_name = "HEX", value_parser = parsurg::trial::run_filter::parse_run_id, requires = "live")]
+    run_id: Option<i64>,
     /// Look only for the classes of this task's scenes (default: every class in the file)
     #[arg(long, value_enum)]
     task: Option<Task>,
@@ -144,7 +149,7 @@ pub(crate) fn live(ctx: &super::Context, args: &PerceiveArgs) -> anyhow::Result<
         .as_deref()
         .context("--url is required with --live")?;
     let sim_timeout = super::sim::seconds("--sim-timeout-s", args.sim_timeout_s)?;
-    match run_perception_peer(perception, url, sim_timeout, ctx.lockstep)
+    match run_perception_peer(perception, url, sim_timeout, ctx.lockstep, args.run_id)
         .context("live perception")?
     {
         PeerEnd::TrialOver(_) => Ok(ExitCode::SUCCESS),

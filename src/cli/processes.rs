@@ -79,11 +79,23 @@ pub fn run_processes(
     let temp_log = std::env::temp_dir().join(format!("parsurg-run-{}.lcmlog", std::process::id()));
     let log = config.log.clone().unwrap_or_else(|| temp_log.clone());
     let (seed, scene) = (config.seed.to_string(), config.scene.display().to_string());
+    // One run id for the four: each peer follows only it, so ticks of another run on the bus (heard
+    // before the sim's first) cannot take a peer away from this trial.
+    let run_id = parsurg::trial::run_filter::new_run_id();
+    let run_id_hex = parsurg::trial::run_filter::format_run_id(run_id);
 
     // All three start at once (each takes a few hundred ms to load its libraries and models); the
     // sim's join handshake waits for each.
     let mut logger = parsurg(&[
-        "log", "record", "--url", &url, "--ack-as", "logger", "--out",
+        "log",
+        "record",
+        "--url",
+        &url,
+        "--ack-as",
+        "logger",
+        "--run-id",
+        &run_id_hex,
+        "--out",
     ])
     .arg(&log)
     .stderr(Stdio::piped())
@@ -92,13 +104,33 @@ pub fn run_processes(
     let mut children = Vec::new();
     let run = (|| {
         let exec = parsurg(&[
-            "exec", task, "--plan", plan, "--seed", &seed, "--scene", &scene, "--url", &url,
+            "exec",
+            task,
+            "--plan",
+            plan,
+            "--seed",
+            &seed,
+            "--scene",
+            &scene,
+            "--url",
+            &url,
+            "--run-id",
+            &run_id_hex,
         ])
         .spawn()
         .context("starting the executive")?;
         children.push(exec);
         let perception = parsurg(&[
-            "perceive", "--live", "--url", &url, "--scene", &scene, "--seed", &seed,
+            "perceive",
+            "--live",
+            "--url",
+            &url,
+            "--scene",
+            &scene,
+            "--seed",
+            &seed,
+            "--run-id",
+            &run_id_hex,
         ])
         .spawn()
         .context("starting perception")?;
@@ -119,6 +151,7 @@ pub fn run_processes(
             models: ctx.models.clone(),
             remote: RemotePeers::default(),
             frame_rate_hz: config.frame_rate_hz,
+            run_id: Some(run_id),
         };
         serve(&sim).context("the sim")
     })();

@@ -70,6 +70,10 @@ pub struct SimArgs {
     /// Lockstep server: seconds the peers have to join
     #[arg(long, default_value_t = 30.0, value_name = "S")]
     join_timeout_s: f64,
+    /// Lockstep server: the trial's run id (hex; default: a fresh random one), for peers started with
+    /// the same `--run-id`, which then follow only this run
+    #[arg(long, value_name = "HEX", value_parser = parsurg::trial::run_filter::parse_run_id, requires = "peers")]
+    run_id: Option<i64>,
 }
 
 pub fn run(ctx: &super::Context, args: SimArgs) -> anyhow::Result<ExitCode> {
@@ -119,6 +123,7 @@ fn serve_trial(ctx: &super::Context, scene: PathBuf, args: &SimArgs) -> anyhow::
         realtime: args.realtime,
         models: ctx.models.clone(),
         frame_rate_hz: args.frame_rate_hz,
+        run_id: args.run_id,
         remote: RemotePeers {
             join_timeout: seconds("--join-timeout-s", args.join_timeout_s)?,
             retry: seconds("--retry-s", args.retry_s)?,

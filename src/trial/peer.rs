@@ -1,7 +1,8 @@
 //! The executive and perception as processes of their own: each joins the sim's lockstep over the
 //! bus, answers the ticks that wake it (every tick with `LockstepMode::EveryTick`), and ends when the
 //! sim publishes `sim/trial` (or goes silent, or Ctrl-C).
-//! A peer follows the run of the first join tick it hears (`run_filter`): traffic of other runs,
+//! A peer follows the run it is given (`--run-id`), else the run of the first join tick it hears
+//! (`run_filter`): traffic of other runs,
 //! ticks out of order and messages that do not decode are counted and ignored, never fatal.
 
 use std::time::{Duration, Instant};
@@ -33,6 +34,7 @@ pub fn run_exec_peer(
     url: &str,
     sim_timeout: Duration,
     lockstep: LockstepMode,
+    run_id: Option<i64>,
 ) -> Result<PeerEnd, TrialError> {
     let (plan, document) = setup
         .plan
@@ -46,6 +48,7 @@ pub fn run_exec_peer(
         &wiring,
         &inbox,
         sim_timeout,
+        run_id,
         "executive",
         |message, publish| match message {
             // Each tick in turn, as soon as its clock is here (the tick's arm states came first):
@@ -68,6 +71,7 @@ pub fn run_perception_peer<P: Perceive>(
     url: &str,
     sim_timeout: Duration,
     lockstep: LockstepMode,
+    run_id: Option<i64>,
 ) -> Result<PeerEnd, TrialError> {
     let mut node = PerceptionNode::new(perceive);
     node.set_lockstep(lockstep);
@@ -77,6 +81,7 @@ pub fn run_perception_peer<P: Perceive>(
         &wiring,
         &inbox,
         sim_timeout,
+        run_id,
         "perception",
         |message, publish| {
             if let Some(message) = message {
@@ -87,16 +92,17 @@ pub fn run_perception_peer<P: Perceive>(
 }
 
 /// Feeds `component` every message (`Some`), then once per batch a step (`None`), until `sim/trial`,
-/// Ctrl-C or `sim_timeout` of silence.
+/// Ctrl-C or `sim_timeout` of silence. `run_id`: the run to follow (else the first join tick's).
 fn peer_loop(
     wiring: &Wiring,
     inbox: &Inbox<Message>,
     sim_timeout: Duration,
+    run_id: Option<i64>,
     who: &'static str,
     mut component: impl FnMut(Option<&Message>, &mut dyn FnMut(&str, Vec<u8>)),
 ) -> Result<PeerEnd, TrialError> {
     let trial = wiring.peer_end()?;
-    let mut filter = RunFilter::new(who, None);
+    let mut filter = RunFilter::new(who, run_id);
     let end = peer_steps(
         wiring,
         inbox,

@@ -29,6 +29,30 @@ pub fn new_run_id() -> i64 {
     }
 }
 
+/// A run id as written on a command line (`--run-id`) and in warnings: up to 16 hex digits, with or
+/// without `0x`; not 0.
+pub fn parse_run_id(text: &str) -> Result<i64, RunIdError> {
+    let digits = text.strip_prefix("0x").unwrap_or(text);
+    let bad = || RunIdError(text.to_owned());
+    if digits.is_empty() || digits.len() > 16 {
+        return Err(bad());
+    }
+    match u64::from_str_radix(digits, 16) {
+        Ok(0) | Err(_) => Err(bad()),
+        Ok(id) => Ok(id as i64),
+    }
+}
+
+/// A `--run-id` that is not one.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{0}` is not a run id: expected 1 to 16 hex digits (e.g. 3f2a9c0d1b7e4405), not 0")]
+pub struct RunIdError(pub String);
+
+/// A run id as [`parse_run_id`] reads it and warnings print it.
+pub fn format_run_id(run_id: i64) -> String {
+    format!("{run_id:016x}")
+}
+
 /// Messages a component ignored, by reason.
 #[derive(Debug, Default, Clone, PartialEq, Eq)]
 pub struct Ignored {
@@ -196,6 +220,19 @@ mod tests {
             period_us: 10_000,
             real_time: false,
             run_id,
+        }
+    }
+
+    #[test]
+    fn run_ids_read_back_as_printed_and_bad_ones_are_named() {
+        for id in [1_i64, -1, 0x3f2a_9c0d_1b7e_4405, i64::MIN] {
+            assert_eq!(parse_run_id(&format_run_id(id)), Ok(id));
+            assert_eq!(parse_run_id(&format!("0x{}", format_run_id(id))), Ok(id));
+        }
+        assert_eq!(parse_run_id("ff"), Ok(255));
+        for bad in ["", "0x", "0", "00000000", "xyz", "12345678901234567", "-5"] {
+            let e = parse_run_id(bad).unwrap_err();
+            assert!(e.to_string().contains(&format!("`{bad}`")), "{e}");
         }
     }
 

@@ -37,6 +37,8 @@ pub struct SimServerConfig {
     pub remote: RemotePeers,
     /// Also stream stereo pairs at this rate (Hz), besides those asked for.
     pub frame_rate_hz: Option<f64>,
+    /// The trial's run id (else a fresh one): peers started with the same `--run-id` follow only it.
+    pub run_id: Option<i64>,
 }
 
 /// The name a peer acknowledges with, for a name given on the command line (`exec` is the executive).
@@ -62,6 +64,9 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialResult, TrialError> {
     let sim_inbox = wiring.inbox(Component::Sim)?;
     let mut log = wiring.log(config.log.as_deref())?;
     let mut sim_node = SimNode::new(sim, endoscope);
+    if let Some(run_id) = config.run_id {
+        sim_node.run_id = run_id;
+    }
     if let Some(log) = log.as_mut() {
         log.follow_run(sim_node.run_id);
     }
