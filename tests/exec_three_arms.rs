@@ -1,4 +1,5 @@
-//! The three-arm plans of tests/fixtures/plans3 (the two-arm plans with a PSM3 region) against the
+//! The shipped plans expanded for three arms (and the hand-written three-arm fixtures of
+//! tests/fixtures/plans3, each a two-arm plan with a PSM3 region) against the
 //! engine's test double: each names exactly the arms of its three-arm scene, runs to `done` with every
 //! piece or throw done by three arms moving at once, and the HCSM's bowl goes first come first served
 //! among three, a tie to the arm nearest the bowl.
@@ -9,11 +10,19 @@ use std::sync::Arc;
 
 use parsurg::exec::fake_skills::{run_fake, FakeRun, FakeScript};
 use parsurg::exec::{
-    check_arms, load_plan, max_concurrent_moving_arms, Arm, Document, Status, TraceStep,
+    check_arms, load_plan, load_plan_for, max_concurrent_moving_arms, Arm, Document, Status,
+    TraceStep,
 };
 use parsurg::world::SceneConfig;
 
-const DEBRIDEMENT: [&str; 3] = ["case3_parallel_3arms", "hcsm_3arms", "coordinated_3arms"];
+const DEBRIDEMENT: [&str; 6] = [
+    "case3_parallel",
+    "hcsm",
+    "coordinated",
+    "case3_parallel_3arms",
+    "hcsm_3arms",
+    "coordinated_3arms",
+];
 const LIMIT_UTIME: i64 = 3_600 * 1_000_000;
 
 fn root() -> &'static Path {
@@ -24,8 +33,15 @@ fn fixture(name: &str) -> PathBuf {
     root().join(format!("tests/fixtures/plans3/{name}.scxml"))
 }
 
+/// A fixture by its name, else a shipped plan expanded for PSM1, PSM2, PSM3.
 fn load(name: &str) -> Arc<Document> {
-    Arc::new(load_plan(&fixture(name)).unwrap_or_else(|e| panic!("{e}")))
+    let doc = if fixture(name).is_file() {
+        load_plan(&fixture(name))
+    } else {
+        let arms = ["PSM1", "PSM2", "PSM3"].map(arm);
+        load_plan_for(&root().join(format!("models/plans/{name}.scxml")), &arms)
+    };
+    Arc::new(doc.unwrap_or_else(|e| panic!("{name}: {e}")))
 }
 
 fn arm(name: &str) -> Arm {
@@ -59,7 +75,7 @@ fn run(name: &str, script: FakeScript) -> FakeRun {
 fn the_fixtures_name_the_arms_of_the_three_arm_scenes() {
     for (scene, plans) in [
         ("debridement3", DEBRIDEMENT.to_vec()),
-        ("mts3", vec!["parallel_3arms"]),
+        ("mts3", vec!["parallel", "parallel_3arms"]),
     ] {
         let config =
             SceneConfig::load(&root().join(format!("models/scenes/{scene}.toml"))).unwrap();
@@ -77,7 +93,12 @@ fn the_fixtures_name_the_arms_of_the_three_arm_scenes() {
 #[test]
 fn three_arms_share_the_pieces_and_the_throws_and_move_at_once() {
     // The double cannot coordinate motions: coordinated_3arms runs on the sim (tests/trial_three_arms.rs).
-    for name in ["case3_parallel_3arms", "hcsm_3arms"] {
+    for name in [
+        "case3_parallel",
+        "hcsm",
+        "case3_parallel_3arms",
+        "hcsm_3arms",
+    ] {
         for seed in 0..4 {
             let script = FakeScript {
                 pieces_total: 12,
@@ -104,7 +125,7 @@ fn three_arms_share_the_pieces_and_the_throws_and_move_at_once() {
             bowl_distance_m: three_arms([0.05, 0.05, 0.05]),
             ..Default::default()
         };
-        let r = run("parallel_3arms", script);
+        let r = run("parallel", script);
         assert_eq!(r.skills.throws_done(), 6, "seed {seed}");
         assert_eq!(max_concurrent_moving_arms(r.interpreter.trace()), 3);
     }
@@ -151,7 +172,7 @@ fn the_hcsm_bowl_goes_first_come_first_served_among_three_and_a_tie_to_the_neare
             bowl_distance_m: three_arms([0.05, 0.05, 0.05]),
             ..Default::default()
         };
-        let r = run("hcsm_3arms", script);
+        let r = run("hcsm", script);
         let grants = assert_first_come_first_served(&r, &format!("seed {seed}"));
         assert_eq!(grants.len(), 12, "seed {seed}: one grant per piece");
         let arms: BTreeSet<&str> = grants.iter().map(String::as_str).collect();
@@ -170,7 +191,7 @@ fn the_hcsm_bowl_goes_first_come_first_served_among_three_and_a_tie_to_the_neare
             bowl_distance_m: three_arms(distances),
             ..Default::default()
         };
-        let r = run("hcsm_3arms", script);
+        let r = run("hcsm", script);
         let grants = assert_first_come_first_served(&r, nearest);
         assert_eq!(grants[0], nearest, "{distances:?}");
         assert_eq!(r.skills.pieces_delivered(), 6);

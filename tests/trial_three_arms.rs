@@ -1,5 +1,5 @@
 //! Whole trials with three PSMs (sim, renderer, OpenCV perception, executive over memq://) in the
-//! three-arm scenes, with the three-arm plans of tests/fixtures/plans3: every piece in the bowl or
+//! three-arm scenes, with the shipped plans expanded for the scene's three arms: every piece in the bowl or
 //! every throw done, three arms moving at once, and `coordinated` without a collision. A few seeds
 //! here; `parsurg experiment debridement --scene debridement3` runs the twenty.
 
@@ -20,7 +20,7 @@ fn root() -> PathBuf {
 fn trial(scene: &str, plan: &str, seed: u64) -> TrialResult {
     let config = TrialConfig {
         scene: root().join(format!("models/scenes/{scene}.toml")),
-        plan: root().join(format!("tests/fixtures/plans3/{plan}.scxml")),
+        plan: root().join(format!("models/plans/{plan}.scxml")),
         seed,
         collision_response: CollisionResponse::None,
         url: "memq://".into(),
@@ -35,14 +35,14 @@ fn trial(scene: &str, plan: &str, seed: u64) -> TrialResult {
 
 #[test]
 fn three_arms_put_every_piece_in_the_bowl() {
-    for plan in ["case3_parallel_3arms", "hcsm_3arms", "coordinated_3arms"] {
+    for plan in ["case3_parallel", "hcsm", "coordinated"] {
         let results =
             crate::support::on_seeds(SEEDS, THREADS, |seed| trial("debridement3", plan, seed));
         for r in results {
             assert!(r.success, "{plan} seed {}: {:?}", r.seed, r.failure);
             assert_eq!((r.pieces_in_bowl, r.pieces_total), (12, 12), "{plan}");
             assert_eq!(r.max_concurrent_moving_arms, 3, "{plan} seed {}", r.seed);
-            if plan == "coordinated_3arms" {
+            if plan == "coordinated" {
                 assert_eq!(r.collisions, 0, "{plan} seed {}", r.seed);
             }
         }
@@ -51,8 +51,7 @@ fn three_arms_put_every_piece_in_the_bowl() {
 
 #[test]
 fn three_arms_complete_every_throw_each_with_its_needle() {
-    let results =
-        crate::support::on_seeds(SEEDS, THREADS, |seed| trial("mts3", "parallel_3arms", seed));
+    let results = crate::support::on_seeds(SEEDS, THREADS, |seed| trial("mts3", "parallel", seed));
     for r in results {
         assert!(r.success, "seed {}: {:?}", r.seed, r.failure);
         assert_eq!((r.throws_completed, r.throws_total), (6, 6));
