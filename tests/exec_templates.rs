@@ -387,6 +387,20 @@ fn plan_generate_prints_plain_scxml_that_loads_as_the_template() {
     let old = load_plan(&root().join("tests/data/plans_two_arm/hcsm.scxml")).unwrap();
     let generated = load_plan_str_for(&text, Path::new("g.scxml"), &[]).unwrap();
     assert_eq!(statechart(&generated), statechart(&old));
+
+    // A plan's name serves as `run --plan` takes it; an unknown one is named.
+    let out = parsurg_output(&["plan", "generate", "hcsm", "--arms", "PSM1,PSM2,PSM3"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let generated = load_plan_str_for(&text, Path::new("g.scxml"), &[]).unwrap();
+    assert_eq!(statechart(&generated), statechart(&expanded));
+    let out = parsurg_output(&["plan", "check", "no_such_plan"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_plan"));
 }
 
 #[test]

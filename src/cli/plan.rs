@@ -15,8 +15,8 @@ use parsurg::exec::{
 pub enum PlanCommand {
     /// Check plans against the SCXML subset and the parsurg vocabulary; exit 1 on any error
     Check {
-        /// Plan files (e.g. models/plans/hcsm.scxml)
-        #[arg(required = true, value_name = "FILE")]
+        /// Plans: names under models/plans/ (e.g. hcsm) or .scxml files
+        #[arg(required = true, value_name = "NAME|FILE")]
         files: Vec<PathBuf>,
         /// Also check the plans against this scene (a name under models/scenes/, e.g. debridement, or
         /// a .toml file): every arm a plan names must be one of the scene's; templates are expanded
@@ -28,7 +28,8 @@ pub enum PlanCommand {
     },
     /// Draw a plan on stdout (e.g. `| dot -Tpng -o hcsm.png`)
     Export {
-        #[arg(value_name = "FILE")]
+        /// The plan: a name under models/plans/ (e.g. hcsm) or an .scxml file
+        #[arg(value_name = "NAME|FILE")]
         file: PathBuf,
         #[arg(long, value_enum, default_value = "dot")]
         format: Format,
@@ -38,7 +39,7 @@ pub enum PlanCommand {
     /// Print a plan template expanded for some arms as plain W3C SCXML (with parsurg's action
     /// elements); exit 1, printing nothing, if the expansion does not check
     Generate {
-        /// The plan file (e.g. models/plans/hcsm.scxml)
+        /// The plan: a name under models/plans/ (e.g. hcsm) or an .scxml file
         #[arg(value_name = "TEMPLATE")]
         file: PathBuf,
         #[command(flatten)]
@@ -127,6 +128,14 @@ fn load(
     given: &Option<Vec<Arm>>,
     scene: Option<&(String, Vec<String>)>,
 ) -> anyhow::Result<Loaded> {
+    // A plan name as `run --plan` takes it (hcsm, coordinated, …), or a file.
+    let named;
+    let file = if file.extension().is_some() || file.is_file() {
+        file
+    } else {
+        named = super::run::plan_file(&ctx.models, &file.to_string_lossy())?;
+        named.as_path()
+    };
     let text = std::fs::read_to_string(file)
         .with_context(|| format!("cannot read the plan {}", file.display()))?;
     let template = match Template::parse(&text, file) {
