@@ -7,7 +7,6 @@ use std::sync::Mutex;
 
 use parsurg::experiment::TrialResult;
 use parsurg::trial::{run_in_process, TrialConfig};
-use parsurg::world::collision::CollisionResponse;
 
 const SEEDS: std::ops::RangeInclusive<u64> = 1..=20;
 /// Trials run on this many threads (each its own `memq://` bus): the CI machine has two cores.
@@ -15,18 +14,12 @@ const THREADS: usize = 2;
 
 fn config(plan: &str, seed: u64) -> TrialConfig {
     let models = parsurg::models::models_dir(None);
-    TrialConfig {
-        scene: models.join("scenes/mts.toml"),
-        plan: models.join("plans").join(format!("{plan}.scxml")),
+    TrialConfig::in_process(
+        models.join("scenes/mts.toml"),
+        models.join("plans").join(format!("{plan}.scxml")),
         seed,
-        collision_response: CollisionResponse::None,
-        url: "memq://".into(),
-        log: None,
-        realtime: false,
-        frame_rate_hz: None,
-        lockstep: Default::default(),
         models,
-    }
+    )
 }
 
 /// Every (plan, seed) trial, run on a few threads; results in (plan, seed) order.

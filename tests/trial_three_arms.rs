@@ -7,7 +7,6 @@ use std::path::PathBuf;
 
 use parsurg::experiment::TrialResult;
 use parsurg::trial::{run_in_process, TrialConfig};
-use parsurg::world::collision::CollisionResponse;
 
 const SEEDS: std::ops::RangeInclusive<u64> = 1..=2;
 /// Threads the seeds run on (CI has two cores; cargo runs tests side by side too).
@@ -18,18 +17,12 @@ fn root() -> PathBuf {
 }
 
 fn trial(scene: &str, plan: &str, seed: u64) -> TrialResult {
-    let config = TrialConfig {
-        scene: root().join(format!("models/scenes/{scene}.toml")),
-        plan: root().join(format!("models/plans/{plan}.scxml")),
+    let config = TrialConfig::in_process(
+        root().join(format!("models/scenes/{scene}.toml")),
+        root().join(format!("models/plans/{plan}.scxml")),
         seed,
-        collision_response: CollisionResponse::None,
-        url: "memq://".into(),
-        log: None,
-        realtime: false,
-        frame_rate_hz: None,
-        lockstep: Default::default(),
-        models: root().join("models"),
-    };
+        root().join("models"),
+    );
     run_in_process(&config).unwrap_or_else(|e| panic!("{plan} seed {seed}: {e}"))
 }
 

@@ -45,6 +45,25 @@ pub struct TrialConfig {
     pub lockstep: LockstepMode,
 }
 
+impl TrialConfig {
+    /// One trial of `plan` in `scene` on `seed` as `parsurg run` gives it by default: in one process
+    /// over `memq://`, no log, no collision response, as fast as the machine goes, sleeping peers.
+    pub fn in_process(scene: PathBuf, plan: PathBuf, seed: u64, models: PathBuf) -> Self {
+        Self {
+            scene,
+            plan,
+            seed,
+            collision_response: CollisionResponse::None,
+            url: "memq://".into(),
+            log: None,
+            realtime: false,
+            models,
+            frame_rate_hz: None,
+            lockstep: LockstepMode::default(),
+        }
+    }
+}
+
 /// Perception, the executive and the log beside the sim, in one process.
 struct InProcess<'a, P: Perceive> {
     log: Option<&'a mut TrialLog>,
