@@ -129,13 +129,7 @@ fn load(
     scene: Option<&(String, Vec<String>)>,
 ) -> anyhow::Result<Loaded> {
     // A plan name as `run --plan` takes it (hcsm, coordinated, …), or a file.
-    let named;
-    let file = if file.extension().is_some() || file.is_file() {
-        file
-    } else {
-        named = super::run::plan_file(&ctx.models, &file.to_string_lossy())?;
-        named.as_path()
-    };
+    let file = &super::run::plan_file(&ctx.models, &file.to_string_lossy())?;
     let text = std::fs::read_to_string(file)
         .with_context(|| format!("cannot read the plan {}", file.display()))?;
     let template = match Template::parse(&text, file) {
@@ -163,8 +157,11 @@ fn arm_list(arms: &[Arm]) -> String {
 
 /// The expansion with a note before its `<scxml>` saying where it comes from.
 fn generated(file: &Path, expansion: &Expansion) -> String {
-    // `--` may not appear inside an XML comment.
-    let template = file.display().to_string().replace("--", "- -");
+    // `--` may not appear inside an XML comment (nor may it end in `-`): `---` needs two rounds.
+    let mut template = file.display().to_string();
+    while template.contains("--") {
+        template = template.replace("--", "- -");
+    }
     let note = format!(
         "<!-- Expanded from the template {template} for {} (`parsurg plan generate`): edit the \
          template, not this file. -->\n",

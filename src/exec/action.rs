@@ -270,9 +270,12 @@ fn snake<T: Serialize>(value: &T) -> String {
 }
 
 impl MoveTarget {
+    /// The places over the bowl, where a piece is dropped.
+    pub const OVER_BOWL: [MoveTarget; 2] = [Self::AboveBowl, Self::AboveBowlOwnSide];
+
     /// Over the bowl, where a piece is dropped (`above_bowl`, `above_bowl_own_side`).
     pub fn is_over_bowl(self) -> bool {
-        matches!(self, Self::AboveBowl | Self::AboveBowlOwnSide)
+        Self::OVER_BOWL.contains(&self)
     }
 }
 

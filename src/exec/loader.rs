@@ -87,7 +87,7 @@ pub fn load_plan_str_for(text: &str, file: &Path, arms: &[Arm]) -> Result<Docume
 pub fn load_expansion(template: &Template, expansion: &Expansion) -> Result<Document, PlanErrors> {
     let file = template.file();
     let parsed;
-    let (xml, map) = if template.text() == expansion.text {
+    let (xml, map) = if expansion.is_plain() {
         (template.xml(), None)
     } else {
         // The template parsed and replaced values are escaped, so this holds but for a bug.

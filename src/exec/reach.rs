@@ -265,9 +265,9 @@ fn can_finish_after(
     false
 }
 
-/// The places every arm shares: a coordinated arm that finishes standing there keeps the others
-/// out for good.
-const SHARED_TARGETS: [MoveTarget; 2] = [MoveTarget::AboveBowl, MoveTarget::AboveBowlOwnSide];
+/// The places every arm shares (those over the bowl): a coordinated arm that finishes standing
+/// there keeps the others out for good.
+const SHARED_TARGETS: [MoveTarget; 2] = MoveTarget::OVER_BOWL;
 
 /// The arms named by the plan's `<ps:coordinate>` actions.
 pub fn coordinated_arms(doc: &Document) -> BTreeSet<Arm> {

@@ -499,9 +499,9 @@ impl SimSkills {
     /// Which way (xy) arm `i`'s own side of the bowl lies: from the bowl's midpoint away from the
     /// mean of every arm's direction (from the midpoint to its RCM) towards the arm's own; with two
     /// arms facing each other, straight towards its side of the line between them.
-    fn bowl_side(&self, i: usize, bowl: &Point3<f64>) -> nalgebra::Vector2<f64> {
+    fn bowl_side(&self, i: usize, bowl: &Point3<f64>) -> Vector2<f64> {
         let toward = |rcm: &Point3<f64>| {
-            let v = nalgebra::Vector2::new(rcm.x - bowl.x, rcm.y - bowl.y);
+            let v = Vector2::new(rcm.x - bowl.x, rcm.y - bowl.y);
             if v.norm() > 1e-12 {
                 v.normalize()
             } else {
@@ -512,7 +512,7 @@ impl SimSkills {
             .arms
             .iter()
             .map(|(_, a)| toward(&a.rcm))
-            .sum::<nalgebra::Vector2<f64>>()
+            .sum::<Vector2<f64>>()
             / self.arms.len().max(1) as f64;
         toward(&self.arms[i].1.rcm) - mean
     }
