@@ -41,8 +41,6 @@ pub struct ExecNode {
     clock: Option<msg::ClockTick>,
     /// utime of an outstanding capture request.
     look_requested: Option<i64>,
-    /// The request time of the last `ECM/capture` published (one per tick).
-    last_capture_utime: Option<i64>,
     started: bool,
     ended: bool,
     /// The last tick run (a tick published again is acknowledged again, not run again).
@@ -68,7 +66,6 @@ impl ExecNode {
             detections: Vec::new(),
             clock: None,
             look_requested: None,
-            last_capture_utime: None,
             started: false,
             ended: false,
             last_tick: None,
@@ -322,10 +319,11 @@ impl ExecNode {
             ExecCommand::Capture { request_utime } => {
                 // Arms that look in the same tick share one capture: the sim takes one per peer
                 // per tick, and the frame answers every look asked for up to it.
-                let again = self.last_capture_utime == Some(request_utime);
+                // (A request is made at the tick's time, and answered ones are cleared before the
+                // tick's commands: an equal outstanding one was asked for in this tick.)
+                let again = self.look_requested == Some(request_utime);
                 self.look_requested = Some(request_utime);
                 if !again {
-                    self.last_capture_utime = Some(request_utime);
                     let m = convert::capture_request(request_utime, PEER);
                     publish(CAPTURE, m.encode());
                 }

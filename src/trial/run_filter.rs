@@ -161,12 +161,12 @@ impl RunFilter {
     pub fn admit_tick(&mut self, channel: &str, tick: &msg::ClockTick) -> bool {
         if self.run_id.is_none() {
             if tick.tick != JOIN_TICK {
-                let detail = format!("tick {} of run {:016x}", tick.tick, tick.run_id);
+                let detail = format!("tick {} of run {}", tick.tick, format_run_id(tick.run_id));
                 self.ignored
                     .count(self.who, channel, reason::BEFORE_JOIN, &detail);
                 return false;
             }
-            tracing::info!(who = self.who, run_id = %format!("{:016x}", tick.run_id), "following run");
+            tracing::info!(who = self.who, run_id = %format_run_id(tick.run_id), "following run");
             self.run_id = Some(tick.run_id);
         }
         if !self.own_run(channel, tick.run_id) {
@@ -202,7 +202,7 @@ impl RunFilter {
         if self.run_id == Some(run_id) {
             return true;
         }
-        let detail = format!("run {run_id:016x}");
+        let detail = format!("run {}", format_run_id(run_id));
         self.ignored
             .count(self.who, channel, reason::OTHER_RUN, &detail);
         false

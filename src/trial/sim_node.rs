@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use super::channels::{ArmVerb, Message, ACK, CAPTURE, CLOCK, COLLISION, GROUND_TRUTH, STEREO};
 use super::convert::{self, ExecEventKind};
-use super::run_filter::{new_run_id, reason, Ignored};
+use super::run_filter::{format_run_id, new_run_id, reason, Ignored};
 use super::summary::RunEnd;
 use super::wake::{TickFacts, Wake};
 use crate::arm_api::OperatingState;
@@ -233,7 +233,7 @@ impl<E: Endoscope> SimNode<E> {
     fn try_handle(&mut self, message: &Message) -> Result<Input, Unusable> {
         match message {
             Message::Ack(ack) if ack.run_id != self.run_id => {
-                let detail = format!("{} of run {:016x}", ack.peer, ack.run_id);
+                let detail = format!("{} of run {}", ack.peer, format_run_id(ack.run_id));
                 self.ignored.count("sim", ACK, reason::OTHER_RUN, &detail);
                 Ok(Input::None)
             }
