@@ -8,10 +8,12 @@
 //! (all threads), named `cpu_time/…`: on a machine shared with other work, wall time includes the
 //! time the process waited for a core, CPU time much less so.
 
-use std::time::Duration;
+#[path = "support/cpu_time.rs"]
+mod cpu_time;
+use cpu_time::CpuTime;
 
-use criterion::measurement::{Measurement, ValueFormatter, WallTime};
-use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
+use criterion::measurement::{Measurement, WallTime};
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use parsurg::camera::{Eye, Perception, PerceptionConfig, Renderer, StereoCamera, StereoFrame};
 use parsurg::world::arm::{ArmCommand, OperatingState};
 use parsurg::world::{SceneConfig, Sim, SimOptions, VisualShape};
@@ -131,75 +133,16 @@ fn wall_time(c: &mut Criterion<WallTime>) {
     benches(c, "");
 }
 
-fn cpu_time(c: &mut Criterion<ProcessCpuTime>) {
+fn cpu_time(c: &mut Criterion<CpuTime>) {
     if std::env::var_os("PARSURG_BENCH_CPU_TIME").is_some() {
         benches(c, "cpu_time/");
-    }
-}
-
-/// The CPU time of the whole process, every thread (OpenCV may use several).
-struct ProcessCpuTime;
-
-fn process_cpu_time() -> Duration {
-    let mut t = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `t` is a valid timespec to write; the clock id is a constant the kernel knows.
-    let status = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
-    assert_eq!(status, 0, "clock_gettime(CLOCK_PROCESS_CPUTIME_ID)");
-    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
-}
-
-impl Measurement for ProcessCpuTime {
-    type Intermediate = Duration;
-    type Value = Duration;
-    fn start(&self) -> Duration {
-        process_cpu_time()
-    }
-    fn end(&self, start: Duration) -> Duration {
-        process_cpu_time() - start
-    }
-    fn add(&self, a: &Duration, b: &Duration) -> Duration {
-        *a + *b
-    }
-    fn zero(&self) -> Duration {
-        Duration::ZERO
-    }
-    fn to_f64(&self, value: &Duration) -> f64 {
-        value.as_nanos() as f64
-    }
-    fn formatter(&self) -> &dyn ValueFormatter {
-        &Nanoseconds
-    }
-}
-
-/// Values in nanoseconds, shown in the unit that suits them.
-struct Nanoseconds;
-
-impl ValueFormatter for Nanoseconds {
-    fn scale_values(&self, typical_ns: f64, values: &mut [f64]) -> &'static str {
-        let (factor, unit) = match typical_ns {
-            t if t < 1e3 => (1.0, "ns"),
-            t if t < 1e6 => (1e-3, "µs"),
-            t if t < 1e9 => (1e-6, "ms"),
-            _ => (1e-9, "s"),
-        };
-        values.iter_mut().for_each(|v| *v *= factor);
-        unit
-    }
-    fn scale_throughputs(&self, _: f64, _: &Throughput, _: &mut [f64]) -> &'static str {
-        "ns"
-    }
-    fn scale_for_machines(&self, _: &mut [f64]) -> &'static str {
-        "ns"
     }
 }
 
 criterion_group!(camera, wall_time);
 criterion_group! {
     name = camera_cpu;
-    config = Criterion::default().with_measurement(ProcessCpuTime);
+    config = Criterion::default().with_measurement(CpuTime::PROCESS);
     targets = cpu_time
 }
 criterion_main!(camera, camera_cpu);
