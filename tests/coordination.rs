@@ -513,3 +513,93 @@ fn a_jaw_move_that_yields_comes_back_before_it_acts() {
         .2;
     assert!(psm1_open < psm2[1].2, "{sent:?}");
 }
+
+/// A finished arm standing where another must go makes way: PSM1 has finished in the middle,
+/// PSM2's move there is blocked (a deadlock, waiting on a finished arm) until the gate moves PSM1
+/// out (`make_way`); then PSM2's move is granted and sent, and in the sim the two do not collide.
+#[test]
+fn a_finished_arm_makes_way_and_the_waiting_motion_follows() {
+    use parsurg::arm_api::ArmCommand as Command;
+    use parsurg::skills::coordination::gate::{GateEvent, GatedCommand, MotionGate};
+
+    let (arms, [middle, out, p2_in]) = crossing();
+    let mut sim = Sim::new(&layout(), SimOptions::default()).unwrap();
+    // PSM1 first goes to the middle (in the sim, uncoordinated: PSM2 stays home).
+    run(&mut sim, &[("PSM1", 0, ArmCommand::MoveCp(middle))]);
+    let at = [start_of(&sim, 0), start_of(&sim, 1)];
+
+    let mut gate = MotionGate::new(MARGIN_M);
+    for (k, a) in arms.into_iter().zip(at) {
+        gate.add_arm(k, a);
+    }
+    let measured = |arm: &str| Some(if arm == "PSM1" { at[0] } else { at[1] });
+    gate.finish("PSM1");
+    assert!(gate.is_finished("PSM1"));
+    let go = GatedCommand {
+        action_id: 7,
+        label: "move PSM2 above_bowl".into(),
+        command_id: 7,
+        command: Command::MoveCp(p2_in),
+    };
+    let t0 = sim.utime();
+    gate.submit(t0, "PSM2", go, measured);
+    assert!(gate.take_due().is_empty(), "PSM2 must be held");
+    let d = gate.deadlock().expect("waiting on a finished arm");
+    assert!(
+        d.to_string()
+            .contains("PSM2's `move PSM2 above_bowl` waits for PSM1"),
+        "{d}"
+    );
+    let away = GatedCommand {
+        action_id: 0,
+        label: "move PSM1 home".into(),
+        command_id: 8,
+        command: Command::MoveCp(out),
+    };
+    // Only a finished arm makes way.
+    assert!(!gate.make_way(t0, "PSM2", away.clone(), "x", measured));
+    assert!(gate.make_way(t0, "PSM1", away, "PSM2's `move PSM2 above_bowl`", measured));
+    assert!(gate.is_finished("PSM1"), "it stays finished");
+    let events = gate.take_events();
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, GateEvent::Held { arm, reason, .. }
+            if arm == "PSM1" && reason.starts_with("makes way for PSM2's"))),
+        "{events:?}"
+    );
+
+    let mut sent: Vec<(String, i64, i64)> = Vec::new();
+    let mut t = t0;
+    while t < t0 + 20_000_000 && sent.len() < 2 {
+        gate.tick(t, measured);
+        sent.extend(
+            gate.take_due()
+                .into_iter()
+                .map(|(a, c)| (a, c.command_id, t)),
+        );
+        t += CONTROL_PERIOD_UTIME;
+    }
+    assert_eq!(sent.len(), 2, "{sent:?}");
+    assert_eq!((sent[0].0.as_str(), sent[0].1), ("PSM1", 8));
+    assert_eq!((sent[1].0.as_str(), sent[1].1), ("PSM2", 7));
+    assert!(gate.deadlock().is_none());
+    // PSM2 does not wait for the whole of PSM1's move out.
+    let out_window = arms_window(&at[0], out);
+    assert!(sent[1].2 < sent[0].2 + out_window, "{sent:?} {out_window}");
+
+    let schedule: Vec<(&str, i64, ArmCommand)> = vec![
+        ("PSM1", sent[0].2, ArmCommand::MoveCp(out)),
+        ("PSM2", sent[1].2, ArmCommand::MoveCp(p2_in)),
+    ];
+    run(&mut sim, &schedule);
+    assert!(sim.collisions().is_empty(), "{:?}", sim.collisions());
+}
+
+/// How long PSM1's move from `from` to `to` runs (its predicted window).
+fn arms_window(from: &ArmStart, to: Isometry3<f64>) -> i64 {
+    kinematics(&layout())[0]
+        .predict(from, &MotionGoal::MoveCp(to), "window")
+        .unwrap()
+        .window_utime()
+}

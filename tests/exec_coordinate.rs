@@ -13,14 +13,13 @@ fn plan_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("models/plans/{name}.scxml"))
 }
 
-/// Case III's regions with coordination but no move away from the bowl before the final state.
+/// Case III's regions with coordination where an arm can finish at the bowl, but finished arms
+/// do not make way (`coordinated` without `make_way`).
 fn finishing_in_the_bowl() -> String {
-    std::fs::read_to_string(plan_path("coordinated"))
-        .unwrap()
-        .replace(
-            r#"<transition target="{arm}_park"/>"#,
-            r#"<transition target="{arm}_finished"/>"#,
-        )
+    let text = std::fs::read_to_string(plan_path("coordinated")).unwrap();
+    let stays = text.replace(r#" make_way="home""#, "");
+    assert_ne!(stays, text);
+    stays
 }
 
 #[test]

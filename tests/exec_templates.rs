@@ -156,20 +156,20 @@ fn the_parallel_plans_expand_and_check_for_three_arms() {
             .count();
         assert!(regions > 5, "{name}: {regions} PSM3 states");
     }
-    // Every other arm: the coordinated arm may stay at the bowl only once both others finished.
+    // Every other arm: the coordinated arm goes home while any other arm still has pieces.
     let doc = load_plan_for(&template("coordinated"), &arms(3)).unwrap();
     let conds: Vec<&str> = doc
         .transitions
         .iter()
         .filter_map(|t| t.cond_text.as_deref())
-        .filter(|c| c.contains("_finished"))
+        .filter(|c| c.contains(" or "))
         .collect();
     assert_eq!(
         conds,
         [
-            "In(PSM2_finished) and In(PSM3_finished)",
-            "In(PSM1_finished) and In(PSM3_finished)",
-            "In(PSM1_finished) and In(PSM2_finished)"
+            "pieces_left(PSM2) or pieces_left(PSM3)",
+            "pieces_left(PSM1) or pieces_left(PSM3)",
+            "pieces_left(PSM1) or pieces_left(PSM2)"
         ]
     );
 }
@@ -178,7 +178,17 @@ fn the_parallel_plans_expand_and_check_for_three_arms() {
 fn the_deadlock_check_sees_three_arms() {
     // "Some other arm finished" lets an arm stand for good at the bowl while the third still
     // moves there: a deadlock for three arms (for two it is the plan itself).
-    let text = std::fs::read_to_string(template("coordinated")).unwrap();
+    // (Without make_way, and with the rule "stay only once every other arm has finished".)
+    let text = std::fs::read_to_string(template("coordinated"))
+        .unwrap()
+        .replace(r#" make_way="home""#, "")
+        .replace(
+            r#"<transition cond="{others|pieces_left({arm})| or }" target="{arm}_park"/>
+            <transition target="{arm}_finished"/>"#,
+            r#"<transition cond="{others|In({arm}_finished)| and }" target="{arm}_finished"/>
+            <transition target="{arm}_park"/>"#,
+        );
+    load_plan_str_for(&text, Path::new("strong.scxml"), &arms(3)).unwrap();
     let weak = text.replace("| and }", "| or }");
     assert_ne!(weak, text);
     load_plan_str_for(&weak, Path::new("weak.scxml"), &arms(2)).unwrap();

@@ -329,10 +329,13 @@ pub enum Action {
     /// `<ps:coordinate arms=".."/>`: from now on every motion of these arms is predicted and
     /// reserved in space and time before it is sent (held until its swept volume keeps clear of
     /// the other coordinated arms'); see [`crate::exec::Skills::coordinate`]. With `yield="T"`, a
-    /// waits-for cycle of blocked motions is broken by first sending one arm of it to target `T`.
+    /// waits-for cycle of blocked motions is broken by first sending one arm of it to target `T`;
+    /// with `make_way="T"`, an arm whose region has finished moves to `T` when it stands where
+    /// another arm's motion must go.
     Coordinate {
         arms: Vec<Arm>,
         yield_to: Option<MoveTarget>,
+        make_way: Option<MoveTarget>,
     },
     /// A skill, started on [`crate::exec::Skills`].
     Skill(SkillAction),
@@ -344,13 +347,20 @@ impl fmt::Display for Action {
             Action::Raise { event } => write!(f, "raise {event}"),
             Action::Acquire { resource, arm } => write!(f, "acquire {resource} {arm}"),
             Action::Release { resource, arm } => write!(f, "release {resource} {arm}"),
-            Action::Coordinate { arms, yield_to } => {
+            Action::Coordinate {
+                arms,
+                yield_to,
+                make_way,
+            } => {
                 write!(f, "coordinate")?;
                 for arm in arms {
                     write!(f, " {arm}")?;
                 }
-                match yield_to {
-                    Some(to) => write!(f, " yield {}", snake(to)),
+                if let Some(to) = yield_to {
+                    write!(f, " yield {}", snake(to))?;
+                }
+                match make_way {
+                    Some(to) => write!(f, " make_way {}", snake(to)),
                     None => Ok(()),
                 }
             }

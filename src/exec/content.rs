@@ -114,14 +114,18 @@ impl Loader<'_, '_> {
         })
     }
 
-    /// `<ps:coordinate arms=".." yield=".."/>`.
+    /// `<ps:coordinate arms=".." yield=".." make_way=".."/>`.
     fn coordinate(&mut self, node: Node) -> Option<Action> {
         let yield_to = self
             .value(node, "yield", |s| keyword(s, &MOVE_TARGETS))
             .ok()?;
+        let make_way = self
+            .value(node, "make_way", |s| keyword(s, &MOVE_TARGETS))
+            .ok()?;
         Some(Action::Coordinate {
             arms: arms_of(node)?,
             yield_to,
+            make_way,
         })
     }
 
@@ -250,7 +254,7 @@ fn attributes_of(node: Node) -> Option<(&'static [&'static str], &'static [&'sta
         (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
         (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
         (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
-        (Some(PS_NS), "coordinate") => Some((&["arms"], &["yield"])),
+        (Some(PS_NS), "coordinate") => Some((&["arms"], &["yield", "make_way"])),
         _ => None,
     }
 }

@@ -638,9 +638,13 @@ impl Interpreter {
                         self.lock_changed(resource, *arm, change);
                     }
                 }
-                Action::Coordinate { arms, yield_to } => {
+                Action::Coordinate {
+                    arms,
+                    yield_to,
+                    make_way,
+                } => {
                     skills
-                        .coordinate(arms, *yield_to)
+                        .coordinate(arms, *yield_to, *make_way)
                         .map_err(|source| ExecError::Coordinate {
                             state: self.doc.display_id(state).to_owned(),
                             source,

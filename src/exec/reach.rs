@@ -280,13 +280,29 @@ pub fn coordinated_arms(doc: &Document) -> BTreeSet<Arm> {
         .collect()
 }
 
+/// The coordinated arms that make way once finished (`<ps:coordinate make_way="..">`).
+fn arms_making_way(doc: &Document) -> BTreeSet<Arm> {
+    doc.all_actions()
+        .filter_map(|a| match a {
+            Action::Coordinate {
+                arms,
+                make_way: Some(_),
+                ..
+            } => Some(arms.iter().copied()),
+            _ => None,
+        })
+        .flatten()
+        .collect()
+}
+
 /// The static deadlocks of a coordinated plan, each at the move that can leave an arm standing
-/// for good where another coordinated arm moves.
+/// for good where another coordinated arm moves (an arm that makes way once finished never does).
 pub fn coordination_deadlocks(doc: &Document) -> Vec<(SourcePos, String)> {
     let arms = coordinated_arms(doc);
     if arms.len() < 2 {
         return Vec::new();
     }
+    let making_way = arms_making_way(doc);
     let reach = MotionReach::new(doc);
     let mut out = Vec::new();
     for to in SHARED_TARGETS {
@@ -294,7 +310,7 @@ pub fn coordination_deadlocks(doc: &Document) -> Vec<(SourcePos, String)> {
             .ok()
             .and_then(|v| v.as_str().map(str::to_owned))
             .unwrap_or_default();
-        for &a in &arms {
+        for &a in arms.difference(&making_way) {
             for (state, pos) in moves(doc, a, to) {
                 for &b in arms.iter().filter(|&&b| b != a) {
                     if !can_finish_after(doc, &reach, a, b, state) {
@@ -309,7 +325,8 @@ pub fn coordination_deadlocks(doc: &Document) -> Vec<(SourcePos, String)> {
                             "deadlock: coordinated {a} can finish standing at `{target}` (its last move, \
                              in state `{}`) where coordinated {b} moves (`move {b} {target}` in state \
                              `{}`): once {a} has finished there, that motion can never be granted; \
-                             move {a} away (e.g. `home`) before its final state",
+                             move {a} away (e.g. `home`) before its final state, or let finished \
+                             arms make way (`<ps:coordinate make_way=\"home\">`)",
                             doc.display_id(state),
                             doc.display_id(other)
                         ),
@@ -383,6 +400,20 @@ mod tests {
         load_plan_str(&ok, Path::new("x.scxml")).unwrap();
         let free = plan(&(region("PSM1", "end") + &region("PSM2", "end")), "");
         load_plan_str(&free, Path::new("x.scxml")).unwrap();
+        // Arms that make way once finished never stand in the way for good.
+        let making_way = plan(
+            &(region("PSM1", "end") + &region("PSM2", "end")),
+            r#"<ps:coordinate arms="PSM1 PSM2" make_way="home"/>"#,
+        );
+        load_plan_str(&making_way, Path::new("x.scxml")).unwrap();
+        // Only the arms named with make_way.
+        let one = plan(
+            &(region("PSM1", "end") + &region("PSM2", "end")),
+            r#"<ps:coordinate arms="PSM1 PSM2"/><ps:coordinate arms="PSM1" make_way="home"/>"#,
+        );
+        let err = load_plan_str(&one, Path::new("x.scxml")).unwrap_err();
+        assert_eq!(err.0.len(), 1, "{:?}", err.0);
+        assert!(err.0[0].message.contains("coordinated PSM2 can finish"));
         // Staying at the bowl only once the other arm has finished is fine too.
         let last = |arm: &str, other: &str| {
             region(arm, "leave").replace(

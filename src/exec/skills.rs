@@ -42,10 +42,16 @@ pub trait Skills {
 
     /// `<ps:coordinate arms=".." yield="T"/>`: from now on, predict and reserve every motion of these
     /// arms before sending it (arms already coordinated stay so); with `yield_to`, break a waits-for
-    /// cycle of blocked motions by first moving one of its arms to that target. An `Err` stops the
+    /// cycle of blocked motions by first moving one of its arms to that target; with `make_way`, a
+    /// finished arm standing where another must go moves to that target. An `Err` stops the
     /// run; skills that cannot coordinate motions say so (the default).
-    fn coordinate(&mut self, arms: &[Arm], yield_to: Option<MoveTarget>) -> Result<(), SkillError> {
-        let _ = yield_to;
+    fn coordinate(
+        &mut self,
+        arms: &[Arm],
+        yield_to: Option<MoveTarget>,
+        make_way: Option<MoveTarget>,
+    ) -> Result<(), SkillError> {
+        let _ = (yield_to, make_way);
         let arms: Vec<String> = arms.iter().map(Arm::to_string).collect();
         Err(SkillError::new(format!(
             "these skills cannot coordinate motions (asked for {})",

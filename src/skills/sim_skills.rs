@@ -175,6 +175,8 @@ pub struct SimSkills {
     starting: String,
     /// `<ps:coordinate yield=..>`: where an arm goes to break a waits-for cycle.
     yield_to: Option<MoveTarget>,
+    /// `<ps:coordinate make_way=..>`: where a finished arm goes when it stands in another's way.
+    make_way: Option<MoveTarget>,
 }
 
 mod coordinated;
@@ -228,6 +230,7 @@ impl SimSkills {
             notes: Vec::new(),
             starting: String::new(),
             yield_to: None,
+            make_way: None,
         })
     }
 
@@ -766,8 +769,13 @@ impl Skills for SimSkills {
         }
     }
 
-    fn coordinate(&mut self, arms: &[Arm], yield_to: Option<MoveTarget>) -> Result<(), SkillError> {
-        self.start_coordinating(arms, yield_to)
+    fn coordinate(
+        &mut self,
+        arms: &[Arm],
+        yield_to: Option<MoveTarget>,
+        make_way: Option<MoveTarget>,
+    ) -> Result<(), SkillError> {
+        self.start_coordinating(arms, yield_to, make_way)
     }
 }
 

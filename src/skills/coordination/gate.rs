@@ -202,6 +202,61 @@ impl MotionGate {
         }
     }
 
+    /// Whether the arm was declared finished (see [`Self::finish`]).
+    pub fn is_finished(&self, arm: &str) -> bool {
+        self.index(arm).is_some_and(|i| self.arms[i].finished)
+    }
+
+    /// Moves a finished `arm` out of the way of another arm's blocked request (`for_whom`, for the
+    /// record): `command` — a motion of the gate's own, not an action of the plan — is predicted
+    /// from where the arm stands and reserved like any other, and the arm is finished again where
+    /// it ends. False (and nothing changed) if the arm is not finished, has a command at the gate,
+    /// or the motion cannot be predicted or granted now.
+    pub fn make_way(
+        &mut self,
+        now_utime: i64,
+        arm: &str,
+        command: GatedCommand,
+        for_whom: &str,
+        measured: impl Fn(&str) -> Option<ArmStart>,
+    ) -> bool {
+        let Some(i) = self.index(arm) else {
+            return false;
+        };
+        if !self.arms[i].finished || self.holds_any(arm) {
+            return false;
+        }
+        let (Some(goal), Some(at)) = (goal_of(&command.command), measured(arm)) else {
+            return false;
+        };
+        let start = ArmStart {
+            jaw_setpoint_rad: self.arms[i].jaw_setpoint_rad,
+            ..at
+        };
+        let Ok(motion) = self.arms[i]
+            .kinematics
+            .predict(&start, &goal, &command.label)
+        else {
+            return false;
+        };
+        let _ = self.reservations.reopen(arm);
+        let decision = self.reservations.request(&motion, now_utime);
+        // Whatever the answer, the arm asks for nothing more of its own.
+        let _ = self.reservations.finish(arm);
+        let Ok(Decision::Granted(grant)) = decision else {
+            return false;
+        };
+        self.events.push(GateEvent::Held {
+            arm: arm.to_owned(),
+            command: command.clone(),
+            reason: format!("makes way for {for_whom}: `{}`", command.label),
+        });
+        self.arms[i].last_end = Some((motion.end, grant.end_utime));
+        self.granted(i, command, now_utime, grant, now_utime, true);
+        self.release(now_utime);
+        true
+    }
+
     /// Reservations that can never be granted (waiting on finished arms, or in a waits-for cycle).
     pub fn deadlock(&self) -> Option<Deadlock> {
         self.reservations.deadlock()

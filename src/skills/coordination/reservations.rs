@@ -172,6 +172,14 @@ impl Reservations {
         Ok(())
     }
 
+    /// Takes back [`Self::finish`]: the arm may be granted motions again (a finished arm that
+    /// makes way for another).
+    pub fn reopen(&mut self, arm: &str) -> Result<(), ReservationError> {
+        let i = self.index(arm)?;
+        self.arms[i].finished = false;
+        Ok(())
+    }
+
     /// Drops what ended before `utime` (the last granted motion stays: its end hold is still held).
     pub fn forget_before(&mut self, utime: i64) {
         for arm in &mut self.arms {

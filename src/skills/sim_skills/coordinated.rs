@@ -52,9 +52,13 @@ impl SimSkills {
         &mut self,
         arms: &[Arm],
         yield_to: Option<MoveTarget>,
+        make_way: Option<MoveTarget>,
     ) -> Result<(), SkillError> {
         if yield_to.is_some() {
             self.yield_to = yield_to;
+        }
+        if make_way.is_some() {
+            self.make_way = make_way;
         }
         let mut added = Vec::new();
         for arm in arms {
@@ -200,8 +204,14 @@ impl SimSkills {
     /// Reservations that can never be granted (see [`Self::deadlock_now`]), unless the plan's
     /// `yield` target lets one of the waiting arms make way: the last of them in arm order whose
     /// move there can be granted goes there first, and asks again from there (once per command).
+    ///
+    /// Before that, with a `make_way` target, a finished arm that blocks a waiting one goes there
+    /// (a motion of the gate's own; the arm stays finished).
     pub fn coordination_deadlock(&mut self) -> Option<Deadlock> {
         let deadlock = self.deadlock_now()?;
+        if self.make_way_for(&deadlock) {
+            return None;
+        }
         let Some(to) = self.yield_to else {
             return Some(deadlock);
         };
@@ -234,6 +244,53 @@ impl SimSkills {
             }
         }
         Some(deadlock)
+    }
+
+    /// Sends the first finished arm that blocks a wait of `deadlock` to the `make_way` target, if
+    /// that motion can be granted; whether one went.
+    fn make_way_for(&mut self, deadlock: &Deadlock) -> bool {
+        let Some(to) = self.make_way else {
+            return false;
+        };
+        for wait in &deadlock.waits {
+            for blocker in &wait.blocked_by {
+                let finished = self
+                    .gate
+                    .as_ref()
+                    .is_some_and(|g| g.is_finished(&blocker.arm));
+                let Ok(arm) = blocker.arm.parse::<Arm>() else {
+                    continue;
+                };
+                let Ok(goal) = self.arm_index(arm).and_then(|i| self.move_goal(i, to)) else {
+                    continue;
+                };
+                if !finished {
+                    continue;
+                }
+                let command = GatedCommand {
+                    action_id: 0,
+                    label: format!("move {arm} {}", snake_target(to)),
+                    command_id: self.next_command_id,
+                    command: ArmCommand::MoveCp(goal),
+                };
+                let for_whom = format!("{}'s `{}`", wait.arm, wait.motion);
+                let made = match self.gate.as_mut() {
+                    Some(gate) => {
+                        let arms = &self.arms;
+                        gate.make_way(self.utime, &blocker.arm, command, &for_whom, |n| {
+                            measured(arms, n)
+                        })
+                    }
+                    None => false,
+                };
+                if made {
+                    self.next_command_id += 1;
+                    self.drain_gate();
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// Reservations that can never be granted: waiting on finished arms or on each other, or —
