@@ -603,3 +603,109 @@ fn arms_window(from: &ArmStart, to: Isometry3<f64>) -> i64 {
         .unwrap()
         .window_utime()
 }
+
+/// A request blocked for [`PATIENCE_UTIME`] gets priority: PSM1 stands in the middle where PSM2
+/// must go, and asks for another motion that would leave it there; before the patience runs out it
+/// is granted as asked (PSM2 stays blocked), after it PSM1 first steps aside (its place on its own
+/// side), PSM2's motion is granted at once (PSM1's own motion waits for it), and in the sim the two
+/// motions do not collide.
+#[test]
+fn an_arm_that_starves_another_steps_aside_for_it() {
+    use parsurg::arm_api::ArmCommand as Command;
+    use parsurg::skills::coordination::gate::{
+        GateEvent, GatedCommand, MotionGate, PATIENCE_UTIME,
+    };
+
+    let (_, [middle, out, p2_in]) = crossing();
+    let still_middle = down_at(0.0, -0.012, 0.025);
+    let mut sim = Sim::new(&layout(), SimOptions::default()).unwrap();
+    run(&mut sim, &[("PSM1", 0, ArmCommand::MoveCp(middle))]);
+    let at = [start_of(&sim, 0), start_of(&sim, 1)];
+    let measured = |arm: &str| Some(if arm == "PSM1" { at[0] } else { at[1] });
+    let t0 = sim.utime();
+    let go = GatedCommand {
+        action_id: 7,
+        label: "move PSM2 above_bowl".into(),
+        command_id: 7,
+        command: Command::MoveCp(p2_in),
+    };
+    let next = GatedCommand {
+        action_id: 8,
+        label: "move PSM1 above_piece".into(),
+        command_id: 8,
+        command: Command::MoveCp(still_middle),
+    };
+    let gate_at = |asked: i64| {
+        let mut gate = MotionGate::new(MARGIN_M);
+        for (k, a) in kinematics(&layout()).into_iter().zip(at) {
+            gate.add_arm(k, a);
+        }
+        gate.set_step_aside(
+            "PSM1",
+            vec![("move PSM1 clear_of_bowl".into(), Command::MoveCp(out))],
+        );
+        gate.submit(t0, "PSM2", go.clone(), measured);
+        let mut t = t0;
+        while t < asked {
+            gate.tick(t, measured);
+            assert!(gate.take_due().is_empty(), "PSM2 is blocked, PSM1 idle");
+            t += CONTROL_PERIOD_UTIME;
+        }
+        gate.submit(asked, "PSM1", next.clone(), measured);
+        gate
+    };
+
+    // Not yet patient enough: PSM1 moves as asked, PSM2 still waits.
+    let mut early = gate_at(t0 + PATIENCE_UTIME - CONTROL_PERIOD_UTIME);
+    let due: Vec<i64> = early.take_due().iter().map(|(_, c)| c.command_id).collect();
+    assert_eq!(due, [8]);
+    assert!(early.is_blocked(7));
+
+    let asked = t0 + PATIENCE_UTIME;
+    let mut gate = gate_at(asked);
+    let events = gate.take_events();
+    assert!(
+        events.iter().any(|e| matches!(e, GateEvent::Held { arm, reason, .. }
+            if arm == "PSM1" && reason.starts_with(
+                "steps aside: `move PSM1 clear_of_bowl` first, for PSM2's `move PSM2 above_bowl`"))),
+        "{events:?}"
+    );
+    let mut sent: Vec<(String, GatedCommand, i64)> = Vec::new();
+    let mut t = asked;
+    while t < asked + 5_000_000 {
+        gate.tick(t, measured);
+        sent.extend(gate.take_due().into_iter().map(|(a, c)| (a, c, t)));
+        t += CONTROL_PERIOD_UTIME;
+    }
+    let order: Vec<(&str, i64)> = sent
+        .iter()
+        .map(|(a, c, _)| (a.as_str(), c.command_id))
+        .collect();
+    assert_eq!(order.len(), 2, "{order:?}");
+    assert_eq!(order[0].0, "PSM1");
+    assert!(
+        order[0].1 >= 1 << 48,
+        "the aside is the gate's own command: {order:?}"
+    );
+    assert_eq!(sent[0].1.command, Command::MoveCp(out));
+    assert_eq!(order[1], ("PSM2", 7));
+    // PSM2 goes without waiting for the whole aside; PSM1's own motion now waits for PSM2 (which
+    // stays in the middle here).
+    assert!(
+        sent[1].2 < sent[0].2 + arms_window(&at[0], out),
+        "{order:?}"
+    );
+    assert!(gate.is_blocked(8));
+
+    let schedule: Vec<(&str, i64, ArmCommand)> = sent
+        .iter()
+        .map(|(a, c, t)| {
+            let Command::MoveCp(pose) = c.command else {
+                panic!("{c:?}")
+            };
+            (a.as_str(), *t, ArmCommand::MoveCp(pose))
+        })
+        .collect();
+    run(&mut sim, &schedule);
+    assert!(sim.collisions().is_empty(), "{:?}", sim.collisions());
+}

@@ -79,15 +79,20 @@ fn the_coordinated_plan_never_collides_on_seeds_1_to_20() {
             assert!(sent.is_some(), "seed {}: {h:?} never sent", s.seed);
         }
     }
-    // The coordination did something: on these layouts the arms do meet, and at least once they
-    // blocked each other and one made way (the plan's yield="clear_of_bowl").
+    // The coordination did something: on these layouts the arms do meet, and at least once one
+    // made way for the other (the plan's yield="clear_of_bowl": out of a waits-for cycle, or
+    // stepping aside for a motion it kept blocked).
     assert!(held >= 20, "only {held} motions held over 20 trials");
-    let yields = trials
-        .iter()
-        .flat_map(|(_, events)| events)
-        .filter(|e| e.kind == msg::ExecEvent::MOTION_HELD && e.event.contains("yields: `move"))
-        .count();
-    assert!(yields >= 1, "no arm made way on seeds 1..20");
+    let made_way = |what: &str| {
+        trials
+            .iter()
+            .flat_map(|(_, events)| events)
+            .filter(|e| e.kind == msg::ExecEvent::MOTION_HELD && e.event.contains(what))
+            .count()
+    };
+    let (yields, asides) = (made_way("yields: `move"), made_way("steps aside: `move"));
+    eprintln!("{held} motions held, {yields} yields, {asides} steps aside over seeds 1..20");
+    assert!(yields + asides >= 1, "no arm made way on seeds 1..20");
 }
 
 /// PSM1 moves over the bowl and waits there until PSM2 is over it too; PSM2 moves over the bowl.

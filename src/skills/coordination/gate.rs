@@ -53,9 +53,21 @@ struct Requested {
     blocked_by: Vec<Blocker>,
 }
 
+/// How long a blocked request waits before an arm that blocks it, asking for its next motion,
+/// first steps aside for it (see [`MotionGate::set_step_aside`]). A policy of the executive, not a
+/// physical parameter: longer than the holds the reservations give at a shared place (0.1–0.7 s
+/// at the bowl), so only a request that no ordinary hold resolves — an arm starved by a neighbour
+/// whose every granted motion ends in its way again — gets priority.
+pub const PATIENCE_UTIME: i64 = 1_000_000;
+
+/// The first command id of the gate's own commands (steps aside): far above any the skills use.
+const OWN_COMMAND_IDS: i64 = 1 << 48;
+
 #[derive(Debug)]
 struct ArmGate {
     kinematics: ArmKinematics,
+    /// Where the arm may step aside for a starved arm, in order of preference: (label, command).
+    aside: Vec<(String, ArmCommand)>,
     /// The jaw goal last commanded (where the next jaw move starts).
     jaw_setpoint_rad: f64,
     /// The predicted end of the last granted motion and when it is reached.
@@ -79,6 +91,8 @@ pub struct MotionGate {
     events: Vec<GateEvent>,
     /// Commands that already made a detour (one each: a second would not change what blocks them).
     detoured: Vec<i64>,
+    /// The next id for a command of the gate's own.
+    next_own_id: i64,
 }
 
 fn goal_of(command: &ArmCommand) -> Option<MotionGoal> {
@@ -99,6 +113,17 @@ impl MotionGate {
             due: Vec::new(),
             events: Vec::new(),
             detoured: Vec::new(),
+            next_own_id: OWN_COMMAND_IDS,
+        }
+    }
+
+    /// The places `arm` may step aside to, in order of preference, when it blocks a request that
+    /// has waited [`PATIENCE_UTIME`]: before its next `move_cp`/`move_jp` is asked for, the arm
+    /// goes to the first of them from which the starved request can be granted at once (both
+    /// reserved as usual), then asks for its own motion from there. Without places, it never does.
+    pub fn set_step_aside(&mut self, arm: &str, places: Vec<(String, ArmCommand)>) {
+        if let Some(i) = self.index(arm) {
+            self.arms[i].aside = places;
         }
     }
 
@@ -122,6 +147,7 @@ impl MotionGate {
                 .add_arm(&kinematics.name, hold, "its place when coordination began");
         self.arms.push(ArmGate {
             kinematics,
+            aside: Vec::new(),
             jaw_setpoint_rad: at.jaw_setpoint_rad,
             last_end: None,
             queue: VecDeque::new(),
@@ -410,6 +436,14 @@ impl MotionGate {
                     }
                 },
             };
+            if !matches!(command.command, ArmCommand::JawMoveJp(_))
+                && self.step_aside(i, &start, &command, now)
+            {
+                // Asked again from where the arm stepped aside to.
+                self.arms[i].queue.push_front((command, asked));
+                continue;
+            }
+            let arm = &self.arms[i];
             let motion: PredictedMotion =
                 match arm.kinematics.predict(&start, &goal, &command.label) {
                     Ok(m) => m,
@@ -455,6 +489,69 @@ impl MotionGate {
                 }),
             }
         }
+    }
+
+    /// Arm `i`, standing at `start` and about to ask for `next`, steps aside for the longest
+    /// starved request it blocks (waiting at least [`PATIENCE_UTIME`]) if one of its aside places
+    /// lets that request be granted now: both are reserved and the starved command granted.
+    fn step_aside(&mut self, i: usize, start: &ArmStart, next: &GatedCommand, now: i64) -> bool {
+        let me = self.arms[i].kinematics.name.clone();
+        let starved = (0..self.arms.len())
+            .filter(|&x| x != i)
+            .filter_map(|x| {
+                let r = self.arms[x].blocked.as_ref()?;
+                let blocks = r.blocked_by.iter().any(|b| b.arm == me);
+                (blocks && now - r.asked_utime >= PATIENCE_UTIME).then_some((r.asked_utime, x))
+            })
+            .min();
+        let Some((_, x)) = starved else {
+            return false;
+        };
+        for (label, command) in self.arms[i].aside.clone() {
+            let Some(goal) = goal_of(&command) else {
+                continue;
+            };
+            let Ok(aside) = self.arms[i].kinematics.predict(start, &goal, &label) else {
+                continue;
+            };
+            let Some(waiting) = self.arms[x].blocked.as_ref() else {
+                return false;
+            };
+            let mut trial = self.reservations.clone();
+            let Ok(Decision::Granted(mine)) = trial.request(&aside, now) else {
+                continue;
+            };
+            let Ok(Decision::Granted(theirs)) = trial.request(&waiting.motion, now) else {
+                continue;
+            };
+            self.reservations = trial;
+            let Some(r) = self.arms[x].blocked.take() else {
+                return false;
+            };
+            let reason = format!(
+                "steps aside: `{label}` first, for {}'s `{}` (blocked {:.2} s)",
+                self.arms[x].kinematics.name,
+                r.command.label,
+                (now - r.asked_utime) as f64 * 1e-6
+            );
+            self.granted(x, r.command, r.asked_utime, theirs, now, true);
+            let own = GatedCommand {
+                action_id: next.action_id,
+                label,
+                command_id: self.next_own_id,
+                command,
+            };
+            self.next_own_id += 1;
+            self.events.push(GateEvent::Held {
+                arm: me,
+                command: next.clone(),
+                reason,
+            });
+            self.arms[i].last_end = Some((aside.end, mine.end_utime));
+            self.granted(i, own, now, mine, now, true);
+            return true;
+        }
+        false
     }
 
     fn granted(

@@ -39,6 +39,12 @@
 //! as the swept volume leaves the zone need the same volume test to know when it leaves, and a zone
 //! big enough for a whole instrument (shaft included) keeps out motions that would pass.
 //!
+//! First-come priority can starve an arm: with three arms, one whose way to the bowl crosses where
+//! a neighbour works is blocked by the neighbour's standing volume after every motion it is
+//! granted. So a request blocked for [`gate::PATIENCE_UTIME`] is served first: the arm that blocks
+//! it, when it next asks for a move, first steps aside (the plan's `yield` target, else `home`) if
+//! from there the starved motion can be granted at once ([`gate::MotionGate::set_step_aside`]).
+//!
 //! # Deadlock
 //! Prioritized planning is not complete: a motion that meets another arm's *standing* volume (after
 //! everything that arm was granted) cannot be made safe by any delay; it is `Blocked` and waits

@@ -78,11 +78,47 @@ impl SimSkills {
             })?;
             added.push((ArmKinematics::new(&name, psm, *world_from_rcm), at));
         }
+        let mut asides = Vec::new();
+        for (kinematics, _) in &added {
+            let arm: Arm = kinematics
+                .name
+                .parse()
+                .map_err(|_| SkillError::new(format!("`{}` is not an arm", kinematics.name)))?;
+            asides.push(self.aside_places(arm)?);
+        }
         let gate = self.gate.get_or_insert_with(|| MotionGate::new(MARGIN_M));
-        for (kinematics, at) in added {
+        for ((kinematics, at), places) in added.into_iter().zip(asides) {
+            let name = kinematics.name.clone();
             gate.add_arm(kinematics, at);
+            gate.set_step_aside(&name, places);
         }
         Ok(())
+    }
+
+    /// Where a coordinated arm steps aside for an arm it starves (see
+    /// [`MotionGate::set_step_aside`]): the plan's `yield` target, then `home` (out of every other
+    /// arm's way in every scene). None without a `yield` target: the plan did not ask arms to make
+    /// way for each other.
+    fn aside_places(&self, arm: Arm) -> Result<Vec<(String, ArmCommand)>, SkillError> {
+        let Some(first) = self.yield_to else {
+            return Ok(Vec::new());
+        };
+        let i = self.arm_index(arm)?;
+        let mut places = Vec::new();
+        for to in [first, MoveTarget::Home] {
+            if places
+                .iter()
+                .any(|(label, _): &(String, ArmCommand)| label.ends_with(snake_target(to).as_str()))
+            {
+                continue;
+            }
+            let goal = self.move_goal(i, to)?;
+            places.push((
+                format!("move {arm} {}", snake_target(to)),
+                ArmCommand::MoveCp(goal),
+            ));
+        }
+        Ok(places)
     }
 
     /// `insert` and `extract` stream `servo_cp` setpoints, which the gate does not predict: a
