@@ -80,11 +80,12 @@ fn the_plans_are_there_and_load() {
                 .then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
         })
         .collect();
-    // `coordinated` needs skills that coordinate motions (tests/exec_coordinate.rs, tests/trial_coordinated.rs).
+    // `coordinated` and `optimal` need skills that coordinate motions (tests/exec_coordinate.rs,
+    // tests/trial_coordinated.rs, tests/trial_optimal.rs).
     let expected: BTreeSet<String> = DEBRIDEMENT
         .iter()
         .chain(&MTS)
-        .chain(&["coordinated"])
+        .chain(&["coordinated", "optimal"])
         .map(|s| s.to_string())
         .collect();
     assert_eq!(found, expected);

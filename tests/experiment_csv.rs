@@ -25,6 +25,9 @@ fn record(trial: u32, success: bool, failure: Option<&str>) -> TrialRecord {
             failure: failure.map(str::to_owned),
             wall_time_s: Some(0.25),
             sim_time_s: 12.0,
+            predicted_completion_time_s: None,
+            lower_bound_s: None,
+            schedule: None,
         },
         collision_response: CollisionResponse::None,
     }

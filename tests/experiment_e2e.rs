@@ -64,6 +64,9 @@ impl TrialRunner for SeededTestDouble {
             failure: failed.then(|| "test double: piece dropped outside the bowl".to_owned()),
             wall_time_s: None,
             sim_time_s: completion_time_s + 0.5,
+            predicted_completion_time_s: None,
+            lower_bound_s: None,
+            schedule: None,
         }
     }
 }

@@ -45,6 +45,92 @@ pub enum PlanCommand {
         #[command(flatten)]
         arms: ArmsArg,
     },
+    /// Print the schedule `ps:schedule` solves for one layout (assignment, each arm's order, the bowl
+    /// sequence, predicted times and the lower bound), from the trial's first rendered and perceived
+    /// frame, without running the trial
+    Schedule {
+        /// The task: debridement
+        task: String,
+        /// Another scene for the task: a name under models/scenes/ or a .toml file
+        #[arg(long, value_name = "NAME|FILE")]
+        scene: Option<PathBuf>,
+        /// The trial's seed (it gives the layout)
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Print the schedule as one JSON object (the only output there is)
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// The trial `plan schedule` runs: the first look, the schedule, the end.
+const SCHEDULE_ONLY_PLAN: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<scxml xmlns="http://www.w3.org/2005/07/scxml" xmlns:ps="https://parsurg.dev/scxml"
+       version="1.0" datamodel="null" name="schedule_only" ps:task="debridement" initial="task">
+  <state id="task" initial="survey">
+    <transition event="look.fault schedule.fault" target="failed"/>
+    <state id="survey">
+      <onentry><ps:look/></onentry>
+      <transition event="look.done" target="schedule"/>
+    </state>
+    <state id="schedule">
+      <onentry><ps:schedule arms="{arms}"/></onentry>
+      <transition event="schedule.done" target="done"/>
+    </state>
+  </state>
+  <final id="done"/>
+  <final id="failed"/>
+</scxml>
+"#;
+
+/// `plan schedule`: a trial of [`SCHEDULE_ONLY_PLAN`] (the same first frame, perception and skills
+/// as a trial of `optimal`), its schedule printed.
+fn schedule(
+    ctx: &super::Context,
+    task: &str,
+    scene: Option<&Path>,
+    seed: u64,
+) -> anyhow::Result<ExitCode> {
+    if task != "debridement" {
+        anyhow::bail!("plan schedule: unknown task `{task}` (schedules are for debridement)");
+    }
+    let scene = super::scene::trial_scene_file(&ctx.models, task, scene)?;
+    let dir = tempfile_dir()?;
+    let plan = dir.join("schedule_only.scxml");
+    std::fs::write(&plan, SCHEDULE_ONLY_PLAN)
+        .with_context(|| format!("writing {}", plan.display()))?;
+    let config = parsurg::trial::TrialConfig {
+        scene,
+        plan: plan.clone(),
+        seed,
+        collision_response: parsurg::world::collision::CollisionResponse::None,
+        url: "memq://".into(),
+        log: None,
+        realtime: false,
+        models: ctx.models.clone(),
+        frame_rate_hz: None,
+        lockstep: ctx.lockstep,
+    };
+    let result = parsurg::trial::run_in_process(&config).context("running the first look");
+    let _ = std::fs::remove_dir_all(&dir);
+    let result = result?;
+    let Some(report) = result.schedule else {
+        anyhow::bail!(
+            "no schedule for seed {seed}: {}",
+            result
+                .failure
+                .unwrap_or_else(|| "the schedule failed".into())
+        );
+    };
+    outln!("{}", serde_json::to_string(&report)?)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A fresh private directory for the plan file.
+fn tempfile_dir() -> anyhow::Result<PathBuf> {
+    let dir = std::env::temp_dir().join(format!("parsurg-schedule-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    Ok(dir)
 }
 
 #[derive(Args)]
@@ -173,6 +259,12 @@ fn generated(file: &Path, expansion: &Expansion) -> String {
 
 pub fn run(ctx: &super::Context, cmd: PlanCommand) -> anyhow::Result<ExitCode> {
     match cmd {
+        PlanCommand::Schedule {
+            task,
+            scene,
+            seed,
+            json: _,
+        } => schedule(ctx, &task, scene.as_deref(), seed),
         PlanCommand::Check { files, scene, arms } => {
             let scene = scene.map(|s| scene_arms(ctx, &s)).transpose()?;
             let mut failed = false;

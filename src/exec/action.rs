@@ -105,6 +105,9 @@ pub enum SkillAction {
     /// Split the task's work among the arms: pieces evenly by distance (paper IV-A), throws in
     /// contiguous blocks along the wound (III-B: the first arm from one end, the next from the middle).
     Assign { arms: Vec<Arm> },
+    /// Split the pieces among the arms by the schedule of least predicted makespan: which arm takes
+    /// which piece, each arm's order (`pick` follows it) and the bowl sequence (`bowl_turn`).
+    Schedule { arms: Vec<Arm> },
     /// Make the nearest assigned piece still on the tissue (latest detections) the arm's current piece.
     Pick { arm: Arm },
     /// Move the arm (IK then a joint trajectory, `move_cp`).
@@ -134,7 +137,7 @@ impl SkillAction {
     pub fn arm(&self) -> Option<Arm> {
         match self {
             SkillAction::Look { arm } => *arm,
-            SkillAction::Assign { .. } => None,
+            SkillAction::Assign { .. } | SkillAction::Schedule { .. } => None,
             SkillAction::Pick { arm }
             | SkillAction::Move { arm, .. }
             | SkillAction::Jaw { arm, .. }
@@ -160,6 +163,7 @@ impl SkillAction {
         match (self, self.arm()) {
             (_, Some(arm)) => arm.to_string(),
             (SkillAction::Assign { .. }, None) => "assign".into(),
+            (SkillAction::Schedule { .. }, None) => "schedule".into(),
             (_, None) => "look".into(),
         }
     }
@@ -167,7 +171,9 @@ impl SkillAction {
     fn done_word(&self) -> &'static str {
         match self {
             SkillAction::Look { arm: Some(_) } => "seen",
-            SkillAction::Look { arm: None } | SkillAction::Assign { .. } => "done",
+            SkillAction::Look { arm: None }
+            | SkillAction::Assign { .. }
+            | SkillAction::Schedule { .. } => "done",
             SkillAction::Pick { .. } => "picked",
             SkillAction::Move { .. } => "arrived",
             SkillAction::Jaw {
@@ -229,6 +235,7 @@ impl SkillAction {
         match self {
             SkillAction::Look { .. } => "look",
             SkillAction::Assign { .. } => "assign",
+            SkillAction::Schedule { .. } => "schedule",
             SkillAction::Pick { .. } => "pick",
             SkillAction::Move { .. } => "move",
             SkillAction::Jaw { .. } => "jaw",
@@ -244,7 +251,7 @@ impl fmt::Display for SkillAction {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", self.element_name())?;
         match self {
-            SkillAction::Assign { arms } => {
+            SkillAction::Assign { arms } | SkillAction::Schedule { arms } => {
                 for arm in arms {
                     write!(f, " {arm}")?;
                 }

@@ -13,9 +13,8 @@ fn action_arms(action: &Action, out: &mut Vec<Arm>) {
     match action {
         Action::Raise { .. } => {}
         Action::Acquire { arm, .. } | Action::Release { arm, .. } => out.push(*arm),
-        Action::Skill(SkillAction::Assign { arms }) | Action::Coordinate { arms, .. } => {
-            out.extend(arms)
-        }
+        Action::Skill(SkillAction::Assign { arms } | SkillAction::Schedule { arms })
+        | Action::Coordinate { arms, .. } => out.extend(arms),
         Action::Skill(skill) => out.extend(skill.arm()),
     }
 }
@@ -30,7 +29,8 @@ fn guard_arms(guard: &Guard, out: &mut Vec<Arm>) {
             Guard::Named(named) => match named {
                 NamedGuard::PiecesLeft(arm)
                 | NamedGuard::ThrowsLeft(arm)
-                | NamedGuard::BowlFirst(arm) => out.push(*arm),
+                | NamedGuard::BowlFirst(arm)
+                | NamedGuard::BowlTurn(arm) => out.push(*arm),
                 NamedGuard::GraspedTogether => {}
             },
             Guard::Not(inner) => todo.push(inner),

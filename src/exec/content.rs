@@ -36,7 +36,7 @@ impl Loader<'_, '_> {
             self.error(
                 node.range().start,
                 format!(
-                    "unknown action <{}> in <{}> (allowed: raise, ps:move, ps:jaw, ps:look, ps:assign, ps:pick, ps:next_throw, ps:insert, ps:extract, ps:acquire, ps:release, ps:coordinate)",
+                    "unknown action <{}> in <{}> (allowed: raise, ps:move, ps:jaw, ps:look, ps:assign, ps:schedule, ps:pick, ps:next_throw, ps:insert, ps:extract, ps:acquire, ps:release, ps:coordinate)",
                     qname(node),
                     qname(parent)
                 ),
@@ -54,7 +54,7 @@ impl Loader<'_, '_> {
             "move" => self.move_to(node),
             "jaw" => self.jaw(node),
             "look" => Some(Action::Skill(SkillAction::Look { arm: arm_of(node) })),
-            "assign" => assign(node),
+            "assign" | "schedule" => assign(node),
             "pick" | "next_throw" | "insert" => arm_only(node),
             _ => self.extract(node),
         };
@@ -246,7 +246,7 @@ fn attributes_of(node: Node) -> Option<(&'static [&'static str], &'static [&'sta
         (Some(PS_NS), "move") => Some((&["arm", "to"], &[])),
         (Some(PS_NS), "jaw") => Some((&["arm", "to"], &[])),
         (Some(PS_NS), "look") => Some((&[], &["arm"])),
-        (Some(PS_NS), "assign") => Some((&["arms"], &[])),
+        (Some(PS_NS), "assign" | "schedule") => Some((&["arms"], &[])),
         (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
         (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
         (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
@@ -286,10 +286,12 @@ fn lock(node: Node) -> Option<Action> {
     })
 }
 
-/// `<ps:assign arms=".."/>`.
+/// `<ps:assign arms=".."/>` and `<ps:schedule arms=".."/>`.
 fn assign(node: Node) -> Option<Action> {
-    Some(Action::Skill(SkillAction::Assign {
-        arms: arms_of(node)?,
+    let arms = arms_of(node)?;
+    Some(Action::Skill(match node.tag_name().name() {
+        "schedule" => SkillAction::Schedule { arms },
+        _ => SkillAction::Assign { arms },
     }))
 }
 

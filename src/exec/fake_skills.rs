@@ -56,7 +56,10 @@ impl Default for FakeScript {
 fn base_duration_ms(action: &SkillAction) -> u32 {
     match action {
         SkillAction::Look { .. } => 40,
-        SkillAction::Assign { .. } | SkillAction::Pick { .. } | SkillAction::NextThrow { .. } => 0,
+        SkillAction::Assign { .. }
+        | SkillAction::Schedule { .. }
+        | SkillAction::Pick { .. }
+        | SkillAction::NextThrow { .. } => 0,
         SkillAction::Move { .. } => 700,
         SkillAction::Jaw { .. } => 150,
         SkillAction::Insert { .. } => 1200,
@@ -179,7 +182,7 @@ impl FakeSkills {
     fn finish(&mut self, action: &SkillAction) -> Result<Outcome, Precondition> {
         match action {
             SkillAction::Look { .. } => Ok(Outcome::Done),
-            SkillAction::Assign { arms } => self.assign(arms),
+            SkillAction::Assign { arms } | SkillAction::Schedule { arms } => self.assign(arms),
             SkillAction::Pick { arm } => self.pick(*arm),
             SkillAction::Move { arm, to } => self.move_to(*arm, *to),
             SkillAction::Jaw {
@@ -405,6 +408,8 @@ impl Skills for FakeSkills {
                 a.throws_done < a.throws_assigned
             }
             NamedGuard::GraspedTogether => self.tied_grasp().len() > 1,
+            // The double does not schedule: every arm may always go to the bowl.
+            NamedGuard::BowlTurn(_) => true,
             NamedGuard::BowlFirst(arm) => {
                 // Among the arms of the tie; outside a tie, among all.
                 let tied = self.tied_grasp();

@@ -21,14 +21,18 @@ pub enum NamedGuard {
     /// In a tie, this arm goes to the bowl first: it is nearer the bowl's midpoint, or equally near
     /// and the trial's seeded RNG picked it (one draw per tie, so exactly one arm is first).
     BowlFirst(Arm),
+    /// Under a schedule (`ps:schedule`): every bowl use before this arm's next one in the schedule's
+    /// bowl sequence has dropped its piece (or given it up), so the arm may carry its piece there.
+    BowlTurn(Arm),
 }
 
 /// The named guards a plan may use: name, and whether it takes an arm.
-pub const NAMED_GUARDS: [(&str, bool); 4] = [
+pub const NAMED_GUARDS: [(&str, bool); 5] = [
     ("pieces_left", true),
     ("throws_left", true),
     ("grasped_together", false),
     ("bowl_first", true),
+    ("bowl_turn", true),
 ];
 
 impl fmt::Display for NamedGuard {
@@ -38,6 +42,7 @@ impl fmt::Display for NamedGuard {
             NamedGuard::ThrowsLeft(arm) => write!(f, "throws_left({arm})"),
             NamedGuard::GraspedTogether => write!(f, "grasped_together()"),
             NamedGuard::BowlFirst(arm) => write!(f, "bowl_first({arm})"),
+            NamedGuard::BowlTurn(arm) => write!(f, "bowl_turn({arm})"),
         }
     }
 }
@@ -368,12 +373,13 @@ impl Parser<'_> {
                     arm: arm(1)?,
                 })
             }
-            "pieces_left" | "throws_left" | "bowl_first" => {
+            "pieces_left" | "throws_left" | "bowl_first" | "bowl_turn" => {
                 arity(1)?;
                 let arm = arm(0)?;
                 Ok(Guard::Named(match name {
                     "pieces_left" => NamedGuard::PiecesLeft(arm),
                     "throws_left" => NamedGuard::ThrowsLeft(arm),
+                    "bowl_turn" => NamedGuard::BowlTurn(arm),
                     _ => NamedGuard::BowlFirst(arm),
                 }))
             }
@@ -447,7 +453,7 @@ mod tests {
             (
                 "pieces_lef(PSM1)",
                 "unknown guard `pieces_lef` (known: In, holds, pieces_left, throws_left, \
-                 grasped_together, bowl_first)",
+                 grasped_together, bowl_first, bowl_turn)",
             ),
             (
                 "holds(r, ECM)",

@@ -23,7 +23,7 @@ pub struct PlanInfo {
 
 /// Every plan of the paper, in the order of its figures (Figs. 7–9), the HCSM's second reading, and
 /// the plans beyond the paper (BEYOND_THE_PAPER).
-pub const PLANS: [PlanInfo; 9] = [
+pub const PLANS: [PlanInfo; 10] = [
     PlanInfo {
         name: "case1_one_arm",
         task: Task::Debridement,
@@ -70,6 +70,15 @@ pub const PLANS: [PlanInfo; 9] = [
         baseline: false,
     },
     PlanInfo {
+        name: "optimal",
+        task: Task::Debridement,
+        label: "Optimal schedule, motions coordinated",
+        description:
+            "the coordinated FSMs following the schedule of least predicted makespan (assignment, \
+             order, bowl sequence)",
+        baseline: false,
+    },
+    PlanInfo {
         name: "caseA_single",
         task: Task::Mts,
         label: "Case A: single arm",
@@ -94,18 +103,20 @@ pub const PLANS: [PlanInfo; 9] = [
 ];
 
 /// Plans that are not the paper's (`experiment paper` leaves them out unless `--plans` names them).
-pub const BEYOND_THE_PAPER: [&str; 1] = ["coordinated"];
+pub const BEYOND_THE_PAPER: [&str; 2] = ["coordinated", "optimal"];
 
 /// Pairs compared besides those against the baselines: the proposed HCSM (both readings) against the
 /// uncoordinated parallel FSMs, the comparison of the paper's collision result (Sec. V-A), and the two
 /// readings against each other; and the motion-coordinated plan against the uncoordinated FSMs it
-/// coordinates and against the HCSM (rows only when `--plans` runs it).
-pub const EXTRA_COMPARISONS: [(&str, &str); 5] = [
+/// coordinates and against the HCSM, and the scheduled plan against the coordinated one it follows
+/// the schedule in (rows only when `--plans` runs them).
+pub const EXTRA_COMPARISONS: [(&str, &str); 6] = [
     ("hcsm", "case3_parallel"),
     ("hcsm_clear", "case3_parallel"),
     ("hcsm", "hcsm_clear"),
     ("coordinated", "case3_parallel"),
     ("coordinated", "hcsm"),
+    ("optimal", "coordinated"),
 ];
 
 /// The plans of a subtask, as the experiment knows them.
@@ -196,7 +207,8 @@ mod tests {
                 "case3_parallel",
                 "hcsm",
                 "hcsm_clear",
-                "coordinated"
+                "coordinated",
+                "optimal"
             ]
         );
         assert_eq!(

@@ -35,6 +35,16 @@ pub struct TrialResult {
     pub wall_time_s: Option<f64>,
     /// Sim time simulated in the trial, s (≥ `completion_time_s`).
     pub sim_time_s: f64,
+    /// A scheduled plan (`ps:schedule`): the completion time its first schedule predicted (s from
+    /// the plan's start; absent for other plans).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub predicted_completion_time_s: Option<f64>,
+    /// A scheduled plan: the schedule's lower bound on the completion time (s from the plan's start).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lower_bound_s: Option<f64>,
+    /// A scheduled plan: the whole first schedule (for `parsurg plan schedule`; not written out).
+    #[serde(skip)]
+    pub schedule: Option<crate::skills::sim_skills::ScheduleReport>,
 }
 
 impl TrialResult {
@@ -55,6 +65,9 @@ impl TrialResult {
             failure: Some(reason.into()),
             wall_time_s: None,
             sim_time_s: 0.0,
+            predicted_completion_time_s: None,
+            lower_bound_s: None,
+            schedule: None,
         }
     }
 

@@ -7,6 +7,7 @@ pub mod arc_stream;
 pub mod coordination;
 pub mod drop_spots;
 pub mod piece_split;
+pub mod schedule;
 pub mod sim_skills;
 pub mod suture_params;
 pub mod suturing;

@@ -113,7 +113,11 @@ impl SkillParams {
 #[derive(Debug, Clone)]
 enum Waiting {
     /// An arm command; done when the arm reports `command_id` idle again.
-    Arm { command_id: i64, closing_jaw: bool },
+    Arm {
+        command_id: i64,
+        closing_jaw: bool,
+        opening_jaw: bool,
+    },
     /// A capture; done when its detections arrive.
     Look { request_utime: i64 },
 }
@@ -130,6 +134,8 @@ struct AssignedPiece {
     position: Point3<f64>,
     taken: bool,
     misses: u32,
+    /// The arm opened its jaws over the bowl holding it.
+    dropped: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -144,6 +150,8 @@ struct ArmSkill {
     holding: bool,
     /// Moves of this arm to its own side of the bowl so far (`above_bowl_own_side`'s spot).
     drops: usize,
+    /// Its latest move was to the bowl (a jaw opening now drops its piece there).
+    over_bowl: bool,
 }
 
 /// The skills of one trial.
@@ -175,9 +183,13 @@ pub struct SimSkills {
     starting: String,
     /// `<ps:coordinate yield=..>`: where an arm goes to break a waits-for cycle.
     yield_to: Option<MoveTarget>,
+    /// The schedule being followed (`<ps:schedule>`, `sim_skills/scheduled.rs`).
+    schedule: Option<scheduled::ActiveSchedule>,
 }
 
 mod coordinated;
+mod scheduled;
+pub use scheduled::{ScheduleReport, MOVED_M};
 
 impl SimSkills {
     /// Skills for the arms named in `params.rcm_positions`; `rng` is the trial's seeded RNG.
@@ -203,6 +215,7 @@ impl SimSkills {
                     last_grasp_utime: None,
                     holding: false,
                     drops: 0,
+                    over_bowl: false,
                 },
             ));
         }
@@ -228,6 +241,7 @@ impl SimSkills {
             notes: Vec::new(),
             starting: String::new(),
             yield_to: None,
+            schedule: None,
         })
     }
 
@@ -333,6 +347,7 @@ impl SimSkills {
             Waiting::Arm {
                 command_id,
                 closing_jaw,
+                opening_jaw,
             } => {
                 let i = flight.arm?;
                 let slot = &mut self.arms[i].1;
@@ -360,7 +375,16 @@ impl SimSkills {
                             Some(Outcome::Missed)
                         }
                     }
-                    OperatingState::Idle => Some(Outcome::Done),
+                    OperatingState::Idle => {
+                        if *opening_jaw && slot.over_bowl {
+                            if let Some(p) = slot.current_piece {
+                                if slot.pieces[p].taken {
+                                    slot.pieces[p].dropped = true;
+                                }
+                            }
+                        }
+                        Some(Outcome::Done)
+                    }
                 }
             }
         }
@@ -452,6 +476,7 @@ impl SimSkills {
                     position,
                     taken: false,
                     misses: 0,
+                    dropped: false,
                 })
                 .collect();
             slot.current_piece = None;
@@ -490,31 +515,7 @@ impl SimSkills {
     }
 
     fn at_height(&self, xy: &Point3<f64>, height_m: f64) -> Isometry3<f64> {
-        Isometry3::from_parts(
-            Translation3::new(xy.x, xy.y, self.params.surface_height_m + height_m),
-            tool_down_rotation(),
-        )
-    }
-
-    /// Which way (xy) arm `i`'s own side of the bowl lies: from the bowl's midpoint away from the
-    /// mean of every arm's direction (from the midpoint to its RCM) towards the arm's own; with two
-    /// arms facing each other, straight towards its side of the line between them.
-    fn bowl_side(&self, i: usize, bowl: &Point3<f64>) -> Vector2<f64> {
-        let toward = |rcm: &Point3<f64>| {
-            let v = Vector2::new(rcm.x - bowl.x, rcm.y - bowl.y);
-            if v.norm() > 1e-12 {
-                v.normalize()
-            } else {
-                v
-            }
-        };
-        let mean = self
-            .arms
-            .iter()
-            .map(|(_, a)| toward(&a.rcm))
-            .sum::<Vector2<f64>>()
-            / self.arms.len().max(1) as f64;
-        toward(&self.arms[i].1.rcm) - mean
+        pose_at_height(self.params.surface_height_m, xy, height_m)
     }
 
     fn move_goal(&self, i: usize, to: MoveTarget) -> Result<Isometry3<f64>, SkillError> {
@@ -534,17 +535,8 @@ impl SimSkills {
                 self.at_height(&spot, clearance)
             }
             MoveTarget::AboveBowlOwnSide => {
-                let bowl = self.bowl()?;
-                let side = self.bowl_side(i, &bowl);
-                let spot = bowl
-                    + self
-                        .params
-                        .drop_spots
-                        .offset_on_side(slot.drops, side)
-                        .push(0.0);
-                let mut goal = self.at_height(&spot, clearance);
-                goal.rotation = jaws_across(side) * goal.rotation;
-                goal
+                let rcms: Vec<Point3<f64>> = self.arms.iter().map(|(_, a)| a.rcm).collect();
+                own_side_drop_goal(&self.params, &rcms, &slot.rcm, &self.bowl()?, slot.drops)
             }
             MoveTarget::ClearOfBowl => {
                 let bowl = self.bowl()?;
@@ -572,11 +564,13 @@ impl SimSkills {
     fn send(&mut self, id: ActionId, i: usize, command: ArmCommand, closing_jaw: bool) {
         let command_id = self.next_command_id;
         self.next_command_id += 1;
+        let opening_jaw = matches!(command, ArmCommand::JawMoveJp(rad) if rad > JAW_CLOSED_RAD);
         self.in_flight.push(InFlight {
             id,
             waiting: Waiting::Arm {
                 command_id,
                 closing_jaw,
+                opening_jaw: opening_jaw && !closing_jaw,
             },
             arm: Some(i),
         });
@@ -673,9 +667,16 @@ impl Skills for SimSkills {
                 self.assign(arms)?;
                 self.completions.push((id, Outcome::Done));
             }
+            SkillAction::Schedule { arms } => {
+                self.schedule(arms)?;
+                self.completions.push((id, Outcome::Done));
+            }
             SkillAction::Pick { arm } => {
                 let i = self.arm_index(*arm)?;
-                self.pick(i)?;
+                match self.scheduled_pick(i) {
+                    Some(picked) => picked?,
+                    None => self.pick(i)?,
+                }
                 self.completions.push((id, Outcome::Done));
             }
             SkillAction::Move { arm, to } => {
@@ -685,6 +686,7 @@ impl Skills for SimSkills {
                     self.drops += 1;
                     self.arms[i].1.drops += 1;
                 }
+                self.arms[i].1.over_bowl = to.is_over_bowl();
                 self.send(id, i, ArmCommand::MoveCp(goal), false);
             }
             SkillAction::Jaw { arm, to } => {
@@ -726,6 +728,7 @@ impl Skills for SimSkills {
                 None => Err(SkillError::new("throws_left: this scene has no throws")),
             },
             NamedGuard::GraspedTogether => Ok(self.tied_grasp().len() > 1),
+            NamedGuard::BowlTurn(arm) => self.bowl_turn(*arm),
             NamedGuard::BowlFirst(arm) => {
                 let tied = self.tied_grasp();
                 let tie_utime = tied
@@ -769,6 +772,48 @@ impl Skills for SimSkills {
     fn coordinate(&mut self, arms: &[Arm], yield_to: Option<MoveTarget>) -> Result<(), SkillError> {
         self.start_coordinating(arms, yield_to)
     }
+}
+
+/// The tool pointing down ([`tool_down_rotation`]), its tip `height_m` above the surface over `xy`:
+/// the pose of `above_piece`, `piece` and the other targets at a height.
+pub fn pose_at_height(surface_height_m: f64, xy: &Point3<f64>, height_m: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(xy.x, xy.y, surface_height_m + height_m),
+        tool_down_rotation(),
+    )
+}
+
+/// Which way (xy) an arm's own side of the bowl lies: from the bowl's midpoint away from the mean
+/// of every arm's direction (from the midpoint to its RCM, `rcms`) towards the arm's own (`own`);
+/// with two arms facing each other, straight towards its side of the line between them.
+pub fn bowl_side(rcms: &[Point3<f64>], own: &Point3<f64>, bowl: &Point3<f64>) -> Vector2<f64> {
+    let toward = |rcm: &Point3<f64>| {
+        let v = Vector2::new(rcm.x - bowl.x, rcm.y - bowl.y);
+        if v.norm() > 1e-12 {
+            v.normalize()
+        } else {
+            v
+        }
+    };
+    let mean = rcms.iter().map(toward).sum::<Vector2<f64>>() / rcms.len().max(1) as f64;
+    toward(own) - mean
+}
+
+/// The goal of `above_bowl_own_side` for the `k`-th own-side drop (from 0) of the arm whose RCM is
+/// `own` among the scene's arms' `rcms`, over the perceived bowl midpoint `bowl`: the clearance
+/// height above its drop spot, the jaws turned to open across its side ([`jaws_across`]).
+pub fn own_side_drop_goal(
+    params: &SkillParams,
+    rcms: &[Point3<f64>],
+    own: &Point3<f64>,
+    bowl: &Point3<f64>,
+    k: usize,
+) -> Isometry3<f64> {
+    let side = bowl_side(rcms, own, bowl);
+    let spot = bowl + params.drop_spots.offset_on_side(k, side).push(0.0);
+    let mut goal = pose_at_height(params.surface_height_m, &spot, params.clearance_height_m);
+    goal.rotation = jaws_across(side) * goal.rotation;
+    goal
 }
 
 /// The turn about the vertical that makes an arm dropping on its own side of the bowl (`side`, xy,

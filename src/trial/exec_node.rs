@@ -86,6 +86,11 @@ impl ExecNode {
         self.interpreter.status()
     }
 
+    /// The first schedule the skills solved (a plan with `ps:schedule`).
+    pub fn schedule_report(&self) -> Option<crate::skills::sim_skills::ScheduleReport> {
+        self.skills.schedule_report()
+    }
+
     pub fn active_states(&self) -> Vec<String> {
         self.interpreter.active_states()
     }

@@ -163,6 +163,7 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
         .report(exec_node::PEER, local.exec_inbox.counts().dropped());
     sim_node.ignored.report("sim", sim_inbox.counts().dropped());
     let active_states = local.exec.active_states();
+    let schedule = local.exec.schedule_report();
     finish_trial(
         lcm,
         &mut sim_node,
@@ -175,6 +176,7 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
             ending: &ending,
             active_states,
             max_concurrent_moving_arms: 0,
+            schedule,
         },
     )
 }

@@ -53,6 +53,8 @@ pub struct SummaryInputs<'a> {
     /// The executive's active states when the loop ended (named in a timeout's failure).
     pub active_states: Vec<String>,
     pub max_concurrent_moving_arms: usize,
+    /// The executive's first schedule, for a scheduled plan.
+    pub schedule: Option<crate::skills::sim_skills::ScheduleReport>,
 }
 
 /// The outcome of a trial whose sim is `sim` (settled, if the plan ended): what `parsurg run` prints
@@ -138,6 +140,12 @@ pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialResult {
         failure,
         wall_time_s: None,
         sim_time_s: sim.time_s(),
+        predicted_completion_time_s: inputs
+            .schedule
+            .as_ref()
+            .map(|s| s.predicted_completion_time_s),
+        lower_bound_s: inputs.schedule.as_ref().map(|s| s.lower_bound_completion_s),
+        schedule: inputs.schedule,
     }
 }
 

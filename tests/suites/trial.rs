@@ -20,6 +20,8 @@ mod trial_coordinated;
 mod trial_debridement;
 #[path = "../trial_mts.rs"]
 mod trial_mts;
+#[path = "../trial_optimal.rs"]
+mod trial_optimal;
 #[path = "../trial_run.rs"]
 mod trial_run;
 #[path = "../trial_seed_195.rs"]

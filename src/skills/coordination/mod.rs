@@ -53,7 +53,8 @@ pub mod reservations;
 
 pub use capsule::Capsule;
 pub use predict::{
-    ArmKinematics, ArmStart, InstrumentVolume, JawRange, MotionGoal, PredictError, PredictedMotion,
+    ArmKinematics, ArmStart, InstrumentVolume, JawRange, MotionGoal, MotionTiming, PredictError,
+    PredictedMotion,
 };
 pub mod gate;
 pub use reservations::{

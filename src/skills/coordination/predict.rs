@@ -15,6 +15,7 @@ use crate::world::motion::{
     cartesian_goal_joints, check_joint_limits, jaw_move_trajectory, joint_move_trajectory,
     MotionError,
 };
+use crate::world::trajectory::JointTrajectory;
 
 /// Capsules per instrument: the shaft in two halves (its far end, outside the patient, moves fastest
 /// and would fatten a single capsule along its whole length), the clevis, the two jaws.
@@ -225,6 +226,20 @@ impl PredictedMotion {
     }
 }
 
+/// A motion's joint trapezoid, jaw trapezoid (one of the two) and duration (s).
+type Trapezoids = (Option<JointTrajectory>, Option<JointTrajectory>, f64);
+
+/// A motion's timing without its volumes ([`ArmKinematics::timing`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionTiming {
+    /// The trapezoid's duration (s).
+    pub duration_s: f64,
+    /// Control periods until the arm stands at the goal (the duration rounded up).
+    pub periods: u64,
+    /// Where the arm then stands.
+    pub end: ArmStart,
+}
+
 /// One arm as the coordination sees it: its dVRK model (for the same FK/IK as the sim) and where
 /// its RCM stands in the world.
 #[derive(Debug)]
@@ -265,15 +280,14 @@ impl ArmKinematics {
         self.volume_at(&at.joints, JawRange::exact(at.jaw_measured_rad))
     }
 
-    /// Predicts `goal` started from `from`, sampled once per control period, as the sim's controller
-    /// runs it: the joint goal by the same warm-started IK, the same trapezoids, evaluated at the
-    /// same tick counts (a command applied at a period's start is `k` ticks in after `k` ticks).
-    pub fn predict(
+    /// The joint and jaw trapezoids `goal` runs from `from` (the controller's warm-started IK and
+    /// the dVRK trapezoid) and its duration (s).
+    fn trapezoids(
         &self,
         from: &ArmStart,
         goal: &MotionGoal,
         label: &str,
-    ) -> Result<PredictedMotion, PredictError> {
+    ) -> Result<Trapezoids, PredictError> {
         let error = |reason: MotionError| PredictError {
             arm: self.name.clone(),
             label: label.to_owned(),
@@ -305,6 +319,54 @@ impl ArmKinematics {
             .as_ref()
             .or(jaw.as_ref())
             .map_or(0.0, |t| t.duration_s());
+        Ok((arm, jaw, duration_s))
+    }
+
+    /// How long `goal` started from `from` runs and where it leaves the arm: the same IK and
+    /// trapezoid as [`Self::predict`], without the swept volumes (for the schedule's task model).
+    pub fn timing(
+        &self,
+        from: &ArmStart,
+        goal: &MotionGoal,
+        label: &str,
+    ) -> Result<MotionTiming, PredictError> {
+        let (arm, jaw, duration_s) = self.trapezoids(from, goal, label)?;
+        let period_s = TICKS_PER_PERIOD as f64 * PHYSICS_DT_S;
+        let periods = (duration_s / period_s).ceil().max(0.0) as u64;
+        let t_s = (periods * TICKS_PER_PERIOD) as f64 * PHYSICS_DT_S;
+        let mut q = from.joints;
+        let mut jaw_sp = [from.jaw_setpoint_rad];
+        if let Some(tr) = &arm {
+            tr.position_at(t_s, &mut q);
+        }
+        if let Some(tr) = &jaw {
+            tr.position_at(t_s, &mut jaw_sp);
+        }
+        Ok(MotionTiming {
+            duration_s,
+            periods,
+            end: ArmStart {
+                joints: q,
+                jaw_setpoint_rad: jaw_sp[0],
+                jaw_measured_rad: if jaw.is_some() {
+                    jaw_sp[0]
+                } else {
+                    from.jaw_measured_rad
+                },
+            },
+        })
+    }
+
+    /// Predicts `goal` started from `from`, sampled once per control period, as the sim's controller
+    /// runs it: the joint goal by the same warm-started IK, the same trapezoids, evaluated at the
+    /// same tick counts (a command applied at a period's start is `k` ticks in after `k` ticks).
+    pub fn predict(
+        &self,
+        from: &ArmStart,
+        goal: &MotionGoal,
+        label: &str,
+    ) -> Result<PredictedMotion, PredictError> {
+        let (arm, jaw, duration_s) = self.trapezoids(from, goal, label)?;
         let period_s = TICKS_PER_PERIOD as f64 * PHYSICS_DT_S;
         let periods = (duration_s / period_s).ceil().max(0.0) as u64;
         let mut q = from.joints;

@@ -1,0 +1,29 @@
+//! Optimal schedules for debridement: who takes which piece, in which order, and in which order the
+//! arms use the bowl, chosen to finish soonest by the arms' predicted motions ([`model`]) and an exact
+//! branch-and-bound with a lower bound ([`solver`]), so the gap to the best possible is known.
+
+pub mod model;
+pub mod solver;
+
+use serde::Serialize;
+
+pub use model::{build, ArmState, ModelError};
+pub use solver::{solve, BowlUse, Instance, Solution, DEFAULT_NODE_BUDGET};
+
+/// One piece in a schedule, as `parsurg plan schedule` prints it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScheduledPiece {
+    /// The piece's index among the perceived pieces (the look's order).
+    pub piece: usize,
+    /// Its perceived position (world, m).
+    pub position_m: [f64; 3],
+    /// Predicted times (s from the schedule's start): the arm leaves for it, lifts it, starts
+    /// carrying it to the bowl, has dropped it, has looked after the drop.
+    pub start_s: f64,
+    pub lifted_s: f64,
+    pub carry_start_s: f64,
+    pub dropped_s: f64,
+    pub end_s: f64,
+    /// Its place in the bowl sequence (0 first).
+    pub bowl_turn: usize,
+}

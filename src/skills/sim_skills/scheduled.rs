@@ -1,0 +1,350 @@
+//! The skills' side of `<ps:schedule>`: the task model built from what the executive perceived and
+//! measured, solved, and followed: each arm's pieces in the schedule's order (`pick` takes them in
+//! turn), and the bowl sequence (`bowl_turn(ARM)`: every earlier bowl use has dropped its piece).
+//! A miss, or a piece that perception sees moved from where it was scheduled, re-solves the pieces
+//! left from where the arms then are.
+
+use std::collections::BTreeMap;
+
+use nalgebra::Point3;
+use serde::Serialize;
+
+use super::{AssignedPiece, SimSkills, MAX_MISSES};
+use crate::exec::{Arm, SkillError};
+use crate::kinematics::Psm;
+use crate::skills::coordination::{ArmKinematics, ArmStart};
+use crate::skills::piece_split::xy_distance;
+use crate::skills::schedule::{self, ArmState, ScheduledPiece, DEFAULT_NODE_BUDGET};
+
+/// A piece perceived this far (xy) from where the schedule placed it has moved: the schedule is
+/// solved again. Chosen: 2 mm, well above perception's scatter of the same piece between looks
+/// (below 0.5 mm in the debridement scenes) and below the 6 mm that would make it another piece.
+pub const MOVED_M: f64 = 0.002;
+
+/// What a solved schedule predicts, as `parsurg plan schedule` and `parsurg run --json` report it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScheduleReport {
+    /// Makespan of the schedule from its start (s).
+    pub predicted_makespan_s: f64,
+    /// A lower bound on the makespan of every schedule of these pieces (s).
+    pub lower_bound_s: f64,
+    /// Whether the search proved the schedule optimal within its node budget.
+    pub optimal: bool,
+    /// Search nodes expanded.
+    pub nodes: u64,
+    /// Sim time of the schedule's start, from the plan's start (s).
+    pub start_s: f64,
+    /// `start_s + predicted_makespan_s`: the plan's predicted completion time.
+    pub predicted_completion_time_s: f64,
+    /// `start_s + lower_bound_s`.
+    pub lower_bound_completion_s: f64,
+    /// Each arm's pieces in its order.
+    pub arms: BTreeMap<String, Vec<ScheduledPiece>>,
+    /// The bowl sequence: which arm drops which piece (indices as in `arms`' `piece`).
+    pub bowl_sequence: Vec<(String, usize)>,
+    /// Times the schedule was solved in the trial (1 + re-solves).
+    pub solves: u32,
+}
+
+/// The schedule being followed.
+#[derive(Debug, Clone)]
+pub(super) struct ActiveSchedule {
+    arms: Vec<Arm>,
+    /// The bowl sequence: (arm index in `SimSkills::arms`, piece index in that arm's `pieces`).
+    sequence: Vec<(usize, usize)>,
+    /// The first solve's report (the trial's prediction), with the count of solves.
+    pub(super) report: ScheduleReport,
+}
+
+impl SimSkills {
+    /// `<ps:schedule arms="..">`: solves the schedule for the pieces on the tissue and gives each arm
+    /// its pieces in order.
+    pub(super) fn schedule(&mut self, arms: &[Arm]) -> Result<(), SkillError> {
+        if arms.is_empty() {
+            return Err(SkillError::new("schedule names no arm"));
+        }
+        let pieces = self.pieces_on_tissue()?;
+        let (report, groups, sequence) = self.solve(arms, &pieces, true)?;
+        let indices: Vec<usize> = arms
+            .iter()
+            .map(|a| self.arm_index(*a))
+            .collect::<Result<_, _>>()?;
+        for (i, group) in indices.iter().zip(groups) {
+            let slot = &mut self.arms[*i].1;
+            slot.pieces = group
+                .into_iter()
+                .map(|position| AssignedPiece {
+                    position,
+                    taken: false,
+                    misses: 0,
+                    dropped: false,
+                })
+                .collect();
+            slot.current_piece = None;
+        }
+        self.schedule = Some(ActiveSchedule {
+            arms: arms.to_vec(),
+            sequence,
+            report,
+        });
+        Ok(())
+    }
+
+    /// The report of the trial's first schedule, if the plan asked for one.
+    pub fn schedule_report(&self) -> Option<ScheduleReport> {
+        self.schedule.as_ref().map(|s| s.report.clone())
+    }
+
+    /// Solves for `pieces` over `arms` from where they are now. Returns the report, each arm's
+    /// pieces in order, and the bowl sequence as (arm index in `self.arms`, index in its group).
+    #[allow(clippy::type_complexity)]
+    fn solve(
+        &self,
+        arms: &[Arm],
+        pieces: &[Point3<f64>],
+        open_jaw_first: bool,
+    ) -> Result<(ScheduleReport, Vec<Vec<Point3<f64>>>, Vec<(usize, usize)>), SkillError> {
+        let bowl = self.bowl()?;
+        let rcms: Vec<Point3<f64>> = self.arms.iter().map(|(_, a)| a.rcm).collect();
+        let mut kinematics = Vec::new();
+        let mut starts = Vec::new();
+        for arm in arms {
+            let i = self.arm_index(*arm)?;
+            let name = arm.to_string();
+            let (_, file, world_from_rcm) = self
+                .params
+                .arm_models
+                .iter()
+                .find(|(n, ..)| *n == name)
+                .ok_or_else(|| {
+                    SkillError::new(format!("the scene gives no arm model of {name}"))
+                })?;
+            let psm = Psm::load(file).map_err(|e| SkillError::new(format!("{name}: {e}")))?;
+            kinematics.push(ArmKinematics::new(&name, psm, *world_from_rcm));
+            let slot = &self.arms[i].1;
+            let view = slot
+                .view
+                .as_ref()
+                .ok_or_else(|| SkillError::new(format!("no state from {name} yet")))?;
+            let joints = view.measured_js.ok_or_else(|| {
+                SkillError::new(format!("no measured joints of {name} yet to schedule it"))
+            })?;
+            let home = slot
+                .home
+                .ok_or_else(|| SkillError::new(format!("no home pose of {name}")))?;
+            starts.push((
+                i,
+                ArmStart {
+                    joints,
+                    jaw_setpoint_rad: view.jaw_measured_rad,
+                    jaw_measured_rad: view.jaw_measured_rad,
+                },
+                home,
+            ));
+        }
+        let states: Vec<ArmState<'_>> = kinematics
+            .iter()
+            .zip(&starts)
+            .map(|(k, (i, start, home))| ArmState {
+                kinematics: k,
+                start: *start,
+                rcm: self.arms[*i].1.rcm,
+                home: *home,
+                drops_done: self.arms[*i].1.drops,
+                open_jaw_first,
+            })
+            .collect();
+        let inst = schedule::build(&self.params, &rcms, &bowl, pieces, &states)
+            .map_err(|e| SkillError::new(format!("schedule: {e}")))?;
+        let sol = schedule::solve(&inst, DEFAULT_NODE_BUDGET)
+            .map_err(|e| SkillError::new(format!("schedule: {e}")))?;
+        let mut groups: Vec<Vec<Point3<f64>>> = vec![Vec::new(); arms.len()];
+        let mut per_arm: BTreeMap<String, Vec<ScheduledPiece>> =
+            arms.iter().map(|a| (a.to_string(), Vec::new())).collect();
+        let mut sequence = Vec::new();
+        let mut bowl_sequence = Vec::new();
+        for (turn, (u, t)) in sol.sequence.iter().zip(&sol.timed.cycles).enumerate() {
+            let p = pieces[u.piece];
+            sequence.push((starts[u.arm].0, groups[u.arm].len()));
+            groups[u.arm].push(p);
+            bowl_sequence.push((arms[u.arm].to_string(), u.piece));
+            per_arm
+                .entry(arms[u.arm].to_string())
+                .or_default()
+                .push(ScheduledPiece {
+                    piece: u.piece,
+                    position_m: [p.x, p.y, p.z],
+                    start_s: t.start_s,
+                    lifted_s: t.lifted_s,
+                    carry_start_s: t.carry_start_s,
+                    dropped_s: t.dropped_s,
+                    end_s: t.end_s,
+                    bowl_turn: turn,
+                });
+        }
+        let start_s = self.utime as f64 / 1e6;
+        let report = ScheduleReport {
+            predicted_makespan_s: sol.timed.makespan_s,
+            lower_bound_s: sol.lower_bound_s,
+            optimal: sol.optimal,
+            nodes: sol.nodes,
+            start_s,
+            predicted_completion_time_s: start_s + sol.timed.makespan_s,
+            lower_bound_completion_s: start_s + sol.lower_bound_s,
+            arms: per_arm,
+            bowl_sequence,
+            solves: 1,
+        };
+        Ok((report, groups, sequence))
+    }
+
+    /// `bowl_turn(ARM)`: every bowl use before the arm's current piece's in the bowl sequence has
+    /// dropped its piece or given it up (an arm not in the schedule may always go).
+    pub(super) fn bowl_turn(&self, arm: Arm) -> Result<bool, SkillError> {
+        let i = self.arm_index(arm)?;
+        let Some(s) = &self.schedule else {
+            return Err(SkillError::new(
+                "bowl_turn: no schedule (the plan must run ps:schedule first)",
+            ));
+        };
+        let Some(current) = self.arms[i].1.current_piece else {
+            return Ok(true);
+        };
+        let Some(at) = s.sequence.iter().position(|&e| e == (i, current)) else {
+            return Ok(true);
+        };
+        Ok(s.sequence[..at].iter().all(|&(a, k)| {
+            let p = &self.arms[a].1.pieces[k];
+            p.dropped || p.misses >= MAX_MISSES
+        }))
+    }
+
+    /// Under a schedule, `pick` takes the arm's next piece in its order. A miss on it, or the piece
+    /// seen moved by more than [`MOVED_M`], first re-solves every piece no arm has taken yet from
+    /// where the arms now are (pieces another arm is working on stay with it, first in its order).
+    pub(super) fn scheduled_pick(&mut self, i: usize) -> Option<Result<(), SkillError>> {
+        let s = self.schedule.as_ref()?;
+        if !s.arms.contains(&self.arms[i].0) {
+            return None;
+        }
+        let seen = self.pieces_on_tissue().unwrap_or_default();
+        let next = self.arms[i]
+            .1
+            .pieces
+            .iter()
+            .position(|p| !p.taken && p.misses < MAX_MISSES);
+        let Some(k) = next else {
+            return Some(Err(SkillError::new("no assigned piece left to pick")));
+        };
+        let scheduled = self.arms[i].1.pieces[k].position;
+        let fresh = seen
+            .iter()
+            .filter(|q| xy_distance(q, &scheduled) < super::SAME_PIECE_M)
+            .min_by(|a, b| xy_distance(a, &scheduled).total_cmp(&xy_distance(b, &scheduled)))
+            .copied();
+        let moved = fresh.is_some_and(|f| xy_distance(&f, &scheduled) > MOVED_M);
+        let missed = self.arms[i].1.pieces[k].misses > 0;
+        if moved || missed {
+            if let Some(f) = fresh {
+                self.arms[i].1.pieces[k].position = f;
+            }
+            if let Err(e) = self.resolve(i) {
+                return Some(Err(e));
+            }
+        }
+        let slot = &mut self.arms[i].1;
+        let k = slot
+            .pieces
+            .iter()
+            .position(|p| !p.taken && p.misses < MAX_MISSES)?;
+        if let Some(f) = seen
+            .iter()
+            .filter(|q| xy_distance(q, &slot.pieces[k].position) < super::SAME_PIECE_M)
+            .min_by(|a, b| {
+                xy_distance(a, &slot.pieces[k].position)
+                    .total_cmp(&xy_distance(b, &slot.pieces[k].position))
+            })
+        {
+            slot.pieces[k].position = *f;
+        }
+        slot.current_piece = Some(k);
+        Some(Ok(()))
+    }
+
+    /// Re-solves the pieces not yet taken (other than the current pieces of arms other than `i`,
+    /// which keep them) over the schedule's arms from where they stand now, keeping each arm's
+    /// pieces done or in hand and the bowl uses already made or under way ahead of the new ones.
+    fn resolve(&mut self, i: usize) -> Result<(), SkillError> {
+        let Some(s) = self.schedule.clone() else {
+            return Ok(());
+        };
+        // Pieces that stay where they are: taken, given up, or another arm's current piece.
+        let keeps = |a: usize, k: usize, skills: &SimSkills| {
+            let p = &skills.arms[a].1.pieces[k];
+            p.taken
+                || p.misses >= MAX_MISSES
+                || (a != i && skills.arms[a].1.current_piece == Some(k))
+        };
+        // The pieces to schedule again, with the misses they had.
+        let mut open: Vec<(Point3<f64>, u32)> = Vec::new();
+        for &(a, k) in &s.sequence {
+            if !keeps(a, k, self) {
+                let p = &self.arms[a].1.pieces[k];
+                open.push((p.position, p.misses));
+            }
+        }
+        if open.is_empty() {
+            return Ok(());
+        }
+        let positions: Vec<Point3<f64>> = open.iter().map(|(p, _)| *p).collect();
+        let (_, groups, new_sequence) = self.solve(&s.arms, &positions, false)?;
+        // The kept entries, in their old order, then the new ones.
+        let mut sequence = Vec::new();
+        let mut rebuilt: Vec<Vec<AssignedPiece>> = vec![Vec::new(); self.arms.len()];
+        let mut current: Vec<Option<usize>> = vec![None; self.arms.len()];
+        for &(a, k) in &s.sequence {
+            if keeps(a, k, self) {
+                if self.arms[a].1.current_piece == Some(k) {
+                    current[a] = Some(rebuilt[a].len());
+                }
+                sequence.push((a, rebuilt[a].len()));
+                rebuilt[a].push(self.arms[a].1.pieces[k].clone());
+            }
+        }
+        let indices: Vec<usize> = s
+            .arms
+            .iter()
+            .map(|a| self.arm_index(*a))
+            .collect::<Result<_, _>>()?;
+        let offsets: Vec<usize> = (0..self.arms.len()).map(|a| rebuilt[a].len()).collect();
+        for (g, group) in groups.into_iter().enumerate() {
+            let a = indices[g];
+            for position in group {
+                let misses = open
+                    .iter()
+                    .find(|(p, _)| *p == position)
+                    .map_or(0, |(_, m)| *m);
+                rebuilt[a].push(AssignedPiece {
+                    position,
+                    taken: false,
+                    misses,
+                    dropped: false,
+                });
+            }
+        }
+        for (a, k) in new_sequence {
+            sequence.push((a, offsets[a] + k));
+        }
+        for (a, pieces) in rebuilt.into_iter().enumerate() {
+            if indices.contains(&a) {
+                self.arms[a].1.pieces = pieces;
+                self.arms[a].1.current_piece = current[a];
+            }
+        }
+        if let Some(active) = self.schedule.as_mut() {
+            active.sequence = sequence;
+            active.report.solves += 1;
+        }
+        Ok(())
+    }
+}
