@@ -134,8 +134,8 @@ struct AssignedPiece {
     position: Point3<f64>,
     taken: bool,
     misses: u32,
-    /// The arm opened its jaws over the bowl holding it.
-    dropped: bool,
+    /// The arm arrived over the bowl holding it.
+    arrived: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -376,10 +376,11 @@ impl SimSkills {
                         }
                     }
                     OperatingState::Idle => {
-                        if *opening_jaw && slot.over_bowl {
+                        // A move over the bowl ended (not a jaw move there).
+                        if !*opening_jaw && slot.over_bowl {
                             if let Some(p) = slot.current_piece {
                                 if slot.pieces[p].taken {
-                                    slot.pieces[p].dropped = true;
+                                    slot.pieces[p].arrived = true;
                                 }
                             }
                         }
@@ -476,7 +477,7 @@ impl SimSkills {
                     position,
                     taken: false,
                     misses: 0,
-                    dropped: false,
+                    arrived: false,
                 })
                 .collect();
             slot.current_piece = None;

@@ -12,7 +12,7 @@ use nalgebra::{Isometry3, Point3};
 
 use super::solver::Instance;
 use crate::arm_api::CONTROL_PERIOD_UTIME;
-use crate::skills::coordination::{ArmKinematics, ArmStart, MotionGoal, MotionTiming};
+use crate::skills::coordination::{ArmKinematics, ArmStart, MotionGoal, MotionTiming, MARGIN_M};
 use crate::skills::sim_skills::{
     own_side_drop_goal, pose_at_height, SkillParams, JAW_CLOSED_RAD, JAW_OPEN_RAD,
 };
@@ -100,6 +100,8 @@ pub fn build(
         drop_s: Vec::new(),
         look_s: Vec::new(),
         park_s: Vec::new(),
+        allowed: Vec::new(),
+        conflicts: Vec::new(),
     };
     for arm in arms {
         let k = arm.kinematics;
@@ -197,7 +199,98 @@ pub fn build(
         inst.look_s.push(look_s());
         inst.park_s.push(park);
     }
+    inst.conflicts = conflicts(params, rcms, bowl, &above, &down, arms)?;
     Ok(inst)
+}
+
+/// Where arms' ways cross: arm `a`'s way to piece `j` from its drop spots, or back to them, passes
+/// through where arm `b` stands above or down on piece `j'` (predicted volumes against the
+/// standing volume, the motion gate's margin): `conflicts[a][j][b]` has bit `j'` set. The motion
+/// gate blocks such a motion while `b` works on `j'` (or waits there for the bowl), so a schedule
+/// in which the two overlap in time cannot run as timed (`solver`).
+fn conflicts(
+    params: &SkillParams,
+    rcms: &[Point3<f64>],
+    bowl: &Point3<f64>,
+    above: &[Isometry3<f64>],
+    down: &[Isometry3<f64>],
+    arms: &[ArmState<'_>],
+) -> Result<Vec<Vec<Vec<u64>>>, ModelError> {
+    let s = OWN_SIDE_SPOTS;
+    let n = above.len();
+    let fail = |name: &str| {
+        let what = format!("{name}'s ways between its drop spots and the pieces");
+        move |e: crate::skills::coordination::PredictError| ModelError {
+            what,
+            reason: e.to_string(),
+        }
+    };
+    // Per arm: its volumes standing above and down on each piece, and the motions between its
+    // drop spots and each piece.
+    let mut standing = Vec::new();
+    let mut ways = Vec::new();
+    for arm in arms {
+        let k = arm.kinematics;
+        let mut spots = Vec::new();
+        for p in 0..s {
+            let goal = own_side_drop_goal(params, rcms, &arm.rcm, bowl, arm.drops_done + p);
+            let t = k
+                .timing(&arm.start, &MotionGoal::MoveCp(goal), "above_bowl_own_side")
+                .map_err(fail(&k.name))?;
+            spots.push((goal, t.end));
+        }
+        let mut stand = Vec::new();
+        let mut way = Vec::new();
+        for j in 0..n {
+            let up = k
+                .timing(&arm.start, &MotionGoal::MoveCp(above[j]), "above_piece")
+                .map_err(fail(&k.name))?;
+            let dn = k
+                .timing(&up.end, &MotionGoal::MoveCp(down[j]), "piece")
+                .map_err(fail(&k.name))?;
+            let open = |at: ArmStart| ArmStart {
+                jaw_setpoint_rad: JAW_OPEN_RAD,
+                jaw_measured_rad: JAW_OPEN_RAD,
+                ..at
+            };
+            stand.push([k.hold(&open(up.end)), k.hold(&open(dn.end))]);
+            let mut samples = Vec::new();
+            for (goal, at) in &spots {
+                let there = k
+                    .predict(&open(*at), &MotionGoal::MoveCp(above[j]), "above_piece")
+                    .map_err(fail(&k.name))?;
+                let lifted = ArmStart {
+                    jaw_setpoint_rad: JAW_CLOSED_RAD,
+                    ..there.end
+                };
+                let back = k
+                    .predict(&lifted, &MotionGoal::MoveCp(*goal), "to bowl")
+                    .map_err(fail(&k.name))?;
+                samples.extend(there.samples);
+                samples.extend(back.samples);
+            }
+            way.push(samples);
+        }
+        standing.push(stand);
+        ways.push(way);
+    }
+    let m = arms.len();
+    let mut out = vec![vec![vec![0u64; m]; n]; m];
+    for a in 0..m {
+        for b in (0..m).filter(|&b| b != a) {
+            for j in 0..n {
+                for jj in (0..n).filter(|&jj| jj != j) {
+                    let crosses = ways[a][j]
+                        .iter()
+                        .any(|v| standing[b][jj].iter().any(|h| !v.clear_of(h, MARGIN_M)));
+                    if crosses {
+                        out[a][j][b] |= 1 << jj;
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -12,9 +12,12 @@
 //!   → [wait for the bowl] → carry (to drop spot k mod S) → drop (jaw open) → look
 //! ```
 //!
-//! The bowl is used by one arm at a time from the start of its carry to the end of its drop: the
-//! next arm in the bowl sequence starts its carry when the previous one has dropped. That is the
-//! rule the executive follows (`bowl_turn`), so the model is the plan's, not an idealisation.
+//! The bowl is used in the order of the bowl sequence, one carry at a time: the next arm in the
+//! sequence starts its carry when the previous one has arrived over the bowl (by then that one's
+//! drop is under way, and the next arrives a carry later). That is the rule the executive follows
+//! (`bowl_turn`), so the model is the plan's, not an idealisation. Arms also keep out of each
+//! other's way: a cycle may not be on its way to or from its piece while another arm stands where
+//! that way passes ([`crossing`]; the motion gate would block it).
 //!
 //! # The search
 //! A schedule is the bowl sequence with each use tagged by its arm: each arm's order is its
@@ -26,7 +29,7 @@
 //! # The bound
 //! At a node with arm `a` free at `fₐ`, the bowl free at `b` and pieces `R` left, each piece costs
 //! at least `cⱼ = minₐ` (its shortest cycle on arm `a` over every place it can start from), and
-//! uses the bowl at least `sⱼ = minₐ (carry + drop)`. Then the makespan is at least
+//! uses the bowl at least `sⱼ = minₐ carry`. Then the makespan is at least
 //! - every arm's `fₐ`;
 //! - the water level `L` with `Σₐ max(0, L − fₐ) = Σ_{j∈R} cⱼ` (the pieces' least work poured over
 //!   the arms, split at will: the anchors' load bound, with release times);
@@ -62,6 +65,12 @@ pub struct Instance {
     pub look_s: Vec<f64>,
     /// Per arm, per spot: from above drop spot `p` home (an arm that finishes before the last).
     pub park_s: Vec<Vec<f64>>,
+    /// Per arm, per piece: whether the arm may take the piece (empty: every arm every piece).
+    pub allowed: Vec<Vec<bool>>,
+    /// Per arm `a`, piece `j`, other arm `b`: the pieces `j'` (bits) where `b` standing blocks
+    /// `a`'s way to `j` or back (empty: none). A schedule may not have `a` on its way to or from
+    /// `j` while `b` is at `j'` (from the start of its approach to the start of its carry).
+    pub conflicts: Vec<Vec<Vec<u64>>>,
 }
 
 impl Instance {
@@ -71,6 +80,23 @@ impl Instance {
 
     pub fn pieces(&self) -> usize {
         self.work_s.first().map_or(0, Vec::len)
+    }
+
+    /// The pieces where arm `b` standing blocks arm `a`'s way to or from piece `j`.
+    fn conflicts_with(&self, a: usize, j: usize, b: usize) -> u64 {
+        self.conflicts
+            .get(a)
+            .and_then(|r| r.get(j))
+            .and_then(|r| r.get(b))
+            .copied()
+            .unwrap_or(0)
+    }
+
+    /// Whether arm `a` may take piece `j`.
+    pub fn allows(&self, a: usize, j: usize) -> bool {
+        self.allowed
+            .get(a)
+            .is_none_or(|r| r.get(j).copied().unwrap_or(true))
     }
 
     /// Checks the tables' shapes and that every duration is finite and not negative.
@@ -118,6 +144,14 @@ impl Instance {
                 return Err(format!("`{what}` is not {m} durations"));
             }
         }
+        if !self.allowed.is_empty()
+            && (self.allowed.len() != m || self.allowed.iter().any(|r| r.len() != n))
+        {
+            return Err(format!("`allowed` is not {m} arms x {n} pieces"));
+        }
+        if let Some(j) = (0..n).find(|&j| (0..m).all(|a| !self.allows(a, j))) {
+            return Err(format!("`allowed`: no arm may take piece {j}"));
+        }
         if self.park_s.len() != m
             || self
                 .park_s
@@ -144,6 +178,8 @@ pub struct CycleTimes {
     pub piece: usize,
     /// When the arm starts moving to the piece.
     pub start_s: f64,
+    /// When it is above the piece.
+    pub arrived_s: f64,
     /// When it is back above the piece with it, ready for the bowl.
     pub lifted_s: f64,
     /// When its carry to the bowl starts (it may wait for the bowl after the lift).
@@ -161,6 +197,30 @@ pub struct Timed {
     /// When each arm finishes (parked, unless it is the last).
     pub finish_s: Vec<f64>,
     pub makespan_s: f64,
+}
+
+/// Whether two cycles of different arms cross: one is on its way to or from its piece (approach,
+/// carry) while the other stands where that way passes (from the start of its approach to the
+/// start of its carry).
+pub fn crossing(inst: &Instance, x: &CycleTimes, y: &CycleTimes) -> bool {
+    if x.arm == y.arm {
+        return false;
+    }
+    let overlap = |a: (f64, f64), b: (f64, f64)| a.0 < b.1 - EPS_S && b.0 < a.1 - EPS_S;
+    let blocks = |p: &CycleTimes, q: &CycleTimes| {
+        inst.conflicts_with(p.arm, p.piece, q.arm) & (1 << q.piece) != 0 && {
+            let standing = (q.start_s, q.carry_start_s);
+            overlap((p.start_s, p.arrived_s), standing)
+                || overlap((p.carry_start_s, p.dropped_s), standing)
+        }
+    };
+    blocks(x, y) || blocks(y, x)
+}
+
+/// Whether no two cycles of a timed schedule cross ([`crossing`]).
+pub fn keeps_apart(inst: &Instance, timed: &Timed) -> bool {
+    let c = &timed.cycles;
+    (0..c.len()).all(|i| (i + 1..c.len()).all(|k| !crossing(inst, &c[i], &c[k])))
 }
 
 /// Times a bowl sequence: everything as early as its order allows.
@@ -219,18 +279,21 @@ impl State {
     fn append(&mut self, inst: &Instance, u: BowlUse) -> CycleTimes {
         let (a, j) = (u.arm, u.piece);
         let start_s = self.free_s[a];
-        let lifted_s = start_s + self.travel(inst, a, j) + inst.work_s[a][j];
+        let arrived_s = start_s + self.travel(inst, a, j);
+        let lifted_s = arrived_s + inst.work_s[a][j];
         let carry_start_s = lifted_s.max(self.bowl_free_s);
         let spot = self.count[a] % inst.spots;
         let dropped_s = carry_start_s + inst.carry_s[a][spot][j] + inst.drop_s[a];
         let end_s = dropped_s + inst.look_s[a];
-        self.bowl_free_s = dropped_s;
+        // The next carry may start once this one has arrived (`bowl_turn`).
+        self.bowl_free_s = carry_start_s + inst.carry_s[a][spot][j];
         self.free_s[a] = end_s;
         self.count[a] += 1;
         CycleTimes {
             arm: a,
             piece: j,
             start_s,
+            arrived_s,
             lifted_s,
             carry_start_s,
             dropped_s,
@@ -258,11 +321,11 @@ impl State {
 struct Least {
     /// Least whole cycle of each piece (travel + work + carry + drop + look).
     cycle_s: Vec<f64>,
-    /// Least bowl use of each piece (carry + drop).
+    /// Least bowl use of each piece (its carry).
     bowl_s: Vec<f64>,
     /// Per arm, per piece: least travel + work (to reach the bowl's queue).
     reach_s: Vec<Vec<f64>>,
-    /// Least look.
+    /// Least drop and look (after the last carry).
     look_s: f64,
 }
 
@@ -277,8 +340,16 @@ impl Least {
             )
         };
         let carry = |a: usize, j: usize| min_of(&mut inst.carry_s[a].iter().map(|r| r[j]));
+        // A piece an arm may not take costs that arm an infinite time.
         let reach_s: Vec<Vec<f64>> = (0..m)
-            .map(|a| (0..n).map(|j| travel(a, j) + inst.work_s[a][j]).collect())
+            .map(|a| {
+                (0..n)
+                    .map(|j| match inst.allows(a, j) {
+                        true => travel(a, j) + inst.work_s[a][j],
+                        false => f64::INFINITY,
+                    })
+                    .collect()
+            })
             .collect();
         let cycle_s = (0..n)
             .map(|j| {
@@ -289,13 +360,13 @@ impl Least {
             })
             .collect();
         let bowl_s = (0..n)
-            .map(|j| min_of(&mut (0..m).map(|a| carry(a, j) + inst.drop_s[a])))
+            .map(|j| min_of(&mut (0..m).filter(|&a| inst.allows(a, j)).map(|a| carry(a, j))))
             .collect();
         Self {
             cycle_s,
             bowl_s,
             reach_s,
-            look_s: min_of(&mut inst.look_s.iter().copied()),
+            look_s: min_of(&mut (0..m).map(|a| inst.drop_s[a] + inst.look_s[a])),
         }
     }
 }
@@ -351,6 +422,10 @@ pub struct Solution {
     pub optimal: bool,
     /// Search nodes generated (each bounded once).
     pub nodes: u64,
+    /// The root's bound, which ignores the conflicts: below every schedule, with or without them.
+    pub relaxed_bound_s: f64,
+    /// Whether the schedule keeps the conflicts (false: none kept them, so they were dropped).
+    pub conflicts_kept: bool,
 }
 
 /// Nodes the solver may generate by default. Chosen from the solve-time bench (`cargo bench --bench
@@ -386,12 +461,25 @@ pub fn solve(inst: &Instance, node_budget: u64) -> Result<Solution, String> {
         nodes: 0,
         budget: node_budget.max(1),
         open_bound_s: f64::INFINITY,
+        aborted: false,
+        cycles: Vec::with_capacity(n),
     };
     search.dfs(&state, all);
-    let sequence = search
-        .best
-        .clone()
-        .ok_or_else(|| "no schedule found within the node budget".to_owned())?;
+    let nodes = search.nodes;
+    let Some(sequence) = search.best.clone() else {
+        // The conflicts leave no schedule (or none found soon): schedule without them.
+        if !inst.conflicts.is_empty() {
+            let relaxed = Instance {
+                conflicts: Vec::new(),
+                ..inst.clone()
+            };
+            let mut sol = solve(&relaxed, node_budget)?;
+            sol.nodes += nodes;
+            sol.conflicts_kept = false;
+            return Ok(sol);
+        }
+        return Err("no schedule found within the node budget".to_owned());
+    };
     let timed = time_sequence(inst, &sequence);
     let optimal = search.open_bound_s == f64::INFINITY;
     let lower_bound_s = if optimal {
@@ -402,9 +490,11 @@ pub fn solve(inst: &Instance, node_budget: u64) -> Result<Solution, String> {
     Ok(Solution {
         sequence,
         lower_bound_s: lower_bound_s.min(timed.makespan_s),
+        relaxed_bound_s: root_bound.min(timed.makespan_s),
         timed,
         optimal,
-        nodes: search.nodes,
+        nodes,
+        conflicts_kept: true,
     })
 }
 
@@ -418,6 +508,10 @@ struct Search<'a> {
     budget: u64,
     /// The least bound of the nodes the budget left unexplored (∞ if none).
     open_bound_s: f64,
+    /// Four budgets spent without a schedule.
+    aborted: bool,
+    /// The cycles of `path`.
+    cycles: Vec<CycleTimes>,
 }
 
 impl Search<'_> {
@@ -432,15 +526,18 @@ impl Search<'_> {
         }
         // Children: every (piece, arm), by the end of its drop, then arm, then piece; each one
         // bounded counts as a node.
-        let mut children: Vec<(f64, f64, BowlUse, State)> = Vec::new();
+        let mut children: Vec<(f64, f64, BowlUse, State, CycleTimes)> = Vec::new();
         for j in (0..64).filter(|j| left & (1 << j) != 0) {
-            for a in 0..self.inst.arms() {
+            for a in (0..self.inst.arms()).filter(|&a| self.inst.allows(a, j)) {
                 let mut next = *state;
                 let u = BowlUse { arm: a, piece: j };
                 let t = next.append(self.inst, u);
+                if self.cycles.iter().any(|c| crossing(self.inst, c, &t)) {
+                    continue;
+                }
                 let lb = bound(self.least, &next, left & !(1 << j));
                 self.nodes += 1;
-                children.push((t.dropped_s, lb, u, next));
+                children.push((t.dropped_s, lb, u, next, t));
             }
         }
         children.sort_by(|x, y| {
@@ -448,17 +545,28 @@ impl Search<'_> {
                 .then(x.2.arm.cmp(&y.2.arm))
                 .then(x.2.piece.cmp(&y.2.piece))
         });
-        for (_, lb, u, next) in children {
+        for (_, lb, u, next, t) in children {
             if lb >= self.best_s - EPS_S {
                 continue;
             }
-            // Out of budget (but always finish the first dive, so there is a schedule).
-            if self.nodes >= self.budget && self.best.is_some() {
-                self.open_bound_s = self.open_bound_s.min(lb);
-                continue;
+            // Out of budget (but go on to a first schedule, up to four budgets: conflicts can
+            // leave none).
+            if self.nodes >= self.budget {
+                if self.best.is_some() {
+                    self.open_bound_s = self.open_bound_s.min(lb);
+                    continue;
+                }
+                if self.nodes >= 4 * self.budget {
+                    self.aborted = true;
+                }
+            }
+            if self.aborted {
+                return;
             }
             self.path.push(u);
+            self.cycles.push(t);
             self.dfs(&next, left & !(1 << u.piece));
+            self.cycles.pop();
             self.path.pop();
         }
     }
@@ -511,6 +619,8 @@ mod tests {
             drop_s,
             look_s,
             park_s,
+            allowed: Vec::new(),
+            conflicts: Vec::new(),
         }
     }
 
@@ -530,8 +640,8 @@ mod tests {
             };
             let ready = free[a] + travel + inst.work_s[a][j];
             let carry = ready.max(bowl);
-            bowl = carry + inst.carry_s[a][k[a] % inst.spots][j] + inst.drop_s[a];
-            free[a] = bowl + inst.look_s[a];
+            bowl = carry + inst.carry_s[a][k[a] % inst.spots][j];
+            free[a] = bowl + inst.drop_s[a] + inst.look_s[a];
             k[a] += 1;
         }
         let used: Vec<usize> = (0..m).filter(|&a| k[a] > 0).collect();
@@ -590,10 +700,13 @@ mod tests {
     fn exhaustive(inst: &Instance) -> f64 {
         let (m, n) = (inst.arms(), inst.pieces());
         let mut best = f64::INFINITY;
-        for code in 0..m.pow(n as u32) {
+        'assignments: for code in 0..m.pow(n as u32) {
             let mut groups = vec![Vec::new(); m];
             let mut c = code;
             for j in 0..n {
+                if !inst.allows(c % m, j) {
+                    continue 'assignments;
+                }
                 groups[c % m].push(j);
                 c /= m;
             }
@@ -611,6 +724,22 @@ mod tests {
                     })
                     .collect();
                 for il in &inter {
+                    if !inst.conflicts.is_empty() {
+                        let mut k = vec![0usize; m];
+                        let sequence: Vec<BowlUse> = il
+                            .iter()
+                            .map(|&a| {
+                                k[a] += 1;
+                                BowlUse {
+                                    arm: a,
+                                    piece: order[a][k[a] - 1],
+                                }
+                            })
+                            .collect();
+                        if !keeps_apart(inst, &time_sequence(inst, &sequence)) {
+                            continue;
+                        }
+                    }
                     best = best.min(makespan_by_hand(inst, &order, il));
                 }
             }
@@ -622,7 +751,25 @@ mod tests {
     fn the_solver_equals_an_exhaustive_search_on_small_instances() {
         for seed in 0..12 {
             let (m, n) = if seed % 3 == 2 { (3, 4) } else { (2, 5) };
-            let inst = instance(seed, m, n);
+            let mut inst = instance(seed, m, n);
+            if seed % 4 == 0 {
+                // Some pairs of pieces two arms may not take at once.
+                inst.conflicts = vec![vec![vec![0u64; m]; n]; m];
+                for (a, j, b, jj) in [(0, 0, 1, 1), (1, 2, 0, 3), (0, 4 % n, 1, 2)] {
+                    inst.conflicts[a][j][b] |= 1 << jj;
+                    inst.conflicts[b][jj][a] |= 1 << j;
+                }
+            }
+            if seed % 2 == 1 {
+                // Some pieces only some arms may take.
+                inst.allowed = (0..m)
+                    .map(|a| {
+                        (0..n)
+                            .map(|j| (a + j + seed as usize) % 3 != 0 || a == j % m)
+                            .collect()
+                    })
+                    .collect();
+            }
             let sol = solve(&inst, u64::MAX).unwrap();
             let brute = exhaustive(&inst);
             assert!(sol.optimal, "seed {seed}");

@@ -1,6 +1,7 @@
 //! The skills' side of `<ps:schedule>`: the task model built from what the executive perceived and
 //! measured, solved, and followed: each arm's pieces in the schedule's order (`pick` takes them in
-//! turn), and the bowl sequence (`bowl_turn(ARM)`: every earlier bowl use has dropped its piece).
+//! turn), and the bowl sequence (`bowl_turn(ARM)`: every earlier bowl use has arrived over the
+//! bowl).
 //! A miss, or a piece that perception sees moved from where it was scheduled, re-solves the pieces
 //! left from where the arms then are.
 
@@ -26,8 +27,13 @@ pub const MOVED_M: f64 = 0.002;
 pub struct ScheduleReport {
     /// Makespan of the schedule from its start (s).
     pub predicted_makespan_s: f64,
-    /// A lower bound on the makespan of every schedule of these pieces (s).
+    /// A lower bound on the makespan of every schedule of these pieces that keeps the conflicts
+    /// the model found (pairs of pieces two arms cannot work at once; s).
     pub lower_bound_s: f64,
+    /// A lower bound on the makespan of every schedule, conflicts or not (the root's bound; s).
+    pub relaxed_lower_bound_s: f64,
+    /// Whether the schedule keeps the conflicts (false if no schedule could).
+    pub conflicts_kept: bool,
     /// Whether the search proved the schedule optimal within its node budget.
     pub optimal: bool,
     /// Search nodes expanded.
@@ -77,7 +83,7 @@ impl SimSkills {
                     position,
                     taken: false,
                     misses: 0,
-                    dropped: false,
+                    arrived: false,
                 })
                 .collect();
             slot.current_piece = None;
@@ -186,6 +192,8 @@ impl SimSkills {
         let report = ScheduleReport {
             predicted_makespan_s: sol.timed.makespan_s,
             lower_bound_s: sol.lower_bound_s,
+            relaxed_lower_bound_s: sol.relaxed_bound_s,
+            conflicts_kept: sol.conflicts_kept,
             optimal: sol.optimal,
             nodes: sol.nodes,
             start_s,
@@ -199,7 +207,8 @@ impl SimSkills {
     }
 
     /// `bowl_turn(ARM)`: every bowl use before the arm's current piece's in the bowl sequence has
-    /// dropped its piece or given it up (an arm not in the schedule may always go).
+    /// arrived over the bowl with its piece or given it up, or is an arm whose motion the motion
+    /// gate has blocked (an arm not in the schedule may always go).
     pub(super) fn bowl_turn(&self, arm: Arm) -> Result<bool, SkillError> {
         let i = self.arm_index(arm)?;
         let Some(s) = &self.schedule else {
@@ -213,9 +222,19 @@ impl SimSkills {
         let Some(at) = s.sequence.iter().position(|&e| e == (i, current)) else {
             return Ok(true);
         };
+        // An arm whose motion the gate has blocked (no delay makes it safe: it would pass where
+        // another arm stands, often the very arm waiting for its turn) cannot use its turn now;
+        // the arms after it may go first rather than wait on it for ever.
+        let blocked = self
+            .gate
+            .as_ref()
+            .map(|g| g.blocked_arms())
+            .unwrap_or_default();
         Ok(s.sequence[..at].iter().all(|&(a, k)| {
             let p = &self.arms[a].1.pieces[k];
-            p.dropped || p.misses >= MAX_MISSES
+            p.arrived
+                || p.misses >= MAX_MISSES
+                || (a != i && blocked.contains(&self.arms[a].0.to_string()))
         }))
     }
 
@@ -328,7 +347,7 @@ impl SimSkills {
                     position,
                     taken: false,
                     misses,
-                    dropped: false,
+                    arrived: false,
                 });
             }
         }
