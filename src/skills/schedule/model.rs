@@ -349,8 +349,8 @@ mod tests {
             }
             assert_eq!(ticks.div_ceil(TICKS_PER_PERIOD), t.periods, "{goal:?}");
             let q = controller.joints();
-            for i in 0..q.len() {
-                assert!((q[i] - t.end.joints[i]).abs() < 1e-9, "{goal:?}: joint {i}");
+            for (i, (a, b)) in q.iter().zip(&t.end.joints).enumerate() {
+                assert!((a - b).abs() < 1e-9, "{goal:?}: joint {i}");
             }
             at = t.end;
         }
