@@ -429,7 +429,8 @@ pub struct Solution {
 }
 
 /// Nodes the solver may generate by default. Chosen from the solve-time bench (`cargo bench --bench
-/// schedule`): about 0.4 s for 8 pieces and 2 arms and 4 s for 12 pieces and 3 arms on one core.
+/// schedule`, one core's CPU time): 8 pieces and 2 arms are solved to optimality far inside it
+/// (about 11 ms), 12 pieces and 3 arms reach it in about 0.7 s, inside the 1 s and 10 s limits.
 pub const DEFAULT_NODE_BUDGET: u64 = 2_000_000;
 
 /// Two makespans closer than this are equal (1 µs, far below the control period).
