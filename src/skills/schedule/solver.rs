@@ -422,7 +422,8 @@ pub struct Solution {
     pub optimal: bool,
     /// Search nodes generated (each bounded once).
     pub nodes: u64,
-    /// The root's bound, which ignores the conflicts: below every schedule, with or without them.
+    /// The root's bound, which ignores the crossing conflicts: below every schedule of the model, with
+    /// or without them (it keeps the one-carry-at-a-time bowl).
     pub relaxed_bound_s: f64,
     /// Whether the schedule keeps the conflicts (false: none kept them, so they were dropped).
     pub conflicts_kept: bool,
