@@ -1,0 +1,56 @@
+//! The scheduled plan in real trials (sim, renderer, OpenCV perception, executive over memq://):
+//! `optimal` puts every piece in the bowl without a collision, and reports its schedule's predicted
+//! completion time (close to the achieved one) and lower bound.
+
+use std::path::PathBuf;
+
+use parsurg::experiment::TrialResult;
+use parsurg::trial::{run_in_process, TrialConfig};
+use parsurg::world::collision::CollisionResponse;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn trial(scene: &str, seed: u64) -> TrialResult {
+    run_in_process(&TrialConfig {
+        scene: root().join(format!("models/scenes/{scene}.toml")),
+        plan: root().join("models/plans/optimal.scxml"),
+        seed,
+        collision_response: CollisionResponse::None,
+        url: "memq://".into(),
+        log: None,
+        realtime: false,
+        frame_rate_hz: None,
+        lockstep: Default::default(),
+        models: root().join("models"),
+    })
+    .unwrap_or_else(|e| panic!("{scene} seed {seed}: {e}"))
+}
+
+#[test]
+fn the_optimal_plan_succeeds_without_collisions_and_predicts_its_time() {
+    let trials: Vec<TrialResult> =
+        crate::support::on_seeds(1..=3, 2, |seed| trial("debridement", seed));
+    for t in &trials {
+        assert!(t.success, "seed {}: {:?}", t.seed, t.failure);
+        assert_eq!(t.collisions, 0, "seed {}", t.seed);
+        let predicted = t.predicted_completion_time_s.expect("a prediction");
+        let bound = t.lower_bound_s.expect("a bound");
+        // The bound is the model's (its schedules carry one at a time and keep crossing ways
+        // apart): below the schedule's prediction, not necessarily below what the sim achieves.
+        assert!(bound <= predicted + 1e-9, "seed {}", t.seed);
+        let error = (predicted - t.completion_time_s).abs() / t.completion_time_s;
+        // `experiment` over 40 trials: median 2.4-5.7 %, worst 11 %.
+        assert!(
+            error < 0.12,
+            "seed {}: predicted {predicted} s, achieved {} s",
+            t.seed,
+            t.completion_time_s
+        );
+        let json = serde_json::to_value(t).unwrap();
+        assert!(json["predicted_completion_time_s"].is_f64());
+        assert!(json["lower_bound_s"].is_f64());
+        assert!(json.get("schedule").is_none());
+    }
+}
