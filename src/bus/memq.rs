@@ -13,6 +13,7 @@
 
 use std::collections::VecDeque;
 use std::ffi::{c_char, c_int, CStr, CString};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex, PoisonError};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -30,6 +31,9 @@ pub(crate) struct Queued {
 pub(crate) struct MemQueue {
     queue: Mutex<VecDeque<Queued>>,
     arrived: Condvar,
+    /// Threads waiting in [`MemQueue::pop`] (changed under the queue's lock): a publish wakes
+    /// them only if there are some, since a wake is a futex syscall even with nobody waiting.
+    waiting: AtomicUsize,
 }
 
 impl MemQueue {
@@ -43,11 +47,11 @@ impl MemQueue {
             data: data.to_vec(),
             recv_utime,
         };
-        self.queue
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .push_back(message);
-        self.arrived.notify_one();
+        let mut queue = self.queue.lock().unwrap_or_else(PoisonError::into_inner);
+        queue.push_back(message);
+        if self.waiting.load(Ordering::Relaxed) > 0 {
+            self.arrived.notify_all();
+        }
     }
 
     /// The oldest message, waiting up to `timeout` for one to be published (by another thread).
@@ -60,17 +64,22 @@ impl MemQueue {
             return None;
         }
         let deadline = Instant::now() + timeout;
-        loop {
-            let left = deadline.checked_duration_since(Instant::now())?;
+        self.waiting.fetch_add(1, Ordering::Relaxed);
+        let popped = loop {
+            let Some(left) = deadline.checked_duration_since(Instant::now()) else {
+                break None;
+            };
             let (q, _) = self
                 .arrived
                 .wait_timeout(queue, left)
                 .unwrap_or_else(PoisonError::into_inner);
             queue = q;
             if let Some(m) = queue.pop_front() {
-                return Some(m);
+                break Some(m);
             }
-        }
+        };
+        self.waiting.fetch_sub(1, Ordering::Relaxed);
+        popped
     }
 }
 
