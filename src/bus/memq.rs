@@ -13,7 +13,6 @@
 
 use std::collections::VecDeque;
 use std::ffi::{c_char, c_int, CStr, CString};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex, PoisonError};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -31,9 +30,6 @@ pub(crate) struct Queued {
 pub(crate) struct MemQueue {
     queue: Mutex<VecDeque<Queued>>,
     arrived: Condvar,
-    /// Threads waiting in [`MemQueue::pop`] (changed under the queue's lock): a publish wakes
-    /// them only if there are some, since a wake is a futex syscall even with nobody waiting.
-    waiting: AtomicUsize,
 }
 
 impl MemQueue {
@@ -47,11 +43,11 @@ impl MemQueue {
             data: data.to_vec(),
             recv_utime,
         };
-        let mut queue = self.queue.lock().unwrap_or_else(PoisonError::into_inner);
-        queue.push_back(message);
-        if self.waiting.load(Ordering::Relaxed) > 0 {
-            self.arrived.notify_all();
-        }
+        self.queue
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .push_back(message);
+        self.arrived.notify_one();
     }
 
     /// The oldest message, waiting up to `timeout` for one to be published (by another thread).
@@ -64,22 +60,17 @@ impl MemQueue {
             return None;
         }
         let deadline = Instant::now() + timeout;
-        self.waiting.fetch_add(1, Ordering::Relaxed);
-        let popped = loop {
-            let Some(left) = deadline.checked_duration_since(Instant::now()) else {
-                break None;
-            };
+        loop {
+            let left = deadline.checked_duration_since(Instant::now())?;
             let (q, _) = self
                 .arrived
                 .wait_timeout(queue, left)
                 .unwrap_or_else(PoisonError::into_inner);
             queue = q;
             if let Some(m) = queue.pop_front() {
-                break Some(m);
+                return Some(m);
             }
-        };
-        self.waiting.fetch_sub(1, Ordering::Relaxed);
-        popped
+        }
     }
 }
 
