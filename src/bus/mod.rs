@@ -16,7 +16,6 @@ pub use registry::{LcmValue, TypeInfo};
 pub mod eventlog;
 mod lcm_ffi;
 pub mod lcm_tools;
-mod memq;
 pub mod transport;
 pub mod transport_error;
 pub mod typed;

@@ -1,8 +1,7 @@
-//! The LCM transport: a safe, thread-safe handle over liblcm's `lcm_t` for `udpm://`, `tcpq://` and
-//! `file://` URLs, and over an in-process queue with liblcm's semantics for `memq://` (`memq.rs`),
-//! moving raw bytes. Typed messages sit one layer up (`typed.rs`).
+//! The LCM transport: a safe, thread-safe handle over liblcm's `lcm_t` for `memq://`, `udpm://`, `tcpq://`
+//! and `file://` URLs, moving raw bytes. Typed messages sit one layer up (`typed.rs`).
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::os::fd::RawFd;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -12,7 +11,6 @@ use std::sync::{Arc, Mutex, PoisonError, TryLockError};
 use std::time::Duration;
 
 use super::lcm_ffi as ffi;
-use super::memq::{ChannelPattern, MemQueue};
 use super::transport_error::{check_url_options, diagnose_create_failure, TransportError};
 
 /// LCM's own default URL (what liblcm, `lcm-logger` and `lcm-spy` use when given none).
@@ -50,63 +48,24 @@ struct Slot {
 }
 
 struct Subscription {
-    /// liblcm's subscription, or the compiled pattern of a `memq://` one.
-    kind: SubscriptionKind,
+    raw: NonNull<ffi::LcmSubscriptionT>,
     slot: Box<Slot>,
-}
-
-enum SubscriptionKind {
-    Liblcm(NonNull<ffi::LcmSubscriptionT>),
-    Memq(ChannelPattern),
 }
 
 #[derive(Default)]
 struct Subscriptions {
     next_id: u64,
     live: BTreeMap<SubscriptionId, Subscription>,
-    /// `memq://`: the live subscriptions matching each channel seen, in subscription order (as
-    /// liblcm caches them per channel); emptied whenever the subscriptions change.
-    matching: HashMap<String, Vec<SubscriptionId>>,
     /// Unsubscribed while a dispatch may have been running: freed once no `handle` is in progress.
     /// Boxed because liblcm may still hold the slot's address: it must not move.
     #[allow(clippy::vec_box)]
     retired: Vec<Box<Slot>>,
 }
 
-impl Subscriptions {
-    /// `memq://`: the subscriptions matching `channel` now.
-    fn matching(&mut self, channel: &str) -> &[SubscriptionId] {
-        if !self.matching.contains_key(channel) {
-            let ids = match CString::new(channel) {
-                Ok(c_channel) => self
-                    .live
-                    .iter()
-                    .filter(|(_, s)| match &s.kind {
-                        SubscriptionKind::Memq(p) => p.matches(&c_channel),
-                        SubscriptionKind::Liblcm(_) => false,
-                    })
-                    .map(|(id, _)| *id)
-                    .collect(),
-                Err(_) => Vec::new(),
-            };
-            self.matching.insert(channel.to_owned(), ids);
-        }
-        &self.matching[channel]
-    }
-}
-
-/// What carries the messages of one handle.
-enum Backend {
-    /// liblcm's providers (`udpm://`, `tcpq://`, `file://`).
-    Liblcm(NonNull<ffi::LcmT>),
-    /// `memq://`, in this process (`memq.rs`).
-    Memq(MemQueue),
-}
-
 /// An open LCM bus. All methods take `&self`: liblcm synchronizes internally, so one handle can be
 /// shared (`Arc<Lcm>`) by every component of a process — a `memq://` queue belongs to one handle.
 pub struct Lcm {
-    backend: Backend,
+    raw: NonNull<ffi::LcmT>,
     url: String,
     subs: Mutex<Subscriptions>,
     /// Held while inside `lcm_handle_timeout`: handlers run only then, so slots can be freed when it is free.
@@ -134,10 +93,6 @@ impl Lcm {
             reason,
             fix,
         })?;
-        if url.starts_with("memq://") {
-            tracing::debug!(url, "LCM bus open (in-process queue)");
-            return Ok(Self::with_backend(url, Backend::Memq(MemQueue::default())));
-        }
         // SAFETY: a valid NUL-terminated string; liblcm copies what it needs.
         let raw = unsafe { ffi::lcm_create(c_url.as_ptr()) };
         let raw = NonNull::new(raw).ok_or_else(|| {
@@ -162,17 +117,13 @@ impl Lcm {
             });
         }
         tracing::debug!(url, "LCM bus open");
-        Ok(Self::with_backend(url, Backend::Liblcm(raw)))
-    }
-
-    fn with_backend(url: &str, backend: Backend) -> Self {
-        Self {
-            backend,
+        Ok(Self {
+            raw,
             url: url.to_owned(),
             subs: Mutex::default(),
             handling: Mutex::new(()),
             panics: Arc::default(),
-        }
+        })
     }
 
     /// The URL this bus was opened with.
@@ -182,7 +133,7 @@ impl Lcm {
 
     /// Publishes `data` (an encoded message) on `channel`.
     pub fn publish(&self, channel: &str, data: &[u8]) -> Result<(), TransportError> {
-        check_channel(channel)?;
+        let c_channel = checked_channel(channel)?;
         if data.len() > ffi::LCM_MAX_MESSAGE_SIZE {
             return Err(TransportError::TooLarge {
                 channel: channel.to_owned(),
@@ -190,24 +141,11 @@ impl Lcm {
                 max: ffi::LCM_MAX_MESSAGE_SIZE,
             });
         }
-        let raw = match &self.backend {
-            Backend::Liblcm(raw) => raw,
-            Backend::Memq(queue) => {
-                // As liblcm's memq: a message no subscription matches now is dropped.
-                let mut subs = self.subs.lock().unwrap_or_else(PoisonError::into_inner);
-                if !subs.matching(channel).is_empty() {
-                    drop(subs);
-                    queue.push(channel, data);
-                }
-                return Ok(());
-            }
-        };
-        let c_channel = checked_channel(channel)?;
         // SAFETY: `raw` is live for `self`'s lifetime; the buffer is valid for `data.len()` bytes and
         // liblcm copies it before returning. The length fits in `c_uint` (checked above).
         let rc = unsafe {
             ffi::lcm_publish(
-                raw.as_ptr(),
+                self.raw.as_ptr(),
                 c_channel.as_ptr(),
                 data.as_ptr().cast(),
                 data.len() as u32,
@@ -244,27 +182,18 @@ impl Lcm {
             .cast_mut()
             .cast::<c_void>();
         let mut subs = self.subs.lock().unwrap_or_else(PoisonError::into_inner);
-        let rejected = || TransportError::BadPattern {
+        // SAFETY: `user_data` points into a Box whose address is stable and which lives until
+        // liblcm can no longer call `dispatch` with it (see `unsubscribe` and `drop`).
+        let raw = unsafe {
+            ffi::lcm_subscribe(self.raw.as_ptr(), c_pattern.as_ptr(), dispatch, user_data)
+        };
+        let raw = NonNull::new(raw).ok_or_else(|| TransportError::BadPattern {
             pattern: pattern.to_owned(),
             reason: "liblcm rejected it as a POSIX extended regular expression",
-        };
-        let kind = match &self.backend {
-            Backend::Liblcm(lcm) => {
-                // SAFETY: `user_data` points into a Box whose address is stable and which lives
-                // until liblcm can no longer call `dispatch` with it (see `unsubscribe` and `drop`).
-                let raw = unsafe {
-                    ffi::lcm_subscribe(lcm.as_ptr(), c_pattern.as_ptr(), dispatch, user_data)
-                };
-                SubscriptionKind::Liblcm(NonNull::new(raw).ok_or_else(rejected)?)
-            }
-            Backend::Memq(_) => {
-                SubscriptionKind::Memq(ChannelPattern::new(pattern).ok_or_else(rejected)?)
-            }
-        };
+        })?;
         let id = SubscriptionId(subs.next_id);
         subs.next_id += 1;
-        subs.live.insert(id, Subscription { kind, slot });
-        subs.matching.clear();
+        subs.live.insert(id, Subscription { raw, slot });
         Ok(id)
     }
 
@@ -276,11 +205,8 @@ impl Lcm {
             .live
             .remove(&id)
             .ok_or(TransportError::UnknownSubscription { id: id.0 })?;
-        subs.matching.clear();
-        if let (Backend::Liblcm(lcm), SubscriptionKind::Liblcm(raw)) = (&self.backend, &sub.kind) {
-            // SAFETY: `raw` came from `lcm_subscribe` on this handle and was not unsubscribed yet.
-            unsafe { ffi::lcm_unsubscribe(lcm.as_ptr(), raw.as_ptr()) };
-        }
+        // SAFETY: `sub.raw` came from `lcm_subscribe` on this handle and was not unsubscribed yet.
+        unsafe { ffi::lcm_unsubscribe(self.raw.as_ptr(), sub.raw.as_ptr()) };
         sub.slot.disabled.store(true, Ordering::Release);
         match self.handling.try_lock() {
             // No dispatch in progress, and liblcm will not pick this subscription again.
@@ -306,11 +232,8 @@ impl Lcm {
             .get(&id)
             .ok_or(TransportError::UnknownSubscription { id: id.0 })?;
         let n = i32::try_from(num_messages).unwrap_or(i32::MAX);
-        // memq:// hands every kept message to every matching subscription (see `memq.rs`).
-        if let SubscriptionKind::Liblcm(raw) = &sub.kind {
-            // SAFETY: `raw` is a live subscription of this handle.
-            unsafe { ffi::lcm_subscription_set_queue_capacity(raw.as_ptr(), n) };
-        }
+        // SAFETY: `sub.raw` is a live subscription of this handle.
+        unsafe { ffi::lcm_subscription_set_queue_capacity(sub.raw.as_ptr(), n) };
         Ok(())
     }
 
@@ -329,13 +252,6 @@ impl Lcm {
             Err(TryLockError::Poisoned(p)) => p.into_inner(),
             Err(TryLockError::WouldBlock) => self.handle_blocked()?,
         };
-        let lcm = match &self.backend {
-            Backend::Liblcm(lcm) => lcm,
-            Backend::Memq(queue) => {
-                let handled = self.handle_memq(queue, timeout);
-                return self.after_handling(guard, i32::from(handled), false);
-            }
-        };
         if self.fileno().is_none() {
             // A tcpq:// handle whose hub went away: liblcm would FD_SET(-1) and abort.
             return Err(TransportError::Disconnected {
@@ -343,48 +259,11 @@ impl Lcm {
             });
         }
         let millis = i32::try_from(timeout.as_millis()).unwrap_or(i32::MAX);
-        // SAFETY: `lcm` is live; callbacks only touch slots that stay alive while `handling` is held.
-        let rc = unsafe { ffi::lcm_handle_timeout(lcm.as_ptr(), millis) };
+        // SAFETY: `raw` is live; callbacks only touch slots that stay alive while `handling` is held.
+        let rc = unsafe { ffi::lcm_handle_timeout(self.raw.as_ptr(), millis) };
         // A signal (e.g. Ctrl-C) interrupting liblcm's select() is not a bus failure.
         let interrupted =
             rc < 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::EINTR);
-        self.after_handling(guard, rc, interrupted)
-    }
-
-    /// `memq://`: takes the oldest message (waiting up to `timeout`) and hands it to every
-    /// subscription matching its channel now, in subscription order; whether there was one.
-    fn handle_memq(&self, queue: &MemQueue, timeout: Duration) -> bool {
-        let Some(m) = queue.pop(timeout) else {
-            return false;
-        };
-        let slots: Vec<*const Slot> = {
-            let mut subs = self.subs.lock().unwrap_or_else(PoisonError::into_inner);
-            let ids = subs.matching(&m.channel).to_vec();
-            ids.iter()
-                .filter_map(|id| subs.live.get(id))
-                .map(|s| std::ptr::from_ref::<Slot>(&s.slot))
-                .collect()
-        };
-        let msg = Received {
-            channel: &m.channel,
-            data: &m.data,
-            recv_utime: m.recv_utime,
-        };
-        for slot in slots {
-            // SAFETY: the slots are boxed and, while `handling` is held (by our caller), freed
-            // only after this dispatch (an unsubscribe inside a handler retires them).
-            deliver(unsafe { &*slot }, &msg);
-        }
-        true
-    }
-
-    /// Frees what handlers unsubscribed, reports a handler's panic, turns liblcm's code into ours.
-    fn after_handling(
-        &self,
-        guard: std::sync::MutexGuard<'_, ()>,
-        rc: i32,
-        interrupted: bool,
-    ) -> Result<bool, TransportError> {
         self.subs
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
@@ -431,13 +310,9 @@ impl Lcm {
 
     /// The file descriptor that becomes readable when a message is waiting (for `poll`/`select`
     /// loops), or `None` if this provider has none.
-    /// `memq://` has none: its messages are handed over in this process, without a pipe.
     pub fn fileno(&self) -> Option<RawFd> {
-        let Backend::Liblcm(lcm) = &self.backend else {
-            return None;
-        };
-        // SAFETY: `lcm` is live.
-        let fd = unsafe { ffi::lcm_get_fileno(lcm.as_ptr()) };
+        // SAFETY: `raw` is live.
+        let fd = unsafe { ffi::lcm_get_fileno(self.raw.as_ptr()) };
         (fd >= 0).then_some(fd)
     }
 }
@@ -446,9 +321,7 @@ impl Drop for Lcm {
     fn drop(&mut self) {
         // SAFETY: `&mut self`: no other call on this handle is in progress; liblcm frees its
         // subscriptions, then the slots they pointed at are dropped.
-        if let Backend::Liblcm(lcm) = &self.backend {
-            unsafe { ffi::lcm_destroy(lcm.as_ptr()) };
-        }
+        unsafe { ffi::lcm_destroy(self.raw.as_ptr()) };
         let subs = self.subs.get_mut().unwrap_or_else(PoisonError::into_inner);
         subs.live.clear();
         subs.retired.clear();
@@ -470,29 +343,17 @@ thread_local! {
 
 /// Checks a channel name against liblcm's rules and makes the C string.
 pub(crate) fn checked_channel(channel: &str) -> Result<CString, TransportError> {
-    check_channel(channel)?;
-    CString::new(channel).map_err(|_| bad_channel(channel, "it contains a NUL byte"))
-}
-
-/// Checks a channel name against liblcm's rules.
-fn check_channel(channel: &str) -> Result<(), TransportError> {
-    if channel.is_empty() {
-        return Err(bad_channel(channel, "it is empty"));
-    }
-    if channel.len() > ffi::LCM_MAX_CHANNEL_NAME_LENGTH {
-        return Err(bad_channel(channel, "it is longer than LCM's 63 bytes"));
-    }
-    if channel.as_bytes().contains(&0) {
-        return Err(bad_channel(channel, "it contains a NUL byte"));
-    }
-    Ok(())
-}
-
-fn bad_channel(channel: &str, reason: &'static str) -> TransportError {
-    TransportError::BadChannel {
+    let bad = |reason| TransportError::BadChannel {
         channel: channel.to_owned(),
         reason,
+    };
+    if channel.is_empty() {
+        return Err(bad("it is empty"));
     }
+    if channel.len() > ffi::LCM_MAX_CHANNEL_NAME_LENGTH {
+        return Err(bad("it is longer than LCM's 63 bytes"));
+    }
+    CString::new(channel).map_err(|_| bad("it contains a NUL byte"))
 }
 
 /// The C callback: liblcm passes back the `Slot` pointer given to `lcm_subscribe`.
@@ -523,35 +384,25 @@ unsafe extern "C" fn dispatch(
             data,
             recv_utime: rbuf.recv_utime,
         };
-        deliver(slot, &msg);
+        // The guard is taken outside the inner catch_unwind so a panic does not poison it.
+        let mut handler = slot.handler.lock().unwrap_or_else(PoisonError::into_inner);
+        IN_HANDLER.with(|h| h.set(true));
+        let outcome = catch_unwind(AssertUnwindSafe(|| handler(&msg)));
+        IN_HANDLER.with(|h| h.set(false));
+        if let Err(payload) = outcome {
+            slot.disabled.store(true, Ordering::Release);
+            let message = panic_message(payload.as_ref());
+            tracing::error!(channel = %channel, pattern = %slot.pattern, %message, "LCM handler panicked; disabled");
+            slot.panics
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .push(TransportError::HandlerPanicked {
+                    pattern: slot.pattern.clone(),
+                    channel: channel.to_string(),
+                    message,
+                });
+        }
     }));
-}
-
-/// Calls one subscription's handler with one message; a panic disables it and is reported by
-/// `handle_timeout`.
-fn deliver(slot: &Slot, msg: &Received<'_>) {
-    if slot.disabled.load(Ordering::Acquire) {
-        return;
-    }
-    // The guard is taken outside the inner catch_unwind so a panic does not poison it.
-    let mut handler = slot.handler.lock().unwrap_or_else(PoisonError::into_inner);
-    IN_HANDLER.with(|h| h.set(true));
-    let outcome = catch_unwind(AssertUnwindSafe(|| handler(msg)));
-    IN_HANDLER.with(|h| h.set(false));
-    if let Err(payload) = outcome {
-        slot.disabled.store(true, Ordering::Release);
-        let message = panic_message(payload.as_ref());
-        let channel = msg.channel;
-        tracing::error!(channel = %channel, pattern = %slot.pattern, %message, "LCM handler panicked; disabled");
-        slot.panics
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .push(TransportError::HandlerPanicked {
-                pattern: slot.pattern.clone(),
-                channel: channel.to_owned(),
-                message,
-            });
-    }
 }
 
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
