@@ -89,8 +89,9 @@ pub struct MotionGate {
     /// Commands due now, per arm name, in the order they became due.
     due: Vec<(String, GatedCommand)>,
     events: Vec<GateEvent>,
-    /// Commands that already made a detour (one each: a second would not change what blocks them).
-    detoured: Vec<i64>,
+    /// Commands that already made a detour, with its label (one to each place: a second there
+    /// would not change what blocks them).
+    detoured: Vec<(i64, String)>,
     /// The next id for a command of the gate's own.
     next_own_id: i64,
 }
@@ -337,7 +338,8 @@ impl MotionGate {
         let Some(blocked) = self.arms[i].blocked.take() else {
             return false;
         };
-        if self.detoured.contains(&blocked.command.command_id) {
+        let key = (blocked.command.command_id, detour.label.clone());
+        if self.detoured.contains(&key) {
             self.arms[i].blocked = Some(blocked);
             return false;
         }
@@ -379,7 +381,7 @@ impl MotionGate {
                     .join(" and ")
             ),
         });
-        self.detoured.push(blocked.command.command_id);
+        self.detoured.push(key);
         self.arms[i].last_end = Some((motion.end, grant.end_utime));
         let back =
             matches!(blocked.command.command, ArmCommand::JawMoveJp(_)).then(|| GatedCommand {

@@ -239,7 +239,8 @@ impl SimSkills {
 
     /// Reservations that can never be granted (see [`Self::deadlock_now`]), unless the plan's
     /// `yield` target lets one of the waiting arms make way: the last of them in arm order whose
-    /// move there can be granted goes there first, and asks again from there (once per command).
+    /// move there can be granted goes there first, and asks again from there (once per command and
+    /// place); if none can, the same with `home`.
     ///
     /// Before that, with a `make_way` target, a finished arm that blocks a waiting one goes there
     /// (a motion of the gate's own; the arm stays finished).
@@ -248,10 +249,20 @@ impl SimSkills {
         if self.make_way_for(&deadlock) {
             return None;
         }
-        let Some(to) = self.yield_to else {
+        let Some(first) = self.yield_to else {
             return Some(deadlock);
         };
-        for wait in deadlock.waits.iter().rev() {
+        // The plan's yield target, then home (out of every other arm's way in every scene: with
+        // three arms the yield target can lie on another's way).
+        let targets: Vec<MoveTarget> = if first == MoveTarget::Home {
+            vec![first]
+        } else {
+            vec![first, MoveTarget::Home]
+        };
+        for (wait, to) in targets
+            .iter()
+            .flat_map(|&to| deadlock.waits.iter().rev().map(move |w| (w, to)))
+        {
             let Ok(arm) = wait.arm.parse::<Arm>() else {
                 continue;
             };
