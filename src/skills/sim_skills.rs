@@ -9,6 +9,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::coordination::gate::{GatedCommand, MotionGate};
+use super::coordination::ArmKinematics;
 use super::drop_spots::DropSpots;
 use super::piece_split::{split_evenly_by_distance, xy_distance};
 use super::suture_params::SutureParams;
@@ -19,7 +20,7 @@ use crate::exec::trace::TraceEntry;
 use crate::exec::{
     ActionId, Arm, JawTarget, MoveTarget, NamedGuard, Outcome, SkillAction, SkillError, Skills,
 };
-use crate::kinematics::tool_down_rotation;
+use crate::kinematics::{tool_down_rotation, Psm};
 use crate::world::{Layout, SceneConfig};
 
 /// Jaw opening for "open" (rad). Chosen: 1.0 rad (57°), inside the Large Needle Driver's 80° limit and
@@ -472,7 +473,13 @@ impl SimSkills {
             .map(|&i| self.tip(i))
             .collect::<Result<_, _>>()?;
         let groups = split_evenly_by_distance(pieces, &tips);
-        for (i, group) in indices.into_iter().zip(groups) {
+        self.give_pieces(&indices, groups);
+        Ok(())
+    }
+
+    /// Gives arm `indices[k]` the pieces `groups[k]`, in that order, none taken yet.
+    fn give_pieces(&mut self, indices: &[usize], groups: Vec<Vec<Point3<f64>>>) {
+        for (&i, group) in indices.iter().zip(groups) {
             let slot = &mut self.arms[i].1;
             slot.pieces = group
                 .into_iter()
@@ -485,7 +492,19 @@ impl SimSkills {
                 .collect();
             slot.current_piece = None;
         }
-        Ok(())
+    }
+
+    /// The kinematics of `arm` as the scene gives them (its arm file and RCM pose).
+    fn arm_kinematics(&self, arm: Arm) -> Result<ArmKinematics, SkillError> {
+        let name = arm.to_string();
+        let (_, file, world_from_rcm) = self
+            .params
+            .arm_models
+            .iter()
+            .find(|(n, ..)| *n == name)
+            .ok_or_else(|| SkillError::new(format!("the scene gives no arm model of {name}")))?;
+        let psm = Psm::load(file).map_err(|e| SkillError::new(format!("{name}: {e}")))?;
+        Ok(ArmKinematics::new(&name, psm, *world_from_rcm))
     }
 
     /// Makes the nearest remaining assigned piece current, its position refreshed from the latest

@@ -10,6 +10,8 @@ mod support;
 mod cli_kin;
 #[path = "../coordination.rs"]
 mod coordination;
+#[path = "../coordination_schedule_model.rs"]
+mod coordination_schedule_model;
 #[path = "../kinematics.rs"]
 mod kinematics;
 #[path = "../kinematics_closed_form.rs"]

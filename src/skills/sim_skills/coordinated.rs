@@ -13,9 +13,8 @@ use super::{ArmSkill, SimSkills, Waiting};
 use crate::arm_api::ArmCommand;
 use crate::exec::trace::{TraceEntry, TraceStep};
 use crate::exec::{Arm, MoveTarget, Outcome, SkillAction, SkillError};
-use crate::kinematics::Psm;
 use crate::skills::coordination::gate::{GateEvent, GatedCommand, MotionGate};
-use crate::skills::coordination::{ArmKinematics, ArmStart, Deadlock, MARGIN_M};
+use crate::skills::coordination::{ArmStart, Deadlock, MARGIN_M};
 use crate::skills::view::ExecCommand;
 
 /// Where the arm named `name` was last measured (joints and jaw; the setpoint is the gate's).
@@ -64,19 +63,11 @@ impl SimSkills {
         for arm in arms {
             let name = arm.to_string();
             self.arm_index(*arm)?;
-            let (_, file, world_from_rcm) = self
-                .params
-                .arm_models
-                .iter()
-                .find(|(n, ..)| *n == name)
-                .ok_or_else(|| {
-                    SkillError::new(format!("the scene gives no arm model of {name}"))
-                })?;
-            let psm = Psm::load(file).map_err(|e| SkillError::new(format!("{name}: {e}")))?;
+            let kinematics = self.arm_kinematics(*arm)?;
             let at = measured(&self.arms, &name).ok_or_else(|| {
                 SkillError::new(format!("no measured joints of {name} yet to coordinate it"))
             })?;
-            added.push((ArmKinematics::new(&name, psm, *world_from_rcm), at));
+            added.push((kinematics, at));
         }
         let mut asides = Vec::new();
         for (kinematics, _) in &added {

@@ -12,8 +12,7 @@ use serde::Serialize;
 
 use super::{AssignedPiece, SimSkills, MAX_MISSES};
 use crate::exec::{Arm, SkillError};
-use crate::kinematics::Psm;
-use crate::skills::coordination::{ArmKinematics, ArmStart};
+use crate::skills::coordination::ArmStart;
 use crate::skills::piece_split::xy_distance;
 use crate::skills::schedule::{self, ArmState, ScheduledPiece, DEFAULT_NODE_BUDGET};
 
@@ -75,19 +74,7 @@ impl SimSkills {
             .iter()
             .map(|a| self.arm_index(*a))
             .collect::<Result<_, _>>()?;
-        for (i, group) in indices.iter().zip(groups) {
-            let slot = &mut self.arms[*i].1;
-            slot.pieces = group
-                .into_iter()
-                .map(|position| AssignedPiece {
-                    position,
-                    taken: false,
-                    misses: 0,
-                    arrived: false,
-                })
-                .collect();
-            slot.current_piece = None;
-        }
+        self.give_pieces(&indices, groups);
         self.schedule = Some(ActiveSchedule {
             arms: arms.to_vec(),
             sequence,
@@ -117,16 +104,7 @@ impl SimSkills {
         for arm in arms {
             let i = self.arm_index(*arm)?;
             let name = arm.to_string();
-            let (_, file, world_from_rcm) = self
-                .params
-                .arm_models
-                .iter()
-                .find(|(n, ..)| *n == name)
-                .ok_or_else(|| {
-                    SkillError::new(format!("the scene gives no arm model of {name}"))
-                })?;
-            let psm = Psm::load(file).map_err(|e| SkillError::new(format!("{name}: {e}")))?;
-            kinematics.push(ArmKinematics::new(&name, psm, *world_from_rcm));
+            kinematics.push(self.arm_kinematics(*arm)?);
             let slot = &self.arms[i].1;
             let view = slot
                 .view
