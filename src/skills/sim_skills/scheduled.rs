@@ -61,6 +61,12 @@ pub(super) struct ActiveSchedule {
     pub(super) report: ScheduleReport,
 }
 
+/// A time in seconds to the microsecond (sim time's unit), so that sums of control periods print
+/// as they read (`20.22`, not `20.220000000000002`).
+fn to_us(s: f64) -> f64 {
+    (s * 1e6).round() / 1e6
+}
+
 impl SimSkills {
     /// `<ps:schedule arms="..">`: solves the schedule for the pieces on the tissue and gives each arm
     /// its pieces in order.
@@ -158,25 +164,25 @@ impl SimSkills {
                 .push(ScheduledPiece {
                     piece: u.piece,
                     position_m: [p.x, p.y, p.z],
-                    start_s: t.start_s,
-                    lifted_s: t.lifted_s,
-                    carry_start_s: t.carry_start_s,
-                    dropped_s: t.dropped_s,
-                    end_s: t.end_s,
+                    start_s: to_us(t.start_s),
+                    lifted_s: to_us(t.lifted_s),
+                    carry_start_s: to_us(t.carry_start_s),
+                    dropped_s: to_us(t.dropped_s),
+                    end_s: to_us(t.end_s),
                     bowl_turn: turn,
                 });
         }
         let start_s = self.utime as f64 / 1e6;
         let report = ScheduleReport {
-            predicted_makespan_s: sol.timed.makespan_s,
-            lower_bound_s: sol.lower_bound_s,
-            relaxed_lower_bound_s: sol.relaxed_bound_s,
+            predicted_makespan_s: to_us(sol.timed.makespan_s),
+            lower_bound_s: to_us(sol.lower_bound_s),
+            relaxed_lower_bound_s: to_us(sol.relaxed_bound_s),
             conflicts_kept: sol.conflicts_kept,
             optimal: sol.optimal,
             nodes: sol.nodes,
             start_s,
-            predicted_completion_time_s: start_s + sol.timed.makespan_s,
-            lower_bound_completion_s: start_s + sol.lower_bound_s,
+            predicted_completion_time_s: to_us(start_s + sol.timed.makespan_s),
+            lower_bound_completion_s: to_us(start_s + sol.lower_bound_s),
             arms: per_arm,
             bowl_sequence,
             solves: 1,
