@@ -114,6 +114,9 @@ fn a_realtime_trial_decodes_on_every_channel_with_the_spy_jar() {
         channels.insert("ECM/stereo".into());
         wanted += 1;
     }
+    // Wait for every channel, not only for `wanted` types: a type heard on one channel (joint
+    // states) does not mean its other channels (the jaw's move_jp) were heard yet.
+    let all: Vec<&str> = channels.iter().map(String::as_str).collect();
     let out = Command::new("java")
         .args([
             "-cp",
@@ -122,6 +125,7 @@ fn a_realtime_trial_decodes_on_every_channel_with_the_spy_jar() {
             "live",
             &url,
             &wanted.to_string(),
+            &all.join(","),
         ])
         .output()
         .unwrap();

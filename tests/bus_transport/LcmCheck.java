@@ -3,7 +3,8 @@
 // scans the class path for LCMEncodable classes and indexes them by fingerprint.
 //
 //   java LcmCheck log FILE        read FILE with lcm.logging.Log; decode, re-encode and compare every event
-//   java LcmCheck live URL N      subscribe to everything on URL; exit once N distinct types have decoded
+//   java LcmCheck live URL N [CHANNELS]  subscribe to everything on URL; exit once N distinct types
+//                                 have decoded (and every channel of the comma-separated list was heard)
 //
 // Output: one line "OK CHANNEL CLASS" per decoded event, then "decoded N"; exit 1 on any failure.
 import java.io.ByteArrayInputStream;
@@ -61,8 +62,9 @@ public class LcmCheck {
         return failed == 0 ? 0 : 1;
     }
 
-    static int live(String url, int wanted) throws Exception {
+    static int live(String url, int wanted, Set<String> channels) throws Exception {
         final Set<String> seen = new TreeSet<>();
+        final Set<String> heard = new TreeSet<>();
         final int[] failed = {0};
         LCM lcm = new LCM(url);
         lcm.subscribeAll(new LCMSubscriber() {
@@ -72,7 +74,7 @@ public class LcmCheck {
                     ins.readFully(data);
                     String name = decode(channel, data);
                     synchronized (seen) {
-                        if (name != null) seen.add(name); else failed[0]++;
+                        if (name != null) { seen.add(name); heard.add(channel); } else failed[0]++;
                         seen.notifyAll();
                     }
                 } catch (Exception e) {
@@ -85,7 +87,8 @@ public class LcmCheck {
         System.out.flush();
         long deadline = System.currentTimeMillis() + 30_000;
         synchronized (seen) {
-            while (seen.size() < wanted && failed[0] == 0 && System.currentTimeMillis() < deadline) {
+            while ((seen.size() < wanted || !heard.containsAll(channels)) && failed[0] == 0
+                    && System.currentTimeMillis() < deadline) {
                 seen.wait(200);
             }
         }
@@ -95,7 +98,9 @@ public class LcmCheck {
     }
 
     public static void main(String[] args) throws Exception {
-        int status = args[0].equals("log") ? checkLog(args[1]) : live(args[1], Integer.parseInt(args[2]));
+        Set<String> channels = new TreeSet<>();
+        if (args.length > 3) channels.addAll(java.util.Arrays.asList(args[3].split(",")));
+        int status = args[0].equals("log") ? checkLog(args[1]) : live(args[1], Integer.parseInt(args[2]), channels);
         System.out.flush();
         System.exit(status);
     }
