@@ -331,29 +331,11 @@ impl ArmKinematics {
         label: &str,
     ) -> Result<MotionTiming, PredictError> {
         let (arm, jaw, duration_s) = self.trapezoids(from, goal, label)?;
-        let period_s = TICKS_PER_PERIOD as f64 * PHYSICS_DT_S;
-        let periods = (duration_s / period_s).ceil().max(0.0) as u64;
-        let t_s = (periods * TICKS_PER_PERIOD) as f64 * PHYSICS_DT_S;
-        let mut q = from.joints;
-        let mut jaw_sp = [from.jaw_setpoint_rad];
-        if let Some(tr) = &arm {
-            tr.position_at(t_s, &mut q);
-        }
-        if let Some(tr) = &jaw {
-            tr.position_at(t_s, &mut jaw_sp);
-        }
+        let periods = periods_of(duration_s);
         Ok(MotionTiming {
             duration_s,
             periods,
-            end: ArmStart {
-                joints: q,
-                jaw_setpoint_rad: jaw_sp[0],
-                jaw_measured_rad: if jaw.is_some() {
-                    jaw_sp[0]
-                } else {
-                    from.jaw_measured_rad
-                },
-            },
+            end: end_of(from, &arm, &jaw, periods),
         })
     }
 
@@ -367,8 +349,7 @@ impl ArmKinematics {
         label: &str,
     ) -> Result<PredictedMotion, PredictError> {
         let (arm, jaw, duration_s) = self.trapezoids(from, goal, label)?;
-        let period_s = TICKS_PER_PERIOD as f64 * PHYSICS_DT_S;
-        let periods = (duration_s / period_s).ceil().max(0.0) as u64;
+        let periods = periods_of(duration_s);
         let mut q = from.joints;
         let mut jaw_sp = [from.jaw_setpoint_rad];
         let jaw_at = |sp: f64| match &jaw {
@@ -410,27 +391,52 @@ impl ArmKinematics {
                 InstrumentVolume::from_capsules(capsules)
             })
             .collect();
-        let end_jaw = jaw_sp[0];
-        let end = ArmStart {
-            joints: q,
-            jaw_setpoint_rad: end_jaw,
-            // After a closing jaw move the jaws are somewhere between the goal and where they were
-            // (a grasped piece stops them): the hold keeps the range until the jaws are measured.
-            jaw_measured_rad: if jaw.is_some() {
-                end_jaw
-            } else {
-                from.jaw_measured_rad
-            },
-        };
+        let end = end_of(from, &arm, &jaw, periods);
         Ok(PredictedMotion {
             arm: self.name.clone(),
             label: label.to_owned(),
             start_hold: self.hold(from),
-            end_hold: self.volume_at(&q, jaw_at(end_jaw)),
+            end_hold: self.volume_at(&end.joints, jaw_at(end.jaw_setpoint_rad)),
             samples,
             end,
             duration_s,
         })
+    }
+}
+
+/// Control periods until a motion of `duration_s` stands at its goal (the duration rounded up to
+/// the period grid the sim applies commands on).
+fn periods_of(duration_s: f64) -> u64 {
+    let period_s = TICKS_PER_PERIOD as f64 * PHYSICS_DT_S;
+    (duration_s / period_s).ceil().max(0.0) as u64
+}
+
+/// Where the trapezoids started from `from` leave the arm after `periods` control periods. After a
+/// jaw move the jaws are somewhere between the goal and where they were (a grasped piece stops
+/// them): the measured jaw is taken as the setpoint until the jaws are measured again.
+fn end_of(
+    from: &ArmStart,
+    arm: &Option<JointTrajectory>,
+    jaw: &Option<JointTrajectory>,
+    periods: u64,
+) -> ArmStart {
+    let t_s = (periods * TICKS_PER_PERIOD) as f64 * PHYSICS_DT_S;
+    let mut joints = from.joints;
+    let mut jaw_sp = [from.jaw_setpoint_rad];
+    if let Some(tr) = arm {
+        tr.position_at(t_s, &mut joints);
+    }
+    if let Some(tr) = jaw {
+        tr.position_at(t_s, &mut jaw_sp);
+    }
+    ArmStart {
+        joints,
+        jaw_setpoint_rad: jaw_sp[0],
+        jaw_measured_rad: if jaw.is_some() {
+            jaw_sp[0]
+        } else {
+            from.jaw_measured_rad
+        },
     }
 }
 
