@@ -67,18 +67,10 @@ impl SimSkills {
             let at = measured(&self.arms, &name).ok_or_else(|| {
                 SkillError::new(format!("no measured joints of {name} yet to coordinate it"))
             })?;
-            added.push((kinematics, at));
-        }
-        let mut asides = Vec::new();
-        for (kinematics, _) in &added {
-            let arm: Arm = kinematics
-                .name
-                .parse()
-                .map_err(|_| SkillError::new(format!("`{}` is not an arm", kinematics.name)))?;
-            asides.push(self.aside_places(arm)?);
+            added.push((kinematics, at, self.aside_places(*arm)?));
         }
         let gate = self.gate.get_or_insert_with(|| MotionGate::new(MARGIN_M));
-        for ((kinematics, at), places) in added.into_iter().zip(asides) {
+        for (kinematics, at, places) in added {
             let name = kinematics.name.clone();
             gate.add_arm(kinematics, at);
             gate.set_step_aside(&name, places);
@@ -86,30 +78,34 @@ impl SimSkills {
         Ok(())
     }
 
-    /// Where a coordinated arm steps aside for an arm it starves (see
-    /// [`MotionGate::set_step_aside`]): the plan's `yield` target, then `home` (out of every other
-    /// arm's way in every scene). None without a `yield` target: the plan did not ask arms to make
-    /// way for each other.
-    fn aside_places(&self, arm: Arm) -> Result<Vec<(String, ArmCommand)>, SkillError> {
-        let Some(first) = self.yield_to else {
-            return Ok(Vec::new());
-        };
-        let i = self.arm_index(arm)?;
-        let mut places = Vec::new();
-        for to in [first, MoveTarget::Home] {
-            if places
-                .iter()
-                .any(|(label, _): &(String, ArmCommand)| label.ends_with(snake_target(to).as_str()))
-            {
-                continue;
-            }
-            let goal = self.move_goal(i, to)?;
-            places.push((
-                format!("move {arm} {}", snake_target(to)),
-                ArmCommand::MoveCp(goal),
-            ));
+    /// Where an arm goes to make way for others: the plan's `yield` target, then `home` (out of every
+    /// other arm's way in every scene; with three arms the yield target can lie on another's way).
+    /// None without a `yield` target: the plan did not ask arms to make way for each other.
+    fn yield_targets(&self) -> Vec<MoveTarget> {
+        match self.yield_to {
+            None => Vec::new(),
+            Some(MoveTarget::Home) => vec![MoveTarget::Home],
+            Some(first) => vec![first, MoveTarget::Home],
         }
-        Ok(places)
+    }
+
+    /// `move ARM TARGET` for the gate's own motions (detours, making way, stepping aside): its
+    /// label and command.
+    fn move_to_target(&self, arm: Arm, to: MoveTarget) -> Result<(String, ArmCommand), SkillError> {
+        let goal = self.move_goal(self.arm_index(arm)?, to)?;
+        Ok((
+            format!("move {arm} {}", snake_target(to)),
+            ArmCommand::MoveCp(goal),
+        ))
+    }
+
+    /// Where a coordinated arm steps aside for an arm it starves (see
+    /// [`MotionGate::set_step_aside`]): [`Self::yield_targets`].
+    fn aside_places(&self, arm: Arm) -> Result<Vec<(String, ArmCommand)>, SkillError> {
+        self.yield_targets()
+            .into_iter()
+            .map(|to| self.move_to_target(arm, to))
+            .collect()
     }
 
     /// `insert` and `extract` stream `servo_cp` setpoints, which the gate does not predict: a
@@ -240,31 +236,22 @@ impl SimSkills {
         if self.make_way_for(&deadlock) {
             return None;
         }
-        let Some(first) = self.yield_to else {
-            return Some(deadlock);
-        };
-        // The plan's yield target, then home (out of every other arm's way in every scene: with
-        // three arms the yield target can lie on another's way).
-        let targets: Vec<MoveTarget> = if first == MoveTarget::Home {
-            vec![first]
-        } else {
-            vec![first, MoveTarget::Home]
-        };
-        for (wait, to) in targets
-            .iter()
-            .flat_map(|&to| deadlock.waits.iter().rev().map(move |w| (w, to)))
+        for (wait, to) in self
+            .yield_targets()
+            .into_iter()
+            .flat_map(|to| deadlock.waits.iter().rev().map(move |w| (w, to)))
         {
             let Ok(arm) = wait.arm.parse::<Arm>() else {
                 continue;
             };
-            let Ok(goal) = self.arm_index(arm).and_then(|i| self.move_goal(i, to)) else {
+            let Ok((label, command)) = self.move_to_target(arm, to) else {
                 continue;
             };
             let detour = GatedCommand {
                 action_id: 0,
-                label: format!("move {arm} {}", snake_target(to)),
+                label,
                 command_id: self.next_command_id,
-                command: ArmCommand::MoveCp(goal),
+                command,
             };
             let made = match self.gate.as_mut() {
                 Some(gate) => {
@@ -296,20 +283,20 @@ impl SimSkills {
                     .gate
                     .as_ref()
                     .is_some_and(|g| g.is_finished(&blocker.arm));
-                let Ok(arm) = blocker.arm.parse::<Arm>() else {
-                    continue;
-                };
-                let Ok(goal) = self.arm_index(arm).and_then(|i| self.move_goal(i, to)) else {
-                    continue;
-                };
                 if !finished {
                     continue;
                 }
+                let Ok(arm) = blocker.arm.parse::<Arm>() else {
+                    continue;
+                };
+                let Ok((label, command)) = self.move_to_target(arm, to) else {
+                    continue;
+                };
                 let command = GatedCommand {
                     action_id: 0,
-                    label: format!("move {arm} {}", snake_target(to)),
+                    label,
                     command_id: self.next_command_id,
-                    command: ArmCommand::MoveCp(goal),
+                    command,
                 };
                 let for_whom = format!("{}'s `{}`", wait.arm, wait.motion);
                 let made = match self.gate.as_mut() {
