@@ -524,14 +524,8 @@ impl SimSkills {
             .map(|(k, _)| k)
             .ok_or_else(|| SkillError::new("no assigned piece left to pick"))?;
         let piece = &mut slot.pieces[best];
-        if let Some(fresh) = seen
-            .iter()
-            .filter(|s| xy_distance(s, &piece.position) < SAME_PIECE_M)
-            .min_by(|a, b| {
-                xy_distance(a, &piece.position).total_cmp(&xy_distance(b, &piece.position))
-            })
-        {
-            piece.position = *fresh;
+        if let Some(fresh) = seen_at(&seen, &piece.position) {
+            piece.position = fresh;
         }
         slot.current_piece = Some(best);
         Ok(())
@@ -800,6 +794,14 @@ impl Skills for SimSkills {
     ) -> Result<(), SkillError> {
         self.start_coordinating(arms, yield_to, make_way)
     }
+}
+
+/// The detection among `seen` that is the piece at `at`: the nearest within [`SAME_PIECE_M`] (xy).
+fn seen_at(seen: &[Point3<f64>], at: &Point3<f64>) -> Option<Point3<f64>> {
+    seen.iter()
+        .filter(|q| xy_distance(q, at) < SAME_PIECE_M)
+        .min_by(|a, b| xy_distance(a, at).total_cmp(&xy_distance(b, at)))
+        .copied()
 }
 
 /// The tool pointing down ([`tool_down_rotation`]), its tip `height_m` above the surface over `xy`:

@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use nalgebra::Point3;
 use serde::Serialize;
 
-use super::{AssignedPiece, SimSkills, MAX_MISSES};
+use super::{seen_at, AssignedPiece, SimSkills, MAX_MISSES};
 use crate::exec::{Arm, SkillError};
 use crate::skills::coordination::ArmStart;
 use crate::skills::piece_split::xy_distance;
@@ -240,11 +240,7 @@ impl SimSkills {
             return Some(Err(SkillError::new("no assigned piece left to pick")));
         };
         let scheduled = self.arms[i].1.pieces[k].position;
-        let fresh = seen
-            .iter()
-            .filter(|q| xy_distance(q, &scheduled) < super::SAME_PIECE_M)
-            .min_by(|a, b| xy_distance(a, &scheduled).total_cmp(&xy_distance(b, &scheduled)))
-            .copied();
+        let fresh = seen_at(&seen, &scheduled);
         let moved = fresh.is_some_and(|f| xy_distance(&f, &scheduled) > MOVED_M);
         let missed = self.arms[i].1.pieces[k].misses > 0;
         if moved || missed {
@@ -260,15 +256,8 @@ impl SimSkills {
             .pieces
             .iter()
             .position(|p| !p.taken && p.misses < MAX_MISSES)?;
-        if let Some(f) = seen
-            .iter()
-            .filter(|q| xy_distance(q, &slot.pieces[k].position) < super::SAME_PIECE_M)
-            .min_by(|a, b| {
-                xy_distance(a, &slot.pieces[k].position)
-                    .total_cmp(&xy_distance(b, &slot.pieces[k].position))
-            })
-        {
-            slot.pieces[k].position = *f;
+        if let Some(f) = seen_at(&seen, &slot.pieces[k].position) {
+            slot.pieces[k].position = f;
         }
         slot.current_piece = Some(k);
         Some(Ok(()))
