@@ -6,12 +6,15 @@
 //! with other jobs, wall time counts the time the thread waited for a core; what the executive's tick
 //! spends is its CPU time.
 
+#[path = "support/arms.rs"]
+mod arms;
 #[path = "support/cpu_time.rs"]
 mod cpu_time;
+use arms::layout_kinematics;
 use cpu_time::CpuTime;
 use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::{Isometry3, Translation3};
-use parsurg::kinematics::{tool_down_rotation, Psm};
+use parsurg::kinematics::tool_down_rotation;
 use parsurg::skills::coordination::{
     ArmKinematics, ArmStart, Decision, MotionGoal, Reservations, MARGIN_M,
 };
@@ -30,14 +33,7 @@ fn benches(c: &mut Criterion<CpuTime>) {
         .expect("models/scenes/debridement.toml loads")
         .layout(3)
         .expect("a layout");
-    let arms: Vec<ArmKinematics> = layout
-        .arms
-        .iter()
-        .map(|a| {
-            let psm = Psm::load(&a.arm_file).expect("arm file loads");
-            ArmKinematics::new(&a.name, psm, a.world_from_rcm)
-        })
-        .collect();
+    let arms: Vec<ArmKinematics> = layout_kinematics(&layout);
     // Where the sim starts each arm (the scene's home).
     let sim = Sim::new(&layout, SimOptions::default()).expect("the sim builds");
     let start = |i: usize| ArmStart {

@@ -6,12 +6,15 @@
 //!
 //! Measured in the thread's CPU time, as the coordination bench (support/cpu_time.rs).
 
+#[path = "support/arms.rs"]
+mod arms;
 #[path = "support/cpu_time.rs"]
 mod cpu_time;
+use arms::layout_kinematics;
 use cpu_time::CpuTime;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use nalgebra::Point3;
-use parsurg::kinematics::Psm;
+
 use parsurg::skills::coordination::{ArmKinematics, ArmStart};
 use parsurg::skills::schedule::{build, solve, ArmState, Instance, DEFAULT_NODE_BUDGET};
 use parsurg::skills::sim_skills::SkillParams;
@@ -24,14 +27,7 @@ fn instance(scene: &str, seed: u64) -> Instance {
         SceneConfig::load(&models.join(format!("scenes/{scene}.toml"))).expect("the scene loads");
     let layout = config.layout(seed).expect("a layout");
     let params = SkillParams::from_scene(&config, &layout);
-    let kinematics: Vec<ArmKinematics> = layout
-        .arms
-        .iter()
-        .map(|a| {
-            let psm = Psm::load(&a.arm_file).expect("arm file loads");
-            ArmKinematics::new(&a.name, psm, a.world_from_rcm)
-        })
-        .collect();
+    let kinematics: Vec<ArmKinematics> = layout_kinematics(&layout);
     let rcms: Vec<Point3<f64>> = layout
         .arms
         .iter()
