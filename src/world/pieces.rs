@@ -65,10 +65,55 @@ struct PieceBody {
     world_from_piece: Isometry3<f64>,
     tip_from_piece: Isometry3<f64>,
     grip_jaw_rad: f64,
-    /// Ticks since `still_since` during which the piece stayed within the rest bound of it.
+    /// Whether it has lain still long enough to count as at rest.
+    rest: RestWindow,
+}
+
+/// The rest rule of one piece ([`REST_SPEED_M_S`] over [`REST_TICKS`]): fed the piece's pose after
+/// every dynamics tick, it says when no point of the piece has moved, since the window began, more
+/// than the rest speed allows over a window. Displacement from the window's start, not speed from
+/// tick to tick: the contact solver's single-tick spins of a piece lying on another (up to ~3 rad/s,
+/// a few micrometres of motion) must not keep a piece that goes nowhere from ever resting.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RestWindow {
+    /// Ticks since `since` during which the piece stayed within the bound of it.
     still_ticks: u32,
-    /// Where the piece was when the current rest window began.
-    still_since: Isometry3<f64>,
+    /// Where the piece was when the current window began.
+    since: Isometry3<f64>,
+}
+
+impl RestWindow {
+    /// A window not yet begun (the next pose observed begins it).
+    pub fn new(at: Isometry3<f64>) -> Self {
+        Self {
+            still_ticks: 0,
+            since: at,
+        }
+    }
+
+    /// Forget the window (the piece was let go, or knocked out of the bowl).
+    pub fn restart(&mut self) {
+        self.still_ticks = 0;
+    }
+
+    /// The piece's pose after a tick (`half_diagonal_m`: half its box's diagonal, how far its
+    /// corners are from its centre). True once it has stayed within the bound for [`REST_TICKS`].
+    pub fn observe(&mut self, pose: &Isometry3<f64>, half_diagonal_m: f64) -> bool {
+        if self.still_ticks == 0 {
+            self.since = *pose;
+        }
+        let since = &self.since;
+        let moved_m = (pose.translation.vector - since.translation.vector).norm()
+            + (since.rotation.inverse() * pose.rotation).angle() * half_diagonal_m;
+        let window_m = REST_SPEED_M_S * f64::from(REST_TICKS) * super::sim::PHYSICS_DT_S;
+        if moved_m <= window_m {
+            self.still_ticks += 1;
+        } else {
+            self.since = *pose;
+            self.still_ticks = 0;
+        }
+        self.still_ticks >= REST_TICKS
+    }
 }
 
 /// All pieces and the bowl.
@@ -142,8 +187,7 @@ impl Pieces {
                 world_from_piece: p.world_from_piece,
                 tip_from_piece: Isometry3::identity(),
                 grip_jaw_rad: 0.0,
-                still_ticks: 0,
-                still_since: p.world_from_piece,
+                rest: RestWindow::new(p.world_from_piece),
             });
         }
         Ok(Self {
@@ -174,7 +218,7 @@ impl Pieces {
             if jaw_now_rad > p.grip_jaw_rad + RELEASE_MARGIN_RAD {
                 world.set_kinematic(p.body, false)?;
                 p.state = PieceState::Free;
-                p.still_ticks = 0;
+                p.rest.restart();
                 return Ok(None);
             }
             p.world_from_piece = world_from_tip * p.tip_from_piece;
@@ -240,26 +284,12 @@ impl Pieces {
                 // Knocked out of the cup (by a piece falling onto it): no longer removed.
                 if self.bowl.as_ref().is_some_and(|b| !inside_bowl(b, &here)) {
                     p.state = PieceState::Free;
-                    p.still_ticks = 0;
+                    p.rest.restart();
                 }
                 continue;
             }
             let half_diagonal_m = p.layout.size_m.norm() / 2.0;
-            if p.still_ticks == 0 {
-                p.still_since = p.world_from_piece;
-            }
-            let since = &p.still_since;
-            let moved_m = (p.world_from_piece.translation.vector - since.translation.vector).norm()
-                + (since.rotation.inverse() * p.world_from_piece.rotation).angle()
-                    * half_diagonal_m;
-            let window_m = REST_SPEED_M_S * f64::from(REST_TICKS) * super::sim::PHYSICS_DT_S;
-            if moved_m <= window_m {
-                p.still_ticks += 1;
-            } else {
-                p.still_since = p.world_from_piece;
-                p.still_ticks = 0;
-            }
-            if p.still_ticks >= REST_TICKS {
+            if p.rest.observe(&p.world_from_piece, half_diagonal_m) {
                 if let Some(b) = &self.bowl {
                     if inside_bowl(b, &here) {
                         p.state = PieceState::InBowl;
@@ -367,6 +397,87 @@ mod tests {
             let arc = std::f64::consts::TAU * b.top_radius_m / BOWL_SEGMENTS as f64;
             assert!(2.0 * h.y > arc);
         }
+    }
+
+    /// Half the diagonal of the debridement scene's pieces (5 × 5 × 3 mm, `models/scenes`).
+    const HALF_DIAGONAL_M: f64 = 0.003_841;
+
+    /// Ticks until `poses` first count as at rest (`None`: never).
+    fn ticks_to_rest(poses: impl IntoIterator<Item = Isometry3<f64>>) -> Option<usize> {
+        let mut rest = RestWindow::new(Isometry3::identity());
+        poses
+            .into_iter()
+            .position(|pose| rest.observe(&pose, HALF_DIAGONAL_M))
+            .map(|i| i + 1)
+    }
+
+    /// A piece lying on another in the bowl, as the contact solver shakes it (seed 195's eighth
+    /// piece): every other tick a spin of 3 rad/s for one tick about a tilted axis, then back, its
+    /// centre trembling by a micrometre.
+    fn shaken(tick: usize) -> Isometry3<f64> {
+        let axis = nalgebra::Unit::new_normalize(Vector3::new(0.3, -0.2, 1.0));
+        let turn_rad = if tick % 2 == 1 { 3.0 * PHYSICS_DT } else { 0.0 };
+        Isometry3::from_parts(
+            Translation3::new(0.01, 0.02, 0.004 + 1e-6 * (tick % 3) as f64),
+            UnitQuaternion::from_axis_angle(&axis, turn_rad),
+        )
+    }
+
+    const PHYSICS_DT: f64 = super::super::sim::PHYSICS_DT_S;
+
+    #[test]
+    fn a_piece_the_contact_solver_shakes_in_place_comes_to_rest() {
+        // Tick to tick its corners move faster than the rest speed: a rule of instantaneous speed
+        // would never see 100 quiet ticks in a row (the cause of seed 195's 7 of 8).
+        let corner_speed_m_s = 3.0 * HALF_DIAGONAL_M;
+        assert!(corner_speed_m_s > 2.0 * REST_SPEED_M_S);
+        assert_eq!(
+            ticks_to_rest((0..1000).map(shaken)),
+            Some(REST_TICKS as usize)
+        );
+    }
+
+    #[test]
+    fn a_piece_that_creeps_or_jumps_is_not_at_rest() {
+        let sliding = |speed_m_s: f64| {
+            move |tick: usize| {
+                Isometry3::translation(speed_m_s * PHYSICS_DT * tick as f64, 0.0, 0.004)
+            }
+        };
+        // Faster than the rest speed, however steadily: never.
+        assert_eq!(
+            ticks_to_rest((0..2000).map(sliding(1.2 * REST_SPEED_M_S))),
+            None
+        );
+        // Slower: one window.
+        assert_eq!(
+            ticks_to_rest((0..2000).map(sliding(0.8 * REST_SPEED_M_S))),
+            Some(REST_TICKS as usize)
+        );
+        // A 1 mm jump half-way through a window ends it; the next begins at the tick after.
+        let jump = |tick: usize| {
+            let x = if tick < 50 { 0.0 } else { 0.001 };
+            Isometry3::translation(x, 0.0, 0.004)
+        };
+        assert_eq!(
+            ticks_to_rest((0..1000).map(jump)),
+            Some(51 + REST_TICKS as usize)
+        );
+        // Turning slowly but steadily (2 rad/s at the corners' 3.8 mm: 7.7 mm/s): never.
+        let turning =
+            |tick: usize| Isometry3::rotation(Vector3::z() * (2.0 * PHYSICS_DT * tick as f64));
+        assert_eq!(ticks_to_rest((0..2000).map(turning)), None);
+    }
+
+    #[test]
+    fn a_restarted_window_needs_a_whole_window_again() {
+        let mut rest = RestWindow::new(Isometry3::identity());
+        let still = Isometry3::translation(0.0, 0.0, 0.004);
+        assert!((1..REST_TICKS).all(|_| !rest.observe(&still, HALF_DIAGONAL_M)));
+        assert!(rest.observe(&still, HALF_DIAGONAL_M));
+        rest.restart();
+        assert!((1..REST_TICKS).all(|_| !rest.observe(&still, HALF_DIAGONAL_M)));
+        assert!(rest.observe(&still, HALF_DIAGONAL_M));
     }
 
     #[test]
