@@ -318,16 +318,6 @@ fn lcm_logplayer_replays_a_parsurg_log_that_lcm_logger_records_event_for_event()
     assert_eq!(numbers, (0..wanted as i64).collect::<Vec<_>>());
 }
 
-/// The project venv's Python if there is one, else `python3` (the interpreter with PyPI `lcm`).
-fn python() -> Command {
-    let venv = repo_file(".venv/bin/python");
-    Command::new(if venv.is_file() {
-        venv
-    } else {
-        "python3".into()
-    })
-}
-
 #[test]
 fn parsurg_writes_the_same_bytes_as_liblcms_writer() {
     let dir = tempfile::tempdir().unwrap();
@@ -356,7 +346,8 @@ fn parsurg_writes_the_same_bytes_as_liblcms_writer() {
     script.push_str("log.close()\n");
     let script_path = dir.path().join("write.py");
     std::fs::write(&script_path, script).unwrap();
-    run_ok(python().arg(&script_path).arg(&theirs));
+    // PyPI `lcm` from the project venv (a missing venv is named, with the command that makes it).
+    run_ok(python::python().arg(&script_path).arg(&theirs));
     let (a, b) = (
         std::fs::read(&ours).unwrap(),
         std::fs::read(&theirs).unwrap(),

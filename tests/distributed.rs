@@ -53,6 +53,37 @@ impl Procs {
             );
             std::thread::sleep(Duration::from_millis(20));
         }
+        self.take_output(k)
+    }
+
+    /// Waits for one process (at most `limit`) while `progress` (e.g. the last tick heard) keeps
+    /// changing: a value that stays the same for `still_for` while the process runs is a stall.
+    pub(crate) fn wait_progressing(
+        &mut self,
+        k: usize,
+        limit: Duration,
+        still_for: Duration,
+        progress: impl Fn() -> i64,
+    ) -> Output {
+        let deadline = Instant::now() + limit;
+        let (mut last, mut changed) = (progress(), Instant::now());
+        while self.0[k].try_wait().unwrap().is_none() {
+            let now = Instant::now();
+            let seen = progress();
+            if seen != last {
+                (last, changed) = (seen, now);
+            }
+            assert!(
+                now.duration_since(changed) < still_for,
+                "process {k} stalled: its progress stood at {last} for {still_for:?}"
+            );
+            assert!(now < deadline, "process {k} still running after {limit:?}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        self.take_output(k)
+    }
+
+    fn take_output(&mut self, k: usize) -> Output {
         let child = std::mem::replace(&mut self.0[k], parsurg().arg("--version").spawn().unwrap());
         child.wait_with_output().unwrap()
     }

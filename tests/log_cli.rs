@@ -3,7 +3,7 @@
 //! back with pandas.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use parsurg::bus::{msg, registry, EventLogWriter, LcmMessage};
 use serde_json::Value;
@@ -156,16 +156,6 @@ fn dump_filters_channels_and_summarises_stereo_frames_unless_asked() {
     assert!(stderr(&bad).contains("--channels `(`"), "{}", stderr(&bad));
 }
 
-/// The project venv's Python if there is one, else `python3`.
-fn python() -> Command {
-    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
-    Command::new(if venv.is_file() {
-        venv
-    } else {
-        "python3".into()
-    })
-}
-
 /// Reads every CSV of an export with pandas (the test venv's, scripts/requirements-test.txt):
 /// {channel: [{column: text}]} as JSON.
 const READ_BACK: &str = r#"
@@ -245,7 +235,7 @@ fn export_writes_one_csv_per_channel_that_python_reads_back_value_for_value() {
     assert!(out.status.success(), "{}", stderr(&out));
     let dump = lines(&run(&["log", "dump"], &path));
 
-    let py = python()
+    let py = crate::support::python::python()
         .arg("-c")
         .arg(READ_BACK)
         .arg(&out_dir)
