@@ -1,6 +1,6 @@
 //! Property tests over hostile input, seeds fixed: every message decoder, the event-log reader and
-//! the plan loader take arbitrary and mutated bytes without a panic, and what they accept is
-//! consistent. `PARSURG_FUZZ_CASES=N` runs N cases per property (the default keeps a debug run fast);
+//! every file loader (plan, scene, dVRK arm / kinematic / tool JSON, camera, perception) take
+//! arbitrary and mutated bytes without a panic, and what they accept is consistent. `PARSURG_FUZZ_CASES=N` runs N cases per property (the default keeps a debug run fast);
 //! `scripts/fuzz-long.sh` runs a long one.
 
 use std::path::Path;
@@ -223,6 +223,136 @@ fn the_plan_loader_takes_mutated_plans_without_a_panic() {
                 prop_assert!(!errors.0.is_empty());
                 prop_assert!(errors.to_string().starts_with("m.scxml:"));
             }
+        }
+        Ok(())
+    });
+}
+
+/// The shipped file `relative` (under the checkout).
+fn shipped(relative: &str) -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)).unwrap()
+}
+
+/// One of `texts` with one to three stretches cut and replaced by a few characters of `tokens`
+/// (a regex), or by one of the values that break numeric code (`nan`, `1e999`, `-0`, ...).
+fn mutated_text(texts: Vec<String>, tokens: &'static str) -> impl Strategy<Value = String> {
+    let insert = prop_oneof![
+        3 => proptest::string::string_regex(tokens).unwrap(),
+        1 => prop::sample::select(vec![
+            "nan", "inf", "-inf", "1e999", "-1e999", "-0", "0", "1e-320", "99999", "-1",
+            "18446744073709551616", "[]", "{}", "\"\"", "[[]]", "true", "\u{e9}", "\"PSM9\"",
+        ])
+        .prop_map(str::to_owned),
+    ];
+    (
+        prop::sample::select(texts),
+        proptest::collection::vec((any::<prop::sample::Index>(), 0..40_usize, insert), 1..4),
+    )
+        .prop_map(|(text, edits)| {
+            let mut text = text.into_bytes();
+            for (at, cut, insert) in edits {
+                let i = at.index(text.len());
+                let end = (i + cut).min(text.len());
+                text.splice(i..end, insert.into_bytes());
+            }
+            String::from_utf8_lossy(&text).into_owned()
+        })
+}
+
+/// TOML's punctuation, digits and words.
+const TOML_TOKENS: &str = "[\\[\\]{}=,.\"'#0-9a-z_ \\-+\n]{0,12}";
+/// JSON's (and the dVRK files' comments).
+const JSON_TOKENS: &str = "[\\[\\]{}:,.\"0-9a-zA-Z_ \\-+/*\n]{0,12}";
+
+#[test]
+fn the_scene_loader_takes_mutated_scenes_without_a_panic() {
+    let scenes: Vec<String> = ["debridement", "debridement3", "mts", "mts3"]
+        .iter()
+        .map(|s| shipped(&format!("models/scenes/{s}.toml")))
+        .collect();
+    // Named as if beside the shipped scenes, so that arm files resolve as theirs do.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenes/mutated.toml");
+    check(
+        "scene loader",
+        201,
+        2000,
+        mutated_text(scenes, TOML_TOKENS),
+        |text| {
+            if let Err(e) = parsurg::world::SceneConfig::parse(&text, &path) {
+                prop_assert!(e.to_string().contains("mutated.toml"), "{e}");
+            }
+            Ok(())
+        },
+    );
+}
+
+#[test]
+fn the_camera_and_perception_loaders_take_mutated_files_without_a_panic() {
+    let camera = vec![shipped("models/ecm.toml")];
+    check(
+        "camera loader",
+        202,
+        2000,
+        mutated_text(camera, TOML_TOKENS),
+        |text| {
+            if let Err(e) = parsurg::camera::StereoCamera::from_toml(&text, Path::new("m.toml")) {
+                prop_assert!(e.to_string().contains("m.toml"), "{e}");
+            }
+            Ok(())
+        },
+    );
+    let perception = vec![shipped("models/perception.toml")];
+    check(
+        "perception loader",
+        203,
+        2000,
+        mutated_text(perception, TOML_TOKENS),
+        |text| {
+            if let Err(e) = parsurg::camera::PerceptionConfig::from_toml(&text, Path::new("p.toml"))
+            {
+                prop_assert!(e.to_string().contains("p.toml"), "{e}");
+            }
+            Ok(())
+        },
+    );
+}
+
+/// The dVRK files as the arm loader finds them: `arm/PSM1.json` naming `kinematic/PSM.json` and
+/// `tool/LARGE_NEEDLE_DRIVER_400006.json`; one of the three is mutated per case, and the arm is
+/// loaded and its KDL chain built (`Psm::load`).
+#[test]
+fn the_arm_loader_takes_mutated_dvrk_files_without_a_panic() {
+    const FILES: [&str; 3] = [
+        "arm/PSM1.json",
+        "kinematic/PSM.json",
+        "tool/LARGE_NEEDLE_DRIVER_400006.json",
+    ];
+    let originals: Vec<String> = FILES
+        .iter()
+        .map(|f| shipped(&format!("models/dvrk/{f}")))
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    for sub in ["arm", "kinematic", "tool"] {
+        std::fs::create_dir(dir.path().join(sub)).unwrap();
+    }
+    let strategy = (0..FILES.len()).prop_flat_map(move |which| {
+        (
+            Just(which),
+            mutated_text(vec![originals[which].clone()], JSON_TOKENS),
+        )
+    });
+    let originals: Vec<String> = FILES
+        .iter()
+        .map(|f| shipped(&format!("models/dvrk/{f}")))
+        .collect();
+    let arm_file = dir.path().join(FILES[0]);
+    check("arm loader", 204, 2000, strategy, |(which, text)| {
+        for (k, file) in FILES.iter().enumerate() {
+            let body = if k == which { &text } else { &originals[k] };
+            std::fs::write(dir.path().join(file), body).unwrap();
+        }
+        if let Err(e) = parsurg::kinematics::Psm::load(&arm_file) {
+            prop_assert!(e.to_string().contains(".json"), "{e}");
         }
         Ok(())
     });
