@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# A long run of the property tests over hostile input (decoders, log reader, plan loader):
+# A long run of the property tests over hostile input (decoders, log reader, plan, scene, camera,
+# perception and dVRK arm loaders):
 # CASES per property (default 200000), release build. Seeds stay fixed; raise CASES to go further.
 set -euo pipefail
 cd "$(dirname "$0")/.."
