@@ -41,8 +41,9 @@ pub const PLANS: [PlanInfo; 10] = [
     PlanInfo {
         name: "case3_parallel",
         task: Task::Debridement,
-        label: "Case III: two FSMs, no coordination",
-        description: "two arms in parallel, each running Case I's FSM, no coordination",
+        label: "Case III: parallel FSMs, no coordination",
+        description:
+            "the arms in parallel (two in the paper), each running Case I's FSM, no coordination",
         baseline: false,
     },
     PlanInfo {
@@ -66,7 +67,7 @@ pub const PLANS: [PlanInfo; 10] = [
         task: Task::Debridement,
         label: "Parallel FSMs, motions coordinated",
         description:
-            "Case III's two FSMs with every motion reserved in space and time (no bowl lock)",
+            "Case III's parallel FSMs with every motion reserved in space and time (no bowl lock)",
         baseline: false,
     },
     PlanInfo {
