@@ -15,7 +15,7 @@ use super::suture_params::{NeedleGrasp, SutureParams};
 use super::throw_marks::{ThrowMarks, ThrowSlot, SAME_THROW_ALONG_M};
 use super::view::{ArmView, Detection};
 use crate::arm_api::{start_joints, CONTROL_PERIOD_UTIME, HOME_JOINTS};
-use crate::exec::{Arm, MoveTarget};
+use crate::exec::{Arm, ExtractUntil, MoveTarget};
 use crate::kinematics::{tool_down_rotation, JointPositions, Psm};
 use crate::world::ThrowArc;
 
@@ -27,6 +27,29 @@ pub const OUT_MARGIN_RAD: f64 = 0.1;
 /// The arm's pose before it moves to insert must match the approach pose this well (m). Chosen: 1 mm,
 /// below the scene's 1.5 mm entry tolerance.
 pub const AT_APPROACH_M: f64 = 0.001;
+
+/// The approach pose of a throw ([`MoveTarget::Entry`]): the jaws holding the needle (`grasp`, radius
+/// `radius_m`) on the throw's circle with the tip [`APPROACH_RAD`] before the entry point.
+fn entry_goal(arc: &ThrowArc, grasp: &NeedleGrasp, radius_m: f64) -> Isometry3<f64> {
+    arc.needle_pose(-APPROACH_RAD) * grasp.jaw_from_needle(radius_m).inverse()
+}
+
+/// Where `insert` stops (progress, rad): the tip out of the exit, as far past it as the jaws
+/// (`grasp`) stay clear of the entry, the slack between the two shared evenly.
+fn insert_end_rad(arc: &ThrowArc, grasp: &NeedleGrasp) -> f64 {
+    let slack = PI - grasp.angle_from_tail_rad - arc.tip_out_rad();
+    arc.tip_out_rad() + slack / 2.0
+}
+
+/// Where `extract until=..` stops (progress, rad) for a needle inserted with `insert_grasp`.
+fn extract_end_rad(arc: &ThrowArc, until: ExtractUntil, insert_grasp: &NeedleGrasp) -> f64 {
+    match until {
+        // A short end left in: half the insertion grasp's distance from the tail, so the regrasp
+        // there is out of the tissue (paper IV-B, Case A).
+        ExtractUntil::Partial => arc.drawn_out_rad() - insert_grasp.angle_from_tail_rad / 2.0,
+        ExtractUntil::Out => arc.drawn_out_rad() + OUT_MARGIN_RAD,
+    }
+}
 
 /// The executive's own account of one needle: who holds it and how, and where it is on which throw —
 /// what the skills commanded, never the sim's ground truth.
@@ -270,7 +293,7 @@ impl Suturing {
                     .current
                     .clone()
                     .ok_or(SutureError::NoCurrentThrow(arm))?;
-                arc.needle_pose(-APPROACH_RAD) * grasp.jaw_from_needle(arc.radius_m).inverse()
+                entry_goal(&arc, &grasp, arc.radius_m)
             }
             MoveTarget::Needle => self.regrasp_goal(i)?,
             MoveTarget::Clear => {
@@ -326,9 +349,27 @@ impl Suturing {
                 da.total_cmp(&db)
             })
             .ok_or(SutureError::NoNeedleInTissue(self.arms[i].arm))?;
+        let q = self.arms[i].q.ok_or(SutureError::NoJointState)?;
         let needle = &self.needles[k];
+        let (goal, grasp) =
+            self.regrasp_on(i, &q, needle.radius_m, &needle.insert_grasp, &arc, progress)?;
+        self.arms[i].pending_grasp = Some((k, grasp));
+        Ok(goal)
+    }
+
+    /// The regrasp of a needle (radius, insertion grasp) standing at `progress` on `arc`, for arm
+    /// `i` at joints `q`: the jaw pose and the grasp it takes ([`Self::regrasp_goal`]'s choice).
+    fn regrasp_on(
+        &self,
+        i: usize,
+        q: &JointPositions,
+        radius_m: f64,
+        insert_grasp: &NeedleGrasp,
+        arc: &ThrowArc,
+        progress: f64,
+    ) -> Result<(Isometry3<f64>, NeedleGrasp), SutureError> {
         let past_exit = (progress - arc.tip_out_rad()).clamp(0.0, PI);
-        let insert_angle = needle.insert_grasp.angle_from_tail_rad;
+        let insert_angle = insert_grasp.angle_from_tail_rad;
         let (angle, prefer_half_turn) = if PI - past_exit < insert_angle {
             (insert_angle, false)
         } else {
@@ -339,28 +380,24 @@ impl Suturing {
             - self.arms[i].world_from_rcm.translation.vector;
         let axis = arc.world_from_circle.rotation * nalgebra::Vector3::z();
         let axis_sign = if axis.dot(&away) >= 0.0 { 1.0 } else { -1.0 };
-        let q = self.arms[i].q.ok_or(SutureError::NoJointState)?;
         let mut tried = Vec::new();
         for half_turn in [prefer_half_turn, !prefer_half_turn] {
             let grasp = NeedleGrasp {
                 angle_from_tail_rad: angle,
-                depth_m: needle.insert_grasp.depth_m,
+                depth_m: insert_grasp.depth_m,
                 axis_sign,
                 half_turn,
             };
             let path = ArcPath {
                 arc: arc.clone(),
-                jaw_from_needle: grasp.jaw_from_needle(needle.radius_m),
+                jaw_from_needle: grasp.jaw_from_needle(radius_m),
                 from_rad: progress,
                 to_rad: arc.drawn_out_rad() + OUT_MARGIN_RAD,
             };
             let goal = path.jaw_pose(progress);
             let stream = self.stream_arm(i);
-            match stream.ik(&goal, &q).and_then(|q0| stream.plan(&path, &q0)) {
-                Ok(_) => {
-                    self.arms[i].pending_grasp = Some((k, grasp));
-                    return Ok(goal);
-                }
+            match stream.ik(&goal, q).and_then(|q0| stream.plan(&path, &q0)) {
+                Ok(_) => return Ok((goal, grasp)),
                 Err(e) => tried.push(format!("half turn {half_turn}: {e}")),
             }
         }

@@ -2,11 +2,12 @@
 //! period along the throw's circle, ending when the last is reached or the arm faults.
 
 use std::collections::VecDeque;
-use std::f64::consts::PI;
 
 use nalgebra::Isometry3;
 
-use super::{SutureError, Suturing, APPROACH_RAD, AT_APPROACH_M, OUT_MARGIN_RAD};
+use super::{
+    entry_goal, extract_end_rad, insert_end_rad, SutureError, Suturing, APPROACH_RAD, AT_APPROACH_M,
+};
 use crate::arm_api::{ArmCommand, OperatingState};
 use crate::exec::{ActionId, Arm, ExtractUntil, Outcome};
 use crate::skills::arc_stream::ArcPath;
@@ -50,15 +51,12 @@ impl Suturing {
                     .current
                     .clone()
                     .ok_or(SutureError::NoCurrentThrow(arm))?;
-                let expected =
-                    arc.needle_pose(-APPROACH_RAD) * grasp.jaw_from_needle(radius).inverse();
+                let expected = entry_goal(&arc, &grasp, radius);
                 let off = (self.tip(i)?.translation.vector - expected.translation.vector).norm();
                 if off > AT_APPROACH_M {
                     return Err(SutureError::NotAtApproach { arm, off_m: off });
                 }
-                // Slack between the tip out of the exit and the jaws at the entry, shared evenly.
-                let slack = PI - grasp.angle_from_tail_rad - arc.tip_out_rad();
-                let to = arc.tip_out_rad() + slack / 2.0;
+                let to = insert_end_rad(&arc, &grasp);
                 (arc, -APPROACH_RAD, to, StreamEnd::Inserted)
             }
             Some(until) => {
@@ -66,14 +64,7 @@ impl Suturing {
                     .in_throw
                     .clone()
                     .ok_or(SutureError::NeedleNotInTissue(arm))?;
-                let to = match until {
-                    // A short end left in: half the insertion grasp's distance from the tail, so the
-                    // regrasp there is out of the tissue (paper IV-B, Case A).
-                    ExtractUntil::Partial => {
-                        arc.drawn_out_rad() - self.needles[k].insert_grasp.angle_from_tail_rad / 2.0
-                    }
-                    ExtractUntil::Out => arc.drawn_out_rad() + OUT_MARGIN_RAD,
-                };
+                let to = extract_end_rad(&arc, until, &self.needles[k].insert_grasp);
                 let end = match until {
                     ExtractUntil::Partial => StreamEnd::Partial,
                     ExtractUntil::Out => StreamEnd::Out,
