@@ -20,7 +20,12 @@ const DEBRIDEMENT: [&str; 5] = [
     "hcsm",
     "hcsm_clear",
 ];
-const MTS: [&str; 3] = ["caseA_single", "caseB_two_arm", "parallel"];
+const MTS: [&str; 4] = [
+    "caseA_single",
+    "caseB_two_arm",
+    "parallel",
+    "parallel_balanced",
+];
 const FSM_PLANS: [&str; 4] = [
     "case1_one_arm",
     "case2_sequential",

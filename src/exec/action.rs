@@ -96,6 +96,23 @@ pub enum ExtractUntil {
     Out,
 }
 
+/// Where `<ps:assign split="..">` puts the boundaries of the throws' contiguous blocks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AssignSplit {
+    /// Blocks of equal size (the paper's III-B: the second arm from the middle).
+    #[default]
+    Even,
+    /// The boundaries of least predicted makespan (throws only; `src/skills/schedule/mts.rs`).
+    Balanced,
+}
+
+impl AssignSplit {
+    pub fn is_even(&self) -> bool {
+        *self == AssignSplit::Even
+    }
+}
+
 /// A skill the engine hands to [`crate::exec::Skills`]; it completes later with an [`Outcome`].
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 #[serde(tag = "skill", rename_all = "snake_case")]
@@ -103,8 +120,13 @@ pub enum SkillAction {
     /// Capture a stereo frame (`ECM/capture`) and perceive it (detections). `arm` only names the event.
     Look { arm: Option<Arm> },
     /// Split the task's work among the arms: pieces evenly by distance (paper IV-A), throws in
-    /// contiguous blocks along the wound (III-B: the first arm from one end, the next from the middle).
-    Assign { arms: Vec<Arm> },
+    /// contiguous blocks along the wound (III-B: the first arm from one end, the next from the middle,
+    /// or with `split="balanced"` from where the predicted makespan is least).
+    Assign {
+        arms: Vec<Arm>,
+        #[serde(skip_serializing_if = "AssignSplit::is_even")]
+        split: AssignSplit,
+    },
     /// Split the pieces among the arms by the schedule of least predicted makespan: which arm takes
     /// which piece, each arm's order (`pick` follows it) and the bowl sequence (`bowl_turn`).
     Schedule { arms: Vec<Arm> },
@@ -251,9 +273,16 @@ impl fmt::Display for SkillAction {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", self.element_name())?;
         match self {
-            SkillAction::Assign { arms } | SkillAction::Schedule { arms } => {
+            SkillAction::Assign { arms, .. } | SkillAction::Schedule { arms } => {
                 for arm in arms {
                     write!(f, " {arm}")?;
+                }
+                if let SkillAction::Assign {
+                    split: AssignSplit::Balanced,
+                    ..
+                } = self
+                {
+                    write!(f, " balanced")?;
                 }
                 Ok(())
             }
@@ -321,6 +350,7 @@ pub(crate) const MOVE_TARGETS: [MoveTarget; 9] = [
 ];
 pub(crate) const JAW_TARGETS: [JawTarget; 2] = [JawTarget::Open, JawTarget::Closed];
 pub(crate) const EXTRACT_UNTIL: [ExtractUntil; 2] = [ExtractUntil::Partial, ExtractUntil::Out];
+pub(crate) const ASSIGN_SPLITS: [AssignSplit; 2] = [AssignSplit::Even, AssignSplit::Balanced];
 
 /// One piece of executable content, run in document order inside `<onentry>`, `<onexit>` or a
 /// `<transition>`.
@@ -422,8 +452,24 @@ mod tests {
         assert_eq!(look.completion_event(&Outcome::Done).unwrap(), "look.done");
         let assign = SkillAction::Assign {
             arms: vec![Arm::PSM1, Arm::PSM2],
+            split: AssignSplit::Even,
         };
         assert_eq!(assign.possible_events(), ["assign.done", "assign.fault"]);
+        assert_eq!(assign.to_string(), "assign PSM1 PSM2");
+        // The even split is the element without `split`: its trace reads as before.
+        assert_eq!(
+            serde_json::to_value(&assign).unwrap(),
+            serde_json::json!({"skill": "assign", "arms": ["PSM1", "PSM2"]})
+        );
+        let balanced = SkillAction::Assign {
+            arms: vec![Arm::PSM1, Arm::PSM2],
+            split: AssignSplit::Balanced,
+        };
+        assert_eq!(balanced.to_string(), "assign PSM1 PSM2 balanced");
+        assert_eq!(
+            serde_json::to_value(&balanced).unwrap()["split"],
+            "balanced"
+        );
     }
 
     #[test]

@@ -13,7 +13,7 @@ fn action_arms(action: &Action, out: &mut Vec<Arm>) {
     match action {
         Action::Raise { .. } => {}
         Action::Acquire { arm, .. } | Action::Release { arm, .. } => out.push(*arm),
-        Action::Skill(SkillAction::Assign { arms } | SkillAction::Schedule { arms })
+        Action::Skill(SkillAction::Assign { arms, .. } | SkillAction::Schedule { arms })
         | Action::Coordinate { arms, .. } => out.extend(arms),
         Action::Skill(skill) => out.extend(skill.arm()),
     }

@@ -7,8 +7,8 @@ use roxmltree::Node;
 use serde::Serialize;
 
 use super::action::{
-    parse_keyword, Action, Arm, ArmNameError, KeywordError, SkillAction, EXTRACT_UNTIL,
-    JAW_TARGETS, MOVE_TARGETS,
+    parse_keyword, Action, Arm, ArmNameError, KeywordError, SkillAction, ASSIGN_SPLITS,
+    EXTRACT_UNTIL, JAW_TARGETS, MOVE_TARGETS,
 };
 use super::document::{Document, StateKind};
 use super::event::{descriptor_matches, is_valid_descriptor, is_valid_event_name};
@@ -54,7 +54,7 @@ impl Loader<'_, '_> {
             "move" => self.move_to(node),
             "jaw" => self.jaw(node),
             "look" => Some(Action::Skill(SkillAction::Look { arm: arm_of(node) })),
-            "assign" | "schedule" => assign(node),
+            "assign" | "schedule" => self.assign(node),
             "pick" | "next_throw" | "insert" => arm_only(node),
             _ => self.extract(node),
         };
@@ -148,6 +148,19 @@ impl Loader<'_, '_> {
         Some(Action::Skill(SkillAction::Jaw {
             arm: arm_of(node)?,
             to,
+        }))
+    }
+
+    /// `<ps:assign arms=".." split="even|balanced"/>` and `<ps:schedule arms=".."/>`.
+    fn assign(&mut self, node: Node) -> Option<Action> {
+        let split = self
+            .value(node, "split", |s| keyword(s, &ASSIGN_SPLITS))
+            .ok()?
+            .unwrap_or_default();
+        let arms = arms_of(node)?;
+        Some(Action::Skill(match node.tag_name().name() {
+            "schedule" => SkillAction::Schedule { arms },
+            _ => SkillAction::Assign { arms, split },
         }))
     }
 
@@ -250,7 +263,8 @@ fn attributes_of(node: Node) -> Option<(&'static [&'static str], &'static [&'sta
         (Some(PS_NS), "move") => Some((&["arm", "to"], &[])),
         (Some(PS_NS), "jaw") => Some((&["arm", "to"], &[])),
         (Some(PS_NS), "look") => Some((&[], &["arm"])),
-        (Some(PS_NS), "assign" | "schedule") => Some((&["arms"], &[])),
+        (Some(PS_NS), "assign") => Some((&["arms"], &["split"])),
+        (Some(PS_NS), "schedule") => Some((&["arms"], &[])),
         (Some(PS_NS), "pick" | "next_throw" | "insert") => Some((&["arm"], &[])),
         (Some(PS_NS), "extract") => Some((&["arm", "until"], &[])),
         (Some(PS_NS), "acquire" | "release") => Some((&["resource", "arm"], &[])),
@@ -288,15 +302,6 @@ fn lock(node: Node) -> Option<Action> {
         "acquire" => Action::Acquire { resource, arm },
         _ => Action::Release { resource, arm },
     })
-}
-
-/// `<ps:assign arms=".."/>` and `<ps:schedule arms=".."/>`.
-fn assign(node: Node) -> Option<Action> {
-    let arms = arms_of(node)?;
-    Some(Action::Skill(match node.tag_name().name() {
-        "schedule" => SkillAction::Schedule { arms },
-        _ => SkillAction::Assign { arms },
-    }))
 }
 
 /// `<ps:pick arm=".."/>`, `<ps:next_throw ../>` and `<ps:insert ../>`.

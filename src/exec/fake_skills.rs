@@ -182,7 +182,7 @@ impl FakeSkills {
     fn finish(&mut self, action: &SkillAction) -> Result<Outcome, Precondition> {
         match action {
             SkillAction::Look { .. } => Ok(Outcome::Done),
-            SkillAction::Assign { arms } | SkillAction::Schedule { arms } => self.assign(arms),
+            SkillAction::Assign { arms, .. } | SkillAction::Schedule { arms } => self.assign(arms),
             SkillAction::Pick { arm } => self.pick(*arm),
             SkillAction::Move { arm, to } => self.move_to(*arm, *to),
             SkillAction::Jaw {

@@ -18,7 +18,8 @@ pub mod template;
 pub mod trace;
 
 pub use action::{
-    Action, Arm, ArmNameError, ExtractUntil, JawTarget, MoveTarget, Outcome, SkillAction,
+    Action, Arm, ArmNameError, AssignSplit, ExtractUntil, JawTarget, MoveTarget, Outcome,
+    SkillAction,
 };
 pub use arms::{check_arms, plan_arms};
 pub use document::{Document, SourcePos, StateIdx, StateKind};

@@ -23,7 +23,7 @@ pub struct PlanInfo {
 
 /// Every plan of the paper, in the order of its figures (Figs. 7–9), the HCSM's second reading, and
 /// the plans beyond the paper (BEYOND_THE_PAPER).
-pub const PLANS: [PlanInfo; 10] = [
+pub const PLANS: [PlanInfo; 11] = [
     PlanInfo {
         name: "case1_one_arm",
         task: Task::Debridement,
@@ -100,23 +100,34 @@ pub const PLANS: [PlanInfo; 10] = [
         description: "each arm sutures its own half of the wound at the same time",
         baseline: false,
     },
+    PlanInfo {
+        name: "parallel_balanced",
+        task: Task::Mts,
+        label: "Parallel plan, balanced blocks",
+        description:
+            "the parallel plan with the blocks' boundaries of least predicted makespan (contiguous, \
+             same direction)",
+        baseline: false,
+    },
 ];
 
 /// Plans that are not the paper's (`experiment paper` leaves them out unless `--plans` names them).
-pub const BEYOND_THE_PAPER: [&str; 2] = ["coordinated", "optimal"];
+pub const BEYOND_THE_PAPER: [&str; 3] = ["coordinated", "optimal", "parallel_balanced"];
 
 /// Pairs compared besides those against the baselines: the proposed HCSM (both readings) against the
 /// uncoordinated parallel FSMs, the comparison of the paper's collision result (Sec. V-A), and the two
 /// readings against each other; and the motion-coordinated plan against the uncoordinated FSMs it
 /// coordinates and against the HCSM, and the scheduled plan against the coordinated one it follows
-/// the schedule in (rows only when `--plans` runs them).
-pub const EXTRA_COMPARISONS: [(&str, &str); 6] = [
+/// the schedule in, and the balanced MTS blocks against the even ones (rows only when `--plans` runs
+/// them).
+pub const EXTRA_COMPARISONS: [(&str, &str); 7] = [
     ("hcsm", "case3_parallel"),
     ("hcsm_clear", "case3_parallel"),
     ("hcsm", "hcsm_clear"),
     ("coordinated", "case3_parallel"),
     ("coordinated", "hcsm"),
     ("optimal", "coordinated"),
+    ("parallel_balanced", "parallel"),
 ];
 
 /// The plans of a subtask, as the experiment knows them.
@@ -213,7 +224,12 @@ mod tests {
         );
         assert_eq!(
             names(Task::Mts),
-            ["caseA_single", "caseB_two_arm", "parallel"]
+            [
+                "caseA_single",
+                "caseB_two_arm",
+                "parallel",
+                "parallel_balanced"
+            ]
         );
         let baselines = |t: Task| t.baselines().map(|p| p.name).collect::<Vec<_>>();
         assert_eq!(

@@ -13,12 +13,13 @@ use super::coordination::ArmKinematics;
 use super::drop_spots::DropSpots;
 use super::piece_split::{split_evenly_by_distance, xy_distance};
 use super::suture_params::SutureParams;
-use super::suturing::{SutureError, Suturing};
+use super::suturing::{SutureError, Suturing, ThrowSplitReport};
 use super::view::{ArmView, DetectionSet, ExecCommand, SkillWaits};
 use crate::arm_api::{ArmCommand, OperatingState};
 use crate::exec::trace::TraceEntry;
 use crate::exec::{
-    ActionId, Arm, JawTarget, MoveTarget, NamedGuard, Outcome, SkillAction, SkillError, Skills,
+    ActionId, Arm, AssignSplit, JawTarget, MoveTarget, NamedGuard, Outcome, SkillAction,
+    SkillError, Skills,
 };
 use crate::kinematics::{tool_down_rotation, Psm};
 use crate::world::{Layout, SceneConfig};
@@ -328,6 +329,11 @@ impl SimSkills {
         Some(waits)
     }
 
+    /// What the trial's balanced throw split (`assign split="balanced"`) chose and predicted.
+    pub fn throw_split_report(&self) -> Option<ThrowSplitReport> {
+        self.suturing.as_ref()?.split_report().cloned()
+    }
+
     /// Actions that ended without waiting for the world (pick, assign, refused commands).
     pub fn take_completions(&mut self) -> Vec<(ActionId, Outcome)> {
         let mut out = std::mem::take(&mut self.completions);
@@ -622,7 +628,11 @@ impl SimSkills {
         let fault = |e: SutureError| Outcome::Fault(e.to_string());
         let outcome = |r: Result<(), SutureError>| r.map_or_else(fault, |()| Outcome::Done);
         match action {
-            SkillAction::Assign { arms } => self.completions.push((id, outcome(s.assign(arms)))),
+            SkillAction::Assign { arms, split } => {
+                let start_s = self.utime as f64 / 1e6;
+                self.completions
+                    .push((id, outcome(s.assign(arms, *split, start_s))))
+            }
             SkillAction::NextThrow { arm } => {
                 self.completions.push((id, outcome(s.next_throw(*arm))))
             }
@@ -680,7 +690,14 @@ impl Skills for SimSkills {
                     arm: None,
                 });
             }
-            SkillAction::Assign { arms } => {
+            SkillAction::Assign { arms, split } => {
+                if *split != AssignSplit::Even {
+                    return Err(SkillError::new(format!(
+                        "assign split=\"{}\": balanced blocks are for throws (an MTS scene); \
+                         pieces are split evenly, or by ps:schedule",
+                        "balanced"
+                    )));
+                }
                 self.assign(arms)?;
                 self.completions.push((id, Outcome::Done));
             }

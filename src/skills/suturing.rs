@@ -6,16 +6,20 @@ use std::f64::consts::PI;
 use nalgebra::{Isometry3, Point3, Translation3};
 
 mod error;
+mod predict;
 mod streaming;
 
 pub use error::SutureError;
+pub use predict::{ArmBlock, ThrowSplitReport, ThrowTime};
 
 use super::arc_stream::{ArcPath, StreamArm};
+use super::coordination::ArmKinematics;
+use super::schedule::mts::{best_split, even_bounds, SplitInstance};
 use super::suture_params::{NeedleGrasp, SutureParams};
 use super::throw_marks::{ThrowMarks, ThrowSlot, SAME_THROW_ALONG_M};
 use super::view::{ArmView, Detection};
 use crate::arm_api::{start_joints, CONTROL_PERIOD_UTIME, HOME_JOINTS};
-use crate::exec::{Arm, ExtractUntil, MoveTarget};
+use crate::exec::{Arm, AssignSplit, ExtractUntil, MoveTarget};
 use crate::kinematics::{tool_down_rotation, JointPositions, Psm};
 use crate::world::ThrowArc;
 
@@ -91,6 +95,8 @@ pub struct Suturing {
     /// The end of the wound the slots are counted from (the first assigned arm's RCM).
     first_end: Option<Point3<f64>>,
     streams: Vec<streaming::Stream>,
+    /// What the last balanced split (`assign split="balanced"`) chose and predicted.
+    split_report: Option<ThrowSplitReport>,
 }
 
 impl Suturing {
@@ -131,6 +137,7 @@ impl Suturing {
             slots: Vec::new(),
             first_end: None,
             streams: Vec::new(),
+            split_report: None,
         })
     }
 
@@ -169,8 +176,15 @@ impl Suturing {
     /// Splits the throws in contiguous blocks along the wound, one per arm, all moving the same way
     /// (III-B): counted from the end on the first named arm's side, the blocks go to the arms in the
     /// order their RCMs lie along the wound (with two arms: the first from its end, the other from the
-    /// middle; with three, the one between them takes the middle block).
-    pub fn assign(&mut self, arms: &[Arm]) -> Result<(), SutureError> {
+    /// middle; with three, the one between them takes the middle block). `split`: blocks of equal
+    /// size, or the boundaries of least predicted makespan (`start_s`: the sim time now, from the
+    /// plan's start, for the report).
+    pub fn assign(
+        &mut self,
+        arms: &[Arm],
+        split: AssignSplit,
+        start_s: f64,
+    ) -> Result<(), SutureError> {
         let first = arms.first().ok_or(SutureError::AssignNoArm)?;
         let first_end: Point3<f64> = self.arms[self.arm_index(*first)?]
             .world_from_rcm
@@ -200,14 +214,106 @@ impl Suturing {
         along.sort_by(|a, b| a.0.total_cmp(&b.0));
         indices = along.into_iter().map(|(_, i)| i).collect();
         self.first_end = Some(first_end);
-        let block = n.div_ceil(indices.len());
+        let bounds = match split {
+            AssignSplit::Even => even_bounds(n, indices.len()),
+            AssignSplit::Balanced => {
+                let report = self.balanced_split(&indices, start_s)?;
+                let mut bounds = vec![0];
+                for block in &report.arms {
+                    bounds.push(bounds[bounds.len() - 1] + block.throws.len());
+                }
+                self.split_report = Some(report);
+                bounds
+            }
+        };
         for (k, &i) in indices.iter().enumerate() {
-            let from = (k * block).min(n);
-            let to = ((k + 1) * block).min(n);
-            self.arms[i].assigned = (from..to).collect();
+            self.arms[i].assigned = (bounds[k]..bounds[k + 1]).collect();
             self.arms[i].current = None;
         }
         Ok(())
+    }
+
+    /// The split of least predicted makespan for the arms `indices` (in the order they stand along
+    /// the wound), every split tried (`schedule::mts`), each arm's throws predicted from where it
+    /// stands now ([`Self::predict_throws`]).
+    fn balanced_split(
+        &self,
+        indices: &[usize],
+        start_s: f64,
+    ) -> Result<ThrowSplitReport, SutureError> {
+        let n = self.slots.len();
+        let mut block_s = Vec::with_capacity(indices.len());
+        let mut times = Vec::with_capacity(indices.len());
+        for (j, &i) in indices.iter().enumerate() {
+            let a = &self.arms[i];
+            let psm = Psm::load(&self.params.arms[i].arm_file)
+                .map_err(|source| SutureError::ArmFile { arm: a.arm, source })?;
+            let kinematics = ArmKinematics::new(a.arm.to_string(), psm, a.world_from_rcm);
+            let start = self.prediction_start(i)?;
+            let mut rows = Vec::with_capacity(n + 1);
+            let mut arm_times = Vec::with_capacity(n + 1);
+            for from in 0..=n {
+                // The first arm's block always starts at the first end.
+                let (throws, why) = if from == n || (j == 0 && from > 0) {
+                    (Vec::new(), None)
+                } else {
+                    self.predict_throws(i, &kinematics, start, from)
+                };
+                if let Some(e) = why {
+                    tracing::debug!(arm = %a.arm, from = from + 1, reason = %e, "balanced split: throws out of reach");
+                }
+                let mut row = vec![0.0];
+                for t in &throws {
+                    row.push(row[row.len() - 1] + t.duration_s);
+                }
+                rows.push(row);
+                arm_times.push(throws);
+            }
+            block_s.push(rows);
+            times.push(arm_times);
+        }
+        let inst = SplitInstance { throws: n, block_s };
+        let split = best_split(&inst)?;
+        let even_makespan_s = inst.makespan(&even_bounds(n, indices.len()));
+        let arms = indices
+            .iter()
+            .enumerate()
+            .map(|(j, &i)| {
+                let (a, b) = (split.bounds[j], split.bounds[j + 1]);
+                ArmBlock {
+                    arm: self.arms[i].arm.to_string(),
+                    throws: (a + 1..=b).collect(),
+                    predicted_s: split.arm_s[j],
+                    throw_times: times[j][a][..b - a].to_vec(),
+                }
+            })
+            .collect();
+        tracing::info!(
+            bounds = ?split.bounds,
+            makespan_s = split.makespan_s,
+            even_makespan_s = ?even_makespan_s,
+            "balanced throw split"
+        );
+        // To the microsecond (sim time's unit): sums of control periods print as they read.
+        let to_us = |s: f64| (s * 1e6).round() / 1e6;
+        let report = ThrowSplitReport {
+            start_s,
+            predicted_makespan_s: to_us(split.makespan_s),
+            predicted_completion_time_s: to_us(start_s + split.makespan_s),
+            even_makespan_s: even_makespan_s.map(to_us),
+            splits_tried: split.tried,
+            arms,
+        };
+        tracing::debug!(
+            report = %serde_json::to_string(&report).unwrap_or_default(),
+            "balanced throw split: the prediction"
+        );
+        Ok(report)
+    }
+
+    /// What the last balanced split chose and predicted.
+    pub fn split_report(&self) -> Option<&ThrowSplitReport> {
+        self.split_report.as_ref()
     }
 
     pub fn throws_left(&self, arm: Arm) -> Result<bool, SutureError> {
@@ -428,6 +534,7 @@ impl Suturing {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::exec::ActionId;
     use crate::skills::suture_params::SutureParams;
     use crate::world::{SceneConfig, Throw};
     use nalgebra::Point3;
@@ -461,7 +568,8 @@ mod tests {
     fn two_arms_take_contiguous_blocks_the_first_from_its_end_the_second_from_the_middle() {
         let (mut s, throws) = suturing(3);
         s.observe(&[], Some(&marks(&throws)));
-        s.assign(&[Arm::PSM1, Arm::PSM2]).unwrap();
+        s.assign(&[Arm::PSM1, Arm::PSM2], AssignSplit::Even, 0.0)
+            .unwrap();
         assert_eq!(s.arms[0].assigned, vec![0, 1, 2]);
         assert_eq!(s.arms[1].assigned, vec![3, 4, 5]);
         // Slot k is the scene's throw k+1 (throw 1 at PSM1's +x end), both arms moving towards -x.
@@ -491,15 +599,18 @@ mod tests {
             s.observe(&[], Some(&marks(&throws)));
             // Named in any order, the arms take the blocks on their sides, counted from the first
             // named arm's end.
-            s.assign(&[Arm::PSM1, Arm::PSM2, psm3]).unwrap();
+            s.assign(&[Arm::PSM1, Arm::PSM2, psm3], AssignSplit::Even, 0.0)
+                .unwrap();
             assert_eq!(s.arms[0].assigned, vec![0, 1], "seed {seed}: PSM1");
             assert_eq!(s.arms[2].assigned, vec![2, 3], "seed {seed}: PSM3");
             assert_eq!(s.arms[1].assigned, vec![4, 5], "seed {seed}: PSM2");
-            s.assign(&[psm3, Arm::PSM1, Arm::PSM2]).unwrap();
+            s.assign(&[psm3, Arm::PSM1, Arm::PSM2], AssignSplit::Even, 0.0)
+                .unwrap();
             assert_eq!(s.arms[0].assigned, vec![0, 1], "seed {seed}: PSM1");
             assert_eq!(s.arms[2].assigned, vec![2, 3], "seed {seed}: PSM3");
             // From PSM2's end the order turns round: PSM2 first, PSM1 last.
-            s.assign(&[Arm::PSM2, Arm::PSM1, psm3]).unwrap();
+            s.assign(&[Arm::PSM2, Arm::PSM1, psm3], AssignSplit::Even, 0.0)
+                .unwrap();
             assert_eq!(s.arms[1].assigned, vec![0, 1], "seed {seed}: PSM2");
             assert_eq!(s.arms[2].assigned, vec![2, 3], "seed {seed}: PSM3");
             assert_eq!(s.arms[0].assigned, vec![4, 5], "seed {seed}: PSM1");
@@ -513,6 +624,151 @@ mod tests {
         }
     }
 
+    /// Every arm parked at its home pose (as the plans park before the survey), measured there.
+    fn parked(s: &mut Suturing) {
+        let mut views = Vec::new();
+        for i in 0..s.arms.len() {
+            let arm = s.arms[i].arm;
+            let home = s.move_goal(arm, MoveTarget::Home).unwrap();
+            let a = &s.arms[i];
+            let seed = start_joints(
+                &a.psm,
+                &a.world_from_rcm,
+                a.world_from_home.as_ref(),
+                &HOME_JOINTS,
+            )
+            .unwrap_or(HOME_JOINTS);
+            let q = a
+                .psm
+                .ik(&(a.world_from_rcm.inverse() * home), &seed)
+                .unwrap();
+            views.push((
+                arm,
+                ArmView {
+                    name: arm.to_string(),
+                    operating_state: crate::arm_api::OperatingState::Idle,
+                    command_id: 0,
+                    fault: None,
+                    measured_cp: home,
+                    jaw_measured_rad: 0.1,
+                    measured_js: Some(q),
+                },
+            ));
+        }
+        s.observe(&views, None);
+        for i in 0..s.arms.len() {
+            s.arms[i].q = views[i].1.measured_js;
+        }
+    }
+
+    /// The makespan of the split `bounds` (arms along the wound as `order`), each block predicted
+    /// on its own.
+    fn makespan_of(s: &Suturing, order: &[usize], bounds: &[usize]) -> f64 {
+        let mut worst = 0.0_f64;
+        for (j, &i) in order.iter().enumerate() {
+            let a = &s.arms[i];
+            let k = ArmKinematics::new(
+                a.arm.to_string(),
+                Psm::load(&s.params.arms[i].arm_file).unwrap(),
+                a.world_from_rcm,
+            );
+            let start = s.prediction_start(i).unwrap();
+            let (times, _) = s.predict_throws(i, &k, start, bounds[j]);
+            let len = bounds[j + 1] - bounds[j];
+            if times.len() < len {
+                return f64::INFINITY;
+            }
+            worst = worst.max(times[..len].iter().map(|t| t.duration_s).sum());
+        }
+        worst
+    }
+
+    #[test]
+    fn a_balanced_split_takes_contiguous_same_direction_blocks_of_least_predicted_makespan() {
+        let (mut s, throws) = suturing(3);
+        s.observe(&[], Some(&marks(&throws)));
+        parked(&mut s);
+        s.assign(&[Arm::PSM1, Arm::PSM2], AssignSplit::Balanced, 1.5)
+            .unwrap();
+        let report = s.split_report().unwrap().clone();
+        // Contiguous blocks covering every throw once, PSM1's from its end, PSM2's after it: both
+        // arms work towards -x, in the same direction.
+        let (a, b) = (&s.arms[0].assigned, &s.arms[1].assigned);
+        assert_eq!(a.first(), Some(&0), "{a:?}");
+        assert!(a.windows(2).all(|w| w[1] == w[0] + 1), "{a:?}");
+        assert!(b.windows(2).all(|w| w[1] == w[0] + 1), "{b:?}");
+        assert_eq!(a.len() + b.len(), 6);
+        assert_eq!(b.first(), Some(&a.len()), "{a:?} {b:?}");
+        assert_eq!(report.arms[0].arm, "PSM1");
+        assert_eq!(report.arms[0].throws, (1..=a.len()).collect::<Vec<_>>());
+        // Every split tried; the chosen is the least of all seven, each predicted on its own.
+        assert_eq!(report.splits_tried, 7);
+        let all: Vec<f64> = (0..=6)
+            .map(|k| makespan_of(&s, &[0, 1], &[0, k, 6]))
+            .collect();
+        let least = all.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(
+            (report.predicted_makespan_s - least).abs() < 1e-6,
+            "{report:?} {all:?}"
+        );
+        let chosen = makespan_of(&s, &[0, 1], &[0, a.len(), 6]);
+        assert!((chosen - least).abs() < 1e-9, "{all:?}");
+        assert!(report.predicted_makespan_s <= report.even_makespan_s.unwrap() + 1e-9);
+        assert!(
+            (report.predicted_completion_time_s - report.predicted_makespan_s - 1.5).abs() < 1e-6
+        );
+        // A throw as the plan does it: a look, the approach, three streams, and four jaw moves and
+        // two regrasps, each a few tenths of a second to a second and a half.
+        for block in &report.arms {
+            let sum: f64 = block.throw_times.iter().map(|t| t.duration_s).sum();
+            assert!((sum - block.predicted_s).abs() < 1e-9);
+            for t in &block.throw_times {
+                assert_eq!(t.steps.len(), 12, "{t:?}");
+                for (step, time) in &t.steps {
+                    assert!(*time <= 2.0, "{step}: {time} s");
+                }
+                assert!(t.duration_s > 4.0 && t.duration_s < 15.0, "{t:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_predicted_insertion_is_the_stream_the_skill_sends() {
+        let (mut s, throws) = suturing(4);
+        s.observe(&[], Some(&marks(&throws)));
+        parked(&mut s);
+        s.assign(&[Arm::PSM1, Arm::PSM2], AssignSplit::Balanced, 0.0)
+            .unwrap();
+        let report = s.split_report().unwrap().clone();
+        for (i, arm) in [Arm::PSM1, Arm::PSM2].into_iter().enumerate() {
+            s.next_throw(arm).unwrap();
+            let goal = s.move_goal(arm, MoveTarget::Entry).unwrap();
+            // The arm stands at the approach pose (as the sim leaves it after the move).
+            let mut view = s.arms[i].view.clone().unwrap();
+            view.measured_cp = goal;
+            s.observe(&[(arm, view)], None);
+            let mut id = 1;
+            let mut outbox = Vec::new();
+            s.start_stream(i as ActionId, arm, None, &mut id, &mut outbox)
+                .unwrap();
+            let mut periods = 0;
+            while s.streams.iter().any(|st| st.arm() == i) {
+                periods += 1;
+                s.tick(&mut id, &mut outbox);
+            }
+            let predicted = report.arms[i].throw_times[0]
+                .steps
+                .iter()
+                .find(|(step, _)| *step == "insert")
+                .unwrap()
+                .1;
+            assert!(
+                (predicted - periods as f64 * 0.01).abs() < 1e-9,
+                "{arm}: predicted {predicted} s, streamed {periods} periods"
+            );
+        }
+    }
+
     #[test]
     fn one_arm_takes_every_throw_and_missing_marks_are_reported() {
         let (mut s, throws) = suturing(5);
@@ -520,10 +776,13 @@ mod tests {
         // Both marks of throw 6 hidden: five throws found of six.
         seen.truncate(10);
         s.observe(&[], Some(&seen));
-        let err = s.assign(&[Arm::PSM1]).unwrap_err().to_string();
+        let err = s
+            .assign(&[Arm::PSM1], AssignSplit::Even, 0.0)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("found 5 throws"), "{err}");
         s.observe(&[], Some(&marks(&throws)));
-        s.assign(&[Arm::PSM1]).unwrap();
+        s.assign(&[Arm::PSM1], AssignSplit::Even, 0.0).unwrap();
         assert_eq!(s.arms[0].assigned, (0..6).collect::<Vec<_>>());
     }
 }

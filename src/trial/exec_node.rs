@@ -91,6 +91,11 @@ impl ExecNode {
         self.skills.schedule_report()
     }
 
+    /// The balanced throw split the skills chose (a plan with `assign split="balanced"`).
+    pub fn throw_split_report(&self) -> Option<crate::skills::suturing::ThrowSplitReport> {
+        self.skills.throw_split_report()
+    }
+
     pub fn active_states(&self) -> Vec<String> {
         self.interpreter.active_states()
     }

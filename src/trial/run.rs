@@ -164,6 +164,7 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
     sim_node.ignored.report("sim", sim_inbox.counts().dropped());
     let active_states = local.exec.active_states();
     let schedule = local.exec.schedule_report();
+    let throw_split = local.exec.throw_split_report();
     finish_trial(
         lcm,
         &mut sim_node,
@@ -177,6 +178,7 @@ pub fn run_trial<E: Endoscope, P: Perceive>(
             active_states,
             max_concurrent_moving_arms: 0,
             schedule,
+            throw_split,
         },
     )
 }

@@ -128,8 +128,9 @@ pub fn serve(config: &SimServerConfig) -> Result<TrialResult, TrialError> {
             ending: &ending,
             active_states,
             max_concurrent_moving_arms: 0,
-            // The executive is another process: its schedule is not heard here.
+            // The executive is another process: its schedule or split is not heard here.
             schedule: None,
+            throw_split: None,
         },
     )
 }

@@ -55,6 +55,8 @@ pub struct SummaryInputs<'a> {
     pub max_concurrent_moving_arms: usize,
     /// The executive's first schedule, for a scheduled plan.
     pub schedule: Option<crate::skills::sim_skills::ScheduleReport>,
+    /// The executive's balanced throw split, for a plan with `assign split="balanced"`.
+    pub throw_split: Option<crate::skills::suturing::ThrowSplitReport>,
 }
 
 /// The outcome of a trial whose sim is `sim` (settled, if the plan ended): what `parsurg run` prints
@@ -143,7 +145,11 @@ pub fn summarize(sim: &Sim, inputs: SummaryInputs<'_>) -> TrialResult {
         predicted_completion_time_s: inputs
             .schedule
             .as_ref()
-            .map(|s| s.predicted_completion_time_s),
+            .map(|s| s.predicted_completion_time_s)
+            .or(inputs
+                .throw_split
+                .as_ref()
+                .map(|s| s.predicted_completion_time_s)),
         lower_bound_s: inputs.schedule.as_ref().map(|s| s.lower_bound_completion_s),
         schedule: inputs.schedule,
     }

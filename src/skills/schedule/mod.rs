@@ -1,8 +1,10 @@
 //! Optimal schedules for debridement: who takes which piece, in which order, and in which order the
 //! arms use the bowl, chosen to finish soonest by the arms' predicted motions ([`model`]) and an exact
-//! branch-and-bound with a lower bound ([`solver`]), so the gap to the best possible is known.
+//! branch-and-bound with a lower bound ([`solver`]), so the gap to the best possible is known. For
+//! multi-throw suturing, where to split the throws into contiguous blocks ([`mts`]).
 
 pub mod model;
+pub mod mts;
 pub mod solver;
 
 use serde::Serialize;

@@ -2,6 +2,8 @@
 //! (or, for a jaw, stops the run).
 
 use super::super::arc_stream::ArcStreamError;
+use super::super::coordination::PredictError;
+use super::super::schedule::mts::SplitError;
 use super::super::throw_marks::TooFewMarks;
 use crate::exec::{Arm, MoveTarget};
 use crate::kinematics::PsmLoadError;
@@ -58,4 +60,10 @@ pub enum SutureError {
     NeedleNotInTissue(Arm),
     #[error(transparent)]
     Stream(#[from] ArcStreamError),
+    /// A motion of a throw the balanced split predicts would be refused.
+    #[error(transparent)]
+    Predict(#[from] PredictError),
+    /// `split="balanced"`: no split of the throws into blocks the arms can do.
+    #[error("balanced split: {0}")]
+    Split(#[from] SplitError),
 }

@@ -31,6 +31,14 @@ enum StreamEnd {
     Out,
 }
 
+impl Stream {
+    /// The arm (index) streaming.
+    #[cfg(test)]
+    pub(super) fn arm(&self) -> usize {
+        self.arm
+    }
+}
+
 impl Suturing {
     /// Starts `insert` (tip from the approach pose until it is out of the exit, as far past it as the
     /// jaws stay clear of the entry) or `extract` (on along the arc). Sends the first setpoint.
