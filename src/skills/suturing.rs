@@ -291,6 +291,8 @@ impl Suturing {
         tracing::info!(
             bounds = ?split.bounds,
             makespan_s = split.makespan_s,
+            arms_s = ?split.arm_s,
+            runner_up_s = ?split.runner_up_s,
             even_makespan_s = ?even_makespan_s,
             "balanced throw split"
         );
@@ -301,6 +303,7 @@ impl Suturing {
             predicted_makespan_s: to_us(split.makespan_s),
             predicted_completion_time_s: to_us(start_s + split.makespan_s),
             even_makespan_s: even_makespan_s.map(to_us),
+            runner_up_makespan_s: split.runner_up_s.map(to_us),
             splits_tried: split.tried,
             arms,
         };

@@ -22,6 +22,8 @@ mod trial_debridement;
 mod trial_mts;
 #[path = "../trial_optimal.rs"]
 mod trial_optimal;
+#[path = "../trial_parallel_balanced.rs"]
+mod trial_parallel_balanced;
 #[path = "../trial_run.rs"]
 mod trial_run;
 #[path = "../trial_seed_195.rs"]

@@ -30,6 +30,8 @@ pub struct Split {
     pub arm_s: Vec<f64>,
     /// The longest of them (s).
     pub makespan_s: f64,
+    /// The least makespan of every other split the arms can do (s): how much the choice matters.
+    pub runner_up_s: Option<f64>,
     /// Splits tried (every one).
     pub tried: u64,
 }
@@ -98,6 +100,7 @@ pub fn best_split(inst: &SplitInstance) -> Result<Split, SplitError> {
     let mut bounds = vec![0; m + 1];
     bounds[m] = n;
     let mut best: Option<(f64, usize, Vec<usize>)> = None;
+    let mut runner_up: Option<f64> = None;
     let mut tried = 0;
     // Inner boundaries 1..m-1, non-decreasing, enumerated like an odometer.
     loop {
@@ -109,7 +112,11 @@ pub fn best_split(inst: &SplitInstance) -> Result<Split, SplitError> {
                 Some((bm, bmoved, _)) => makespan < *bm || (makespan == *bm && moved < *bmoved),
             };
             if better {
-                best = Some((makespan, moved, bounds.clone()));
+                if let Some((old, ..)) = best.replace((makespan, moved, bounds.clone())) {
+                    runner_up = Some(runner_up.map_or(old, |r| r.min(old)));
+                }
+            } else {
+                runner_up = Some(runner_up.map_or(makespan, |r| r.min(makespan)));
             }
         }
         // The next tuple: raise the last inner boundary that can rise, reset those after it.
@@ -131,6 +138,7 @@ pub fn best_split(inst: &SplitInstance) -> Result<Split, SplitError> {
         bounds,
         arm_s,
         makespan_s,
+        runner_up_s: runner_up,
         tried,
     })
 }
@@ -198,6 +206,7 @@ mod tests {
         let s = best_split(&even).unwrap();
         assert_eq!(s.bounds, vec![0, 3, 6]);
         assert_eq!(s.makespan_s, 12.0);
+        assert_eq!(s.runner_up_s, Some(16.0));
         assert_eq!(s.tried, 7);
         // The second arm twice as slow: 4 throws for the first (16 s), 2 for the second (16 s).
         let slow = table(&[vec![4.0; 6], vec![8.0; 6]], &[0.0, 0.0]);
@@ -261,6 +270,9 @@ mod tests {
             prop_assert_eq!(s.bounds[arms], throws);
             prop_assert!(s.bounds.windows(2).all(|w| w[0] <= w[1]));
             prop_assert_eq!(inst.makespan(&s.bounds), Some(s.makespan_s));
+            if let Some(r) = s.runner_up_s {
+                prop_assert!(r >= s.makespan_s);
+            }
         }
     }
 }

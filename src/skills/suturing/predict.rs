@@ -205,6 +205,8 @@ pub struct ThrowSplitReport {
     pub predicted_completion_time_s: f64,
     /// The even split's (`ps:assign`'s default) predicted makespan (s), if every arm can do its block.
     pub even_makespan_s: Option<f64>,
+    /// The least predicted makespan of the other splits (s), if any other can be done.
+    pub runner_up_makespan_s: Option<f64>,
     /// Splits compared (every one: the chosen is the model's best).
     pub splits_tried: u64,
     /// The arms in the order they stand along the wound, each with its block.
