@@ -659,8 +659,8 @@ mod tests {
             ));
         }
         s.observe(&views, None);
-        for i in 0..s.arms.len() {
-            s.arms[i].q = views[i].1.measured_js;
+        for (a, (_, view)) in s.arms.iter_mut().zip(&views) {
+            a.q = view.measured_js;
         }
     }
 
