@@ -287,7 +287,7 @@ const HEAD: &str =
 
 #[test]
 fn malformed_plans_give_file_line_column_errors() {
-    let cases: [(&str, &str); 12] = [
+    let cases: [(&str, &str); 14] = [
         ("\n  <state id=\"a\"><bogus/></state>", "bad.scxml:2:17: unknown element <bogus> in <state>"),
         ("\n  <state id=\"a\" colour=\"red\"/>", "bad.scxml:2:17: unknown attribute `colour` on <state>"),
         ("\n  <state id=\"a\"><transition target=\"nowhere\"/></state>", "bad.scxml:2:37: no state has id `nowhere`"),
@@ -300,6 +300,8 @@ fn malformed_plans_give_file_line_column_errors() {
         ("\n  <state id=\"a\"/>\n  <state id=\"a\"/>", "bad.scxml:3:14: state id `a` is already used at 2:3"),
         ("\n  <state id=\"a\"><onentry><ps:jaw arm=\"PSM1\"/></onentry></state>", "bad.scxml:2:26: <ps:jaw> needs `to`"),
         ("\n  <state id=\"a\"><final id=\"f\"><transition target=\"a\"/></final></state>", "bad.scxml:2:31: unknown element <transition> in <final>"),
+        ("\n  <state id=\"a\"><onentry><ps:assign arms=\"PSM1\" split=\"evenly\"/></onentry></state>", "bad.scxml:2:56: <ps:assign> split: `evenly` is not one of even, balanced"),
+        ("\n  <state id=\"a\"><onentry><ps:schedule arms=\"PSM1\" split=\"balanced\"/></onentry></state>", "bad.scxml:2:51: unknown attribute `split` on <ps:schedule>"),
     ];
     for (body, expected) in cases {
         let errors = errors_of(&format!("{HEAD}{body}\n</scxml>"));
