@@ -192,26 +192,7 @@ fn the_plan_loader_takes_mutated_plans_without_a_panic() {
             .unwrap()
         })
         .collect();
-    let strategy = (
-        prop::sample::select(plans),
-        proptest::collection::vec(
-            (
-                any::<prop::sample::Index>(),
-                0..40_usize,
-                "[<>/=\"a-z!()&|. ]{0,12}",
-            ),
-            1..4,
-        ),
-    )
-        .prop_map(|(text, edits)| {
-            let mut text = text.into_bytes();
-            for (at, cut, insert) in edits {
-                let i = at.index(text.len());
-                let end = (i + cut).min(text.len());
-                text.splice(i..end, insert.into_bytes());
-            }
-            String::from_utf8_lossy(&text).into_owned()
-        });
+    let strategy = mutated_text(plans, PLAN_TOKENS);
     check("plan loader", 200, 2000, strategy, |text| {
         match parsurg::exec::load_plan_str(&text, Path::new("m.scxml")) {
             Ok(doc) => {
@@ -259,6 +240,8 @@ fn mutated_text(texts: Vec<String>, tokens: &'static str) -> impl Strategy<Value
         })
 }
 
+/// SCXML's punctuation and words, and the guards' operators.
+const PLAN_TOKENS: &str = "[<>/=\"a-z!()&|. ]{0,12}";
 /// TOML's punctuation, digits and words.
 const TOML_TOKENS: &str = "[\\[\\]{}=,.\"'#0-9a-z_ \\-+\n]{0,12}";
 /// JSON's (and the dVRK files' comments).

@@ -2,30 +2,10 @@
 //! `optimal` puts every piece in the bowl without a collision, and reports its schedule's predicted
 //! completion time (close to the achieved one) and lower bound.
 
-use std::path::PathBuf;
-
 use parsurg::experiment::TrialResult;
-use parsurg::trial::{run_in_process, TrialConfig};
-use parsurg::world::collision::CollisionResponse;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn trial(scene: &str, seed: u64) -> TrialResult {
-    run_in_process(&TrialConfig {
-        scene: root().join(format!("models/scenes/{scene}.toml")),
-        plan: root().join("models/plans/optimal.scxml"),
-        seed,
-        collision_response: CollisionResponse::None,
-        url: "memq://".into(),
-        log: None,
-        realtime: false,
-        frame_rate_hz: None,
-        lockstep: Default::default(),
-        models: root().join("models"),
-    })
-    .unwrap_or_else(|e| panic!("{scene} seed {seed}: {e}"))
+    crate::support::run_shipped(scene, "optimal", seed)
 }
 
 #[test]

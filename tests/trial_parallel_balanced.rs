@@ -2,30 +2,10 @@
 //! `parallel_balanced` completes every throw (on two arms without a collision) and reports its
 //! split's predicted completion time, close to the achieved one; the even plan reports none.
 
-use std::path::PathBuf;
-
 use parsurg::experiment::TrialResult;
-use parsurg::trial::{run_in_process, TrialConfig};
-use parsurg::world::collision::CollisionResponse;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn trial(scene: &str, plan: &str, seed: u64) -> TrialResult {
-    run_in_process(&TrialConfig {
-        scene: root().join(format!("models/scenes/{scene}.toml")),
-        plan: root().join(format!("models/plans/{plan}.scxml")),
-        seed,
-        collision_response: CollisionResponse::None,
-        url: "memq://".into(),
-        log: None,
-        realtime: false,
-        frame_rate_hz: None,
-        lockstep: Default::default(),
-        models: root().join("models"),
-    })
-    .unwrap_or_else(|e| panic!("{scene} {plan} seed {seed}: {e}"))
+    crate::support::run_shipped(scene, plan, seed)
 }
 
 #[test]

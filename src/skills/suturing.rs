@@ -627,6 +627,18 @@ mod tests {
         }
     }
 
+    /// The scene of `seed` surveyed, both arms parked and the throws split `Balanced` at the trial's
+    /// time `start_s`, with the split's report.
+    fn balanced(seed: u64, start_s: f64) -> (Suturing, ThrowSplitReport) {
+        let (mut s, throws) = suturing(seed);
+        s.observe(&[], Some(&marks(&throws)));
+        parked(&mut s);
+        s.assign(&[Arm::PSM1, Arm::PSM2], AssignSplit::Balanced, start_s)
+            .unwrap();
+        let report = s.split_report().unwrap().clone();
+        (s, report)
+    }
+
     /// Every arm parked at its home pose (as the plans park before the survey), measured there.
     fn parked(s: &mut Suturing) {
         let mut views = Vec::new();
@@ -688,12 +700,7 @@ mod tests {
 
     #[test]
     fn a_balanced_split_takes_contiguous_same_direction_blocks_of_least_predicted_makespan() {
-        let (mut s, throws) = suturing(3);
-        s.observe(&[], Some(&marks(&throws)));
-        parked(&mut s);
-        s.assign(&[Arm::PSM1, Arm::PSM2], AssignSplit::Balanced, 1.5)
-            .unwrap();
-        let report = s.split_report().unwrap().clone();
+        let (s, report) = balanced(3, 1.5);
         // Contiguous blocks covering every throw once, PSM1's from its end, PSM2's after it: both
         // arms work towards -x, in the same direction.
         let (a, b) = (&s.arms[0].assigned, &s.arms[1].assigned);
@@ -737,12 +744,7 @@ mod tests {
 
     #[test]
     fn the_predicted_insertion_is_the_stream_the_skill_sends() {
-        let (mut s, throws) = suturing(4);
-        s.observe(&[], Some(&marks(&throws)));
-        parked(&mut s);
-        s.assign(&[Arm::PSM1, Arm::PSM2], AssignSplit::Balanced, 0.0)
-            .unwrap();
-        let report = s.split_report().unwrap().clone();
+        let (mut s, report) = balanced(4, 0.0);
         for (i, arm) in [Arm::PSM1, Arm::PSM2].into_iter().enumerate() {
             s.next_throw(arm).unwrap();
             let goal = s.move_goal(arm, MoveTarget::Entry).unwrap();

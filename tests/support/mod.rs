@@ -40,6 +40,25 @@ pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+/// One in-process trial (memq://, no collision response, no log) of the shipped `plan` on the
+/// shipped `scene`, at `seed`; a trial that cannot run panics naming all three.
+pub fn run_shipped(scene: &str, plan: &str, seed: u64) -> parsurg::experiment::TrialResult {
+    use parsurg::trial::{run_in_process, TrialConfig};
+    run_in_process(&TrialConfig {
+        scene: repo(&format!("models/scenes/{scene}.toml")),
+        plan: repo(&format!("models/plans/{plan}.scxml")),
+        seed,
+        collision_response: parsurg::world::collision::CollisionResponse::None,
+        url: "memq://".into(),
+        log: None,
+        realtime: false,
+        frame_rate_hz: None,
+        lockstep: Default::default(),
+        models: models(),
+    })
+    .unwrap_or_else(|e| panic!("{scene} {plan} seed {seed}: {e}"))
+}
+
 /// Runs `trial(seed)` for every seed of `seeds`, spread over `threads` threads (seed `s` on thread
 /// `s % threads`), and returns the results in seed order.
 pub fn on_seeds<T: Send>(
