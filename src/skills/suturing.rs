@@ -83,6 +83,20 @@ struct ArmState {
     pending_grasp: Option<(usize, NeedleGrasp)>,
 }
 
+impl ArmState {
+    /// The joints the sim's controller starts from (`arm_api::start_joints`): the home joints,
+    /// through the scene's home pose if it has one; the home joints if that fails.
+    fn controller_start_seed(&self) -> [f64; 6] {
+        start_joints(
+            &self.psm,
+            &self.world_from_rcm,
+            self.world_from_home.as_ref(),
+            &HOME_JOINTS,
+        )
+        .unwrap_or(HOME_JOINTS)
+    }
+}
+
 /// The suturing skills of one trial.
 #[derive(Debug)]
 pub struct Suturing {
@@ -155,13 +169,7 @@ impl Suturing {
                 if a.q.is_none() {
                     // The controller's start, solved as the sim does (arm_api): from the home
                     // joints, through the scene's home pose if it has one, to where the arm stands.
-                    let seed = start_joints(
-                        &a.psm,
-                        &a.world_from_rcm,
-                        a.world_from_home.as_ref(),
-                        &HOME_JOINTS,
-                    )
-                    .unwrap_or(HOME_JOINTS);
+                    let seed = a.controller_start_seed();
                     let base = a.world_from_rcm.inverse() * view.measured_cp;
                     a.q = a.psm.ik(&base, &seed).ok();
                 }
@@ -646,13 +654,7 @@ mod tests {
             let arm = s.arms[i].arm;
             let home = s.move_goal(arm, MoveTarget::Home).unwrap();
             let a = &s.arms[i];
-            let seed = start_joints(
-                &a.psm,
-                &a.world_from_rcm,
-                a.world_from_home.as_ref(),
-                &HOME_JOINTS,
-            )
-            .unwrap_or(HOME_JOINTS);
+            let seed = a.controller_start_seed();
             let q = a
                 .psm
                 .ik(&(a.world_from_rcm.inverse() * home), &seed)
