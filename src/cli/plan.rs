@@ -95,13 +95,17 @@ fn schedule(
         anyhow::bail!("plan schedule: unknown task `{task}` (schedules are for debridement)");
     }
     let scene = super::scene::trial_scene_file(&ctx.models, task, scene)?;
-    let dir = tempfile_dir()?;
-    let plan = dir.join("schedule_only.scxml");
+    // Removed when it drops, whatever the trial does.
+    let dir = tempfile::Builder::new()
+        .prefix("parsurg-schedule-")
+        .tempdir()
+        .context("creating a folder for the schedule's plan")?;
+    let plan = dir.path().join("schedule_only.scxml");
     std::fs::write(&plan, SCHEDULE_ONLY_PLAN)
         .with_context(|| format!("writing {}", plan.display()))?;
     let config = parsurg::trial::TrialConfig {
         scene,
-        plan: plan.clone(),
+        plan,
         seed,
         collision_response: parsurg::world::collision::CollisionResponse::None,
         url: "memq://".into(),
@@ -111,9 +115,7 @@ fn schedule(
         frame_rate_hz: None,
         lockstep: ctx.lockstep,
     };
-    let result = parsurg::trial::run_in_process(&config).context("running the first look");
-    let _ = std::fs::remove_dir_all(&dir);
-    let result = result?;
+    let result = parsurg::trial::run_in_process(&config).context("running the first look")?;
     let Some(report) = result.schedule else {
         anyhow::bail!(
             "no schedule for seed {seed}: {}",
@@ -124,13 +126,6 @@ fn schedule(
     };
     outln!("{}", serde_json::to_string(&report)?)?;
     Ok(ExitCode::SUCCESS)
-}
-
-/// A fresh private directory for the plan file.
-fn tempfile_dir() -> anyhow::Result<PathBuf> {
-    let dir = std::env::temp_dir().join(format!("parsurg-schedule-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    Ok(dir)
 }
 
 #[derive(Args)]
