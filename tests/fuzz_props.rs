@@ -318,16 +318,13 @@ fn the_arm_loader_takes_mutated_dvrk_files_without_a_panic() {
     for sub in ["arm", "kinematic", "tool"] {
         std::fs::create_dir(dir.path().join(sub)).unwrap();
     }
+    let to_mutate = originals.clone();
     let strategy = (0..FILES.len()).prop_flat_map(move |which| {
         (
             Just(which),
-            mutated_text(vec![originals[which].clone()], JSON_TOKENS),
+            mutated_text(vec![to_mutate[which].clone()], JSON_TOKENS),
         )
     });
-    let originals: Vec<String> = FILES
-        .iter()
-        .map(|f| shipped(&format!("models/dvrk/{f}")))
-        .collect();
     let arm_file = dir.path().join(FILES[0]);
     check("arm loader", 204, 2000, strategy, |(which, text)| {
         for (k, file) in FILES.iter().enumerate() {

@@ -225,11 +225,7 @@ impl Suturing {
         let bounds = match split {
             AssignSplit::Even => even_bounds(n, indices.len()),
             AssignSplit::Balanced => {
-                let report = self.balanced_split(&indices, start_s)?;
-                let mut bounds = vec![0];
-                for block in &report.arms {
-                    bounds.push(bounds[bounds.len() - 1] + block.throws.len());
-                }
+                let (bounds, report) = self.balanced_split(&indices, start_s)?;
                 self.split_report = Some(report);
                 bounds
             }
@@ -243,20 +239,18 @@ impl Suturing {
 
     /// The split of least predicted makespan for the arms `indices` (in the order they stand along
     /// the wound), every split tried (`schedule::mts`), each arm's throws predicted from where it
-    /// stands now ([`Self::predict_throws`]).
+    /// stands now ([`Self::predict_throws`]): the blocks' boundaries and the report.
     fn balanced_split(
         &self,
         indices: &[usize],
         start_s: f64,
-    ) -> Result<ThrowSplitReport, SutureError> {
+    ) -> Result<(Vec<usize>, ThrowSplitReport), SutureError> {
         let n = self.slots.len();
         let mut block_s = Vec::with_capacity(indices.len());
         let mut times = Vec::with_capacity(indices.len());
         for (j, &i) in indices.iter().enumerate() {
             let a = &self.arms[i];
-            let psm = Psm::load(&self.params.arms[i].arm_file)
-                .map_err(|source| SutureError::ArmFile { arm: a.arm, source })?;
-            let kinematics = ArmKinematics::new(a.arm.to_string(), psm, a.world_from_rcm);
+            let kinematics = self.arm_kinematics(i)?;
             let start = self.prediction_start(i)?;
             let mut rows = Vec::with_capacity(n + 1);
             let mut arm_times = Vec::with_capacity(n + 1);
@@ -319,7 +313,15 @@ impl Suturing {
             report = %serde_json::to_string(&report).unwrap_or_default(),
             "balanced throw split: the prediction"
         );
-        Ok(report)
+        Ok((split.bounds, report))
+    }
+
+    /// Arm `i`'s kinematics for predictions: its arm file (loaded afresh) at its RCM.
+    fn arm_kinematics(&self, i: usize) -> Result<ArmKinematics, SutureError> {
+        let a = &self.arms[i];
+        let psm = Psm::load(&self.params.arms[i].arm_file)
+            .map_err(|source| SutureError::ArmFile { arm: a.arm, source })?;
+        Ok(ArmKinematics::new(a.arm.to_string(), psm, a.world_from_rcm))
     }
 
     /// What the last balanced split chose and predicted.
@@ -683,12 +685,7 @@ mod tests {
     fn makespan_of(s: &Suturing, order: &[usize], bounds: &[usize]) -> f64 {
         let mut worst = 0.0_f64;
         for (j, &i) in order.iter().enumerate() {
-            let a = &s.arms[i];
-            let k = ArmKinematics::new(
-                a.arm.to_string(),
-                Psm::load(&s.params.arms[i].arm_file).unwrap(),
-                a.world_from_rcm,
-            );
+            let k = s.arm_kinematics(i).unwrap();
             let start = s.prediction_start(i).unwrap();
             let (times, _) = s.predict_throws(i, &k, start, bounds[j]);
             let len = bounds[j + 1] - bounds[j];

@@ -57,7 +57,8 @@ pub struct ModelError {
     pub reason: String,
 }
 
-fn periods_s(periods: u64) -> f64 {
+/// `periods` control periods in seconds.
+pub(crate) fn periods_s(periods: u64) -> f64 {
     periods as f64 * CONTROL_PERIOD_UTIME as f64 / 1e6
 }
 

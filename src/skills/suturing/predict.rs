@@ -14,11 +14,10 @@
 use serde::Serialize;
 
 use super::{entry_goal, extract_end_rad, insert_end_rad, SutureError, Suturing, APPROACH_RAD};
-use crate::arm_api::CONTROL_PERIOD_UTIME;
 use crate::exec::ExtractUntil;
 use crate::skills::arc_stream::ArcPath;
 use crate::skills::coordination::{ArmKinematics, ArmStart, MotionGoal};
-use crate::skills::schedule::model::{command_s, look_s};
+use crate::skills::schedule::model::{command_s, look_s, periods_s};
 use crate::skills::sim_skills::{JAW_CLOSED_RAD, JAW_OPEN_RAD};
 use crate::skills::suture_params::NeedleGrasp;
 
@@ -38,11 +37,6 @@ pub struct ThrowTime {
 pub(super) struct ArmAt {
     at: ArmStart,
     grasp: NeedleGrasp,
-}
-
-/// `periods` control periods in seconds.
-fn periods_s(periods: usize) -> f64 {
-    periods as f64 * CONTROL_PERIOD_UTIME as f64 / 1e6
 }
 
 impl Suturing {
@@ -112,6 +106,12 @@ impl Suturing {
             *state = t.end;
             Ok::<f64, SutureError>(command_s(&t))
         };
+        // A needle stream: one setpoint per control period, the arm left at the last one's joints.
+        let streamed = |state: &mut ArmStart, path: &ArcPath| {
+            let planned = stream.plan(path, &state.joints)?;
+            state.joints = planned.joints.last().copied().unwrap_or(state.joints);
+            Ok::<f64, SutureError>(periods_s(planned.setpoints.len() as u64))
+        };
         let entry = entry_goal(&arc, &at.grasp, arc.radius_m);
         steps.push((
             "approach",
@@ -123,9 +123,7 @@ impl Suturing {
             from_rad: -APPROACH_RAD,
             to_rad: insert_end_rad(&arc, &at.grasp),
         };
-        let planned = stream.plan(&insert, &state.joints)?;
-        steps.push(("insert", periods_s(planned.setpoints.len())));
-        state.joints = planned.joints.last().copied().unwrap_or(state.joints);
+        steps.push(("insert", streamed(&mut state, &insert)?));
         let mut progress = insert.to_rad;
         let mut grasp = at.grasp;
         let pulls = [
@@ -165,9 +163,7 @@ impl Suturing {
                 from_rad: progress,
                 to_rad: extract_end_rad(&arc, until, &needle.insert_grasp),
             };
-            let planned = stream.plan(&path, &state.joints)?;
-            steps.push((pull, periods_s(planned.setpoints.len())));
-            state.joints = planned.joints.last().copied().unwrap_or(state.joints);
+            steps.push((pull, streamed(&mut state, &path)?));
             progress = path.to_rad;
             grasp = g;
         }
