@@ -189,7 +189,10 @@ impl Lcm {
         };
         let raw = NonNull::new(raw).ok_or_else(|| TransportError::BadPattern {
             pattern: pattern.to_owned(),
-            reason: "liblcm rejected it as a POSIX extended regular expression",
+            // liblcm returns no subscription both for a pattern regcomp refuses and for a
+            // provider that cannot set up its receive side (udpm's socket); it says which on stderr.
+            reason: "liblcm refused the subscription: not a POSIX extended regular expression, or \
+                     the transport could not open its receive socket (liblcm's own message above says which)",
         })?;
         let id = SubscriptionId(subs.next_id);
         subs.next_id += 1;
