@@ -17,11 +17,11 @@ fn the_optimal_plan_succeeds_without_collisions_and_predicts_its_time() {
         assert_eq!(t.collisions, 0, "seed {}", t.seed);
         let predicted = t.predicted_completion_time_s.expect("a prediction");
         let bound = t.lower_bound_s.expect("a bound");
-        // The bound is the model's (its schedules carry one at a time and keep crossing ways
-        // apart): below the schedule's prediction, not necessarily below what the sim achieves.
+        // The bound is the search's (the load bound where the node budget ends the search): below
+        // the schedule's prediction.
         assert!(bound <= predicted + 1e-9, "seed {}", t.seed);
         let error = (predicted - t.completion_time_s).abs() / t.completion_time_s;
-        // `experiment` over 40 trials: median 2.4-5.7 %, worst 11 %.
+        // `experiment` over 20 trials of seed 1: median 2.4 %, worst 9.3 %.
         assert!(
             error < 0.12,
             "seed {}: predicted {predicted} s, achieved {} s",

@@ -138,6 +138,8 @@ struct AssignedPiece {
     misses: u32,
     /// The arm arrived over the bowl holding it.
     arrived: bool,
+    /// The arm opened its jaw over the bowl on it.
+    dropped: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -386,11 +388,12 @@ impl SimSkills {
                         }
                     }
                     OperatingState::Idle => {
-                        // A move over the bowl ended (not a jaw move there).
-                        if !*opening_jaw && slot.over_bowl {
+                        // A move over the bowl ended, or the jaw opening there.
+                        if slot.over_bowl {
                             if let Some(p) = slot.current_piece {
                                 if slot.pieces[p].taken {
                                     slot.pieces[p].arrived = true;
+                                    slot.pieces[p].dropped |= *opening_jaw;
                                 }
                             }
                         }
@@ -494,6 +497,7 @@ impl SimSkills {
                     taken: false,
                     misses: 0,
                     arrived: false,
+                    dropped: false,
                 })
                 .collect();
             slot.current_piece = None;

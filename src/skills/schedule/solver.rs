@@ -1,41 +1,60 @@
 //! Exact branch-and-bound for the debridement schedule: which arm takes which piece, in which order,
-//! and in which order the arms use the bowl, minimising the makespan.
+//! and which arm goes first where two arms' motions would meet, minimising the makespan.
 //!
 //! # The problem
-//! Parallel machines (the arms) with a single server (the bowl; P‖S1‖Cmax, Hall, Potts &
-//! Sriskandarajah 2000), unrelated machines (each arm has its own durations) and sequence-dependent
-//! set-up (the travel to a piece starts where the arm's previous drop left it). One piece cycle of
-//! arm `a` on piece `j`, as its `k`-th piece (`k` from 0):
+//! Parallel machines (the arms) with unrelated, sequence-dependent durations (each arm has its own;
+//! the travel to a piece starts where the arm's previous drop left it) that share space: the bowl
+//! and the tissue between the arms. One piece cycle of arm `a` on piece `j`, as its `k`-th piece
+//! (`k` from 0), in four phases:
 //!
 //! ```text
-//! travel (from its start, or from drop spot (k−1) mod S) → work (descend, grasp, lift)
-//!   → [wait for the bowl] → carry (to drop spot k mod S) → drop (jaw open) → look
+//! [hold: wait at drop spot (k−1) mod S] → approach (from its start, or from that spot)
+//!   → work (descend, grasp, lift; then wait above the piece) → bowl (carry to drop spot k mod S,
+//!   drop, look)
 //! ```
 //!
-//! The bowl is used in the order of the bowl sequence, one carry at a time: the next arm in the
-//! sequence starts its carry when the previous one has arrived over the bowl (by then that one's
-//! drop is under way, and the next arrives a carry later). That is the rule the executive follows
-//! (`bowl_turn`), so the model is the plan's, not an idealisation. Arms also keep out of each
-//! other's way: a cycle may not be on its way to or from its piece while another arm stands where
-//! that way passes ([`crossing`]; the motion gate would block it).
+//! Two arms may do anything at once — carry and drop at their own sides of the bowl together —
+//! except where their predicted swept volumes meet at the same time. Each phase is cut into
+//! segments (`super::model`: 0.05 s of a motion, or a stretch of standing still), and
+//! [`Instance::segment_conflicts`] says, for each pair of segments of different arms, whether any
+//! of their volumes come within the motion gate's margin ([`Instance::conflicts`] the same for whole
+//! phases, a quick first test). Two conflicting segments never overlap in time. That is the motion
+//! gate's own test, on segments instead of single control periods, so the model is a little
+//! stricter than the gate and the arms carry to the bowl at once wherever the gate lets them.
+//!
+//! # Timing a schedule
+//! A schedule is a sequence of (piece, arm) cycles: each arm's order is its subsequence, and an
+//! earlier cycle has the way over a later one where they conflict (the priority of prioritized
+//! planning). Each cycle is placed as early as its arm is free and the cycles before it allow
+//! ([`place`]): its approach, and the work after it, at the earliest start from the arm's free time
+//! at which none of their segments meets a segment of an earlier cycle at the same time (the arm
+//! holds at its drop spot meanwhile); its bowl phase likewise from the lift on (the arm waits above
+//! the piece), the work's standing above the piece kept clear too. Where a bowl use waits for an
+//! earlier one that conflicts with it, the executive waits for that drop (`bowl_turn`, from
+//! [`bowl_waits`]), so the two keep the schedule's order; everything else is left to the gate.
+//! The hold itself is not kept apart: an arm
+//! waiting at its own drop spot is taken to be out of the way (where it is not, the motion gate
+//! holds whichever arm comes second, and the prediction is off by that wait).
 //!
 //! # The search
-//! A schedule is the bowl sequence with each use tagged by its arm: each arm's order is its
-//! subsequence, and the times follow by starting everything as early as the order allows (for a
-//! fixed order that is optimal: the makespan is regular). The search appends one (piece, arm) use
-//! at a time, depth first, children tried in order of their drop's end (the first dive is the
-//! greedy list schedule), and prunes a node whose lower bound reaches the best makespan found.
+//! The search appends one (piece, arm) cycle at a time, depth first, children tried in order of
+//! their drop's end (the first dive is the greedy list schedule), and prunes a node whose lower bound
+//! reaches the best makespan found. Two adjacent cycles of different arms with no conflict between
+//! their phases give the same times in either order, so only one order is searched (the one that
+//! starts first, then the lower arm; partial-order reduction: every schedule keeps a
+//! representative).
 //!
 //! # The bound
-//! At a node with arm `a` free at `fₐ`, the bowl free at `b` and pieces `R` left, each piece costs
-//! at least `cⱼ = minₐ` (its shortest cycle on arm `a` over every place it can start from), and
-//! uses the bowl at least `sⱼ = minₐ carry`. Then the makespan is at least
+//! At a node with arm `a` free at `fₐ` and pieces `R` left, each piece costs at least
+//! `cⱼ = minₐ` (its shortest cycle on arm `a` over every place it can start from). Then the makespan
+//! is at least
 //! - every arm's `fₐ`;
 //! - the water level `L` with `Σₐ max(0, L − fₐ) = Σ_{j∈R} cⱼ` (the pieces' least work poured over
 //!   the arms, split at will: the anchors' load bound, with release times);
-//! - `b' + Σ_{j∈R} sⱼ + minₐ lookₐ`, `b'` the earliest any remaining piece can reach the bowl
-//!   (the server bound).
+//! - for every remaining piece, `minₐ (fₐ + its shortest cycle on a)`: it must be done by someone.
 //!
+//! None of them depends on the conflicts: the root's bound is below every schedule of these piece
+//! cycles, however the arms share space (`coordinated`'s included, up to the prediction's error).
 //! The last arm to finish does not park; the others go home (`park`) after their last look: a
 //! finished schedule's makespan counts it, the bounds do not (they stay below).
 //!
@@ -44,7 +63,8 @@
 //! and bound on any machine. When the budget ends the search, the bound is the least bound of the
 //! nodes left unexplored (and at most the best makespan): the gap to the optimum is known.
 
-/// The durations (s) the solver schedules, all predicted by [`super::model`].
+/// The durations (s) the solver schedules, all predicted by [`super::model`], and the conflicts
+/// between the arms' phases.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Instance {
     /// Number of drop spots each arm takes in turn (its `k`-th drop at spot `k mod spots`).
@@ -67,10 +87,54 @@ pub struct Instance {
     pub park_s: Vec<Vec<f64>>,
     /// Per arm, per piece: whether the arm may take the piece (empty: every arm every piece).
     pub allowed: Vec<Vec<bool>>,
-    /// Per arm `a`, piece `j`, other arm `b`: the pieces `j'` (bits) where `b` standing blocks
-    /// `a`'s way to `j` or back (empty: none). A schedule may not have `a` on its way to or from
-    /// `j` while `b` is at `j'` (from the start of its approach to the start of its carry).
-    pub conflicts: Vec<Vec<Vec<u64>>>,
+    /// Per phase ([`Instance::phase`]): the phases of other arms it conflicts with, as bits of
+    /// phase ids (`conflicts[x][y / 64] >> (y % 64) & 1`; symmetric). Empty: no conflicts.
+    pub conflicts: Vec<Vec<u64>>,
+    /// Per phase id: its segments, in time order (empty, or no entry: the phase is one segment,
+    /// and two conflicting phases may not overlap at all).
+    pub segments: Vec<Vec<Segment>>,
+    /// Per segment id: the segments of other arms' phases it conflicts with (bits, as
+    /// `conflicts`).
+    pub segment_conflicts: Vec<Vec<u64>>,
+}
+
+/// A stretch of a phase with its own volumes: from `from_s` to `to_s` after the phase's start
+/// (`to_s` infinite: to the phase's end, which may come later by a wait).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    pub id: usize,
+    pub from_s: f64,
+    pub to_s: f64,
+}
+
+/// Where an arm's approach to a piece starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Place {
+    /// Where the arm stood when the schedule was solved.
+    Start,
+    /// Above one of its drop spots.
+    Spot(usize),
+}
+
+/// A phase of a piece cycle (module docs), as the conflict table names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Standing above drop spot `spot` (after a drop, waiting to leave).
+    Hold { arm: usize, spot: usize },
+    /// From `from` to above the piece.
+    Approach {
+        arm: usize,
+        from: Place,
+        piece: usize,
+    },
+    /// Descend, grasp, lift, and standing above the piece until the carry.
+    Work { arm: usize, piece: usize },
+    /// Carry to drop spot `spot`, drop, look.
+    Bowl {
+        arm: usize,
+        spot: usize,
+        piece: usize,
+    },
 }
 
 impl Instance {
@@ -82,14 +146,54 @@ impl Instance {
         self.work_s.first().map_or(0, Vec::len)
     }
 
-    /// The pieces where arm `b` standing blocks arm `a`'s way to or from piece `j`.
-    fn conflicts_with(&self, a: usize, j: usize, b: usize) -> u64 {
+    fn phases_per_arm(&self) -> usize {
+        let (n, s) = (self.pieces(), self.spots);
+        s + (s + 1) * n + n + s * n
+    }
+
+    /// Number of phase ids.
+    pub fn phase_count(&self) -> usize {
+        self.arms() * self.phases_per_arm()
+    }
+
+    /// The id of `phase` in [`Instance::conflicts`].
+    pub fn phase(&self, phase: Phase) -> usize {
+        let (n, s) = (self.pieces(), self.spots);
+        let base = |arm: usize| arm * self.phases_per_arm();
+        match phase {
+            Phase::Hold { arm, spot } => base(arm) + spot,
+            Phase::Approach { arm, from, piece } => {
+                let place = match from {
+                    Place::Start => 0,
+                    Place::Spot(p) => 1 + p,
+                };
+                base(arm) + s + place * n + piece
+            }
+            Phase::Work { arm, piece } => base(arm) + s + (s + 1) * n + piece,
+            Phase::Bowl { arm, spot, piece } => base(arm) + s + (s + 2) * n + spot * n + piece,
+        }
+    }
+
+    /// Whether phases `x` and `y` (ids) conflict.
+    pub fn conflict(&self, x: usize, y: usize) -> bool {
         self.conflicts
-            .get(a)
-            .and_then(|r| r.get(j))
-            .and_then(|r| r.get(b))
-            .copied()
-            .unwrap_or(0)
+            .get(x)
+            .and_then(|r| r.get(y / 64))
+            .is_some_and(|w| w >> (y % 64) & 1 == 1)
+    }
+
+    /// An empty conflict table of the right shape.
+    pub fn no_conflicts(&self) -> Vec<Vec<u64>> {
+        vec![vec![0u64; self.phase_count().div_ceil(64)]; self.phase_count()]
+    }
+
+    /// Marks phases `x` and `y` (ids) as conflicting, both ways.
+    pub fn set_conflict(&mut self, x: usize, y: usize) {
+        if self.conflicts.is_empty() {
+            self.conflicts = self.no_conflicts();
+        }
+        self.conflicts[x][y / 64] |= 1 << (y % 64);
+        self.conflicts[y][x / 64] |= 1 << (x % 64);
     }
 
     /// Whether arm `a` may take piece `j`.
@@ -160,6 +264,19 @@ impl Instance {
         {
             return Err(format!("`park_s` is not {m} arms x {s} spots of durations"));
         }
+        let phases = self.phase_count();
+        if !self.conflicts.is_empty()
+            && (self.conflicts.len() != phases
+                || self
+                    .conflicts
+                    .iter()
+                    .any(|r| r.len() != phases.div_ceil(64)))
+        {
+            return Err(format!(
+                "`conflicts` is not {phases} phases x {} words",
+                phases.div_ceil(64)
+            ));
+        }
         Ok(())
     }
 }
@@ -171,23 +288,52 @@ pub struct BowlUse {
     pub piece: usize,
 }
 
-/// The predicted times (s, from the schedule's time 0) of one piece cycle.
+/// The predicted times (s, from the schedule's time 0) of one piece cycle, and its phases.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CycleTimes {
     pub arm: usize,
     pub piece: usize,
+    /// When the arm was free for it (its previous look ended; it holds at its drop spot until
+    /// `start_s`).
+    pub free_s: f64,
     /// When the arm starts moving to the piece.
     pub start_s: f64,
     /// When it is above the piece.
     pub arrived_s: f64,
     /// When it is back above the piece with it, ready for the bowl.
     pub lifted_s: f64,
-    /// When its carry to the bowl starts (it may wait for the bowl after the lift).
+    /// When its carry to the bowl starts (it may wait above the piece after the lift).
     pub carry_start_s: f64,
-    /// When its jaw has opened over the bowl (the bowl is then free).
+    /// When its jaw has opened over the bowl.
     pub dropped_s: f64,
     /// When its look after the drop ends.
     pub end_s: f64,
+    /// Phase ids: the hold before the approach (none for the arm's first piece), the approach,
+    /// the work, the bowl.
+    pub hold: Option<usize>,
+    pub approach: usize,
+    pub work: usize,
+    pub bowl: usize,
+}
+
+impl CycleTimes {
+    /// The phases with their spans (the hold's may be empty).
+    /// (The hold is not one of them: an arm waiting at its drop spot is taken to be out of the
+    /// way; where it is not, the motion gate holds the arm that would meet it.)
+    fn spans(&self) -> impl Iterator<Item = (usize, f64, f64)> + '_ {
+        [
+            (self.approach, self.start_s, self.arrived_s),
+            (self.work, self.arrived_s, self.carry_start_s),
+            (self.bowl, self.carry_start_s, self.end_s),
+        ]
+        .into_iter()
+    }
+
+    fn ids(&self) -> impl Iterator<Item = usize> + '_ {
+        self.hold
+            .into_iter()
+            .chain([self.approach, self.work, self.bowl])
+    }
 }
 
 /// A timed schedule.
@@ -199,58 +345,194 @@ pub struct Timed {
     pub makespan_s: f64,
 }
 
-/// Whether two cycles of different arms cross: one is on its way to or from its piece (approach,
-/// carry) while the other stands where that way passes (from the start of its approach to the
-/// start of its carry).
-pub fn crossing(inst: &Instance, x: &CycleTimes, y: &CycleTimes) -> bool {
-    if x.arm == y.arm {
-        return false;
-    }
-    let overlap = |a: (f64, f64), b: (f64, f64)| a.0 < b.1 - EPS_S && b.0 < a.1 - EPS_S;
-    let blocks = |p: &CycleTimes, q: &CycleTimes| {
-        inst.conflicts_with(p.arm, p.piece, q.arm) & (1 << q.piece) != 0 && {
-            let standing = (q.start_s, q.carry_start_s);
-            overlap((p.start_s, p.arrived_s), standing)
-                || overlap((p.carry_start_s, p.dropped_s), standing)
-        }
-    };
-    blocks(x, y) || blocks(y, x)
+/// Whether two spans overlap by more than [`EPS_S`].
+fn overlap(a: (f64, f64), b: (f64, f64)) -> bool {
+    a.0 < b.1 - EPS_S && b.0 < a.1 - EPS_S
 }
 
-/// Whether no two cycles of a timed schedule cross ([`crossing`]).
+impl Instance {
+    fn segments_of(&self, phase: usize) -> &[Segment] {
+        self.segments.get(phase).map_or(&[], Vec::as_slice)
+    }
+
+    fn segment_conflict(&self, x: usize, y: usize) -> bool {
+        self.segment_conflicts
+            .get(x)
+            .and_then(|r| r.get(y / 64))
+            .is_some_and(|w| w >> (y % 64) & 1 == 1)
+    }
+
+    /// Where phase `x` run over `xs` meets phase `y` run over `ys` (other arms): of the segments of
+    /// `x` that meet a segment of `y` at the same time, the start (s after `x`'s start) of the one
+    /// that must move farthest to clear it, and when that segment of `y` ends. None if they never
+    /// meet.
+    fn clash(&self, x: usize, xs: (f64, f64), y: usize, ys: (f64, f64)) -> Option<(f64, f64)> {
+        if !self.conflict(x, y) || !overlap(xs, ys) {
+            return None;
+        }
+        let (sx, sy) = (self.segments_of(x), self.segments_of(y));
+        if sx.is_empty() || sy.is_empty() {
+            return Some((0.0, ys.1));
+        }
+        // Both in time order (starts and ends rising): a sweep over the pairs that overlap.
+        let span = |s: &Segment, p: (f64, f64)| (p.0 + s.from_s, (p.0 + s.to_s).min(p.1));
+        let mut first = 0;
+        let mut worst: Option<(f64, f64)> = None;
+        for a in sx {
+            let sa = span(a, xs);
+            if sa.1 <= sa.0 {
+                continue;
+            }
+            while first < sy.len() && span(&sy[first], ys).1 <= sa.0 + EPS_S {
+                first += 1;
+            }
+            for b in &sy[first..] {
+                let sb = span(b, ys);
+                if sb.0 >= sa.1 - EPS_S {
+                    break;
+                }
+                if sb.1 > sb.0 && overlap(sa, sb) && self.segment_conflict(a.id, b.id) {
+                    // The latest start that clears this pair: the most any pair asks.
+                    let push = sb.1 - a.from_s;
+                    if worst.is_none_or(|(f, e)| push > e - f) {
+                        worst = Some((a.from_s, sb.1));
+                    }
+                }
+            }
+        }
+        worst
+    }
+}
+
+impl Instance {
+    /// The earliest start from `t0` on of phase `x` (`len` long; a last segment to the phase's
+    /// end ends there) at which none of its segments meets an earlier segment of `placed` that
+    /// runs at the same time: the start times each conflicting pair of segments forbids, swept.
+    fn earliest(&self, x: usize, len: f64, t0: f64, placed: &[&CycleTimes]) -> f64 {
+        let mut forbidden: Vec<(f64, f64)> = Vec::new();
+        let whole = [Segment {
+            id: usize::MAX,
+            from_s: 0.0,
+            to_s: f64::INFINITY,
+        }];
+        let sx = match self.segments_of(x) {
+            [] => &whole[..],
+            s => s,
+        };
+        for e in placed {
+            for (y, y0, y1) in e.spans() {
+                if y1 <= y0 || !self.conflict(x, y) || y1 <= t0 + EPS_S {
+                    continue;
+                }
+                let sy = match self.segments_of(y) {
+                    [] => &whole[..],
+                    s => s,
+                };
+                for a in sx {
+                    let (a0, a1) = (a.from_s, a.to_s.min(len));
+                    if a1 <= a0 {
+                        continue;
+                    }
+                    for b in sy {
+                        let (b0, b1) = (y0 + b.from_s, (y0 + b.to_s).min(y1));
+                        if b1 <= b0 || b1 - a0 <= t0 {
+                            continue;
+                        }
+                        let conflict = a.id == usize::MAX
+                            || b.id == usize::MAX
+                            || self.segment_conflict(a.id, b.id);
+                        if conflict {
+                            // Started at t, segment a overlaps b when t + a0 < b1 and b0 < t + a1.
+                            forbidden.push((b0 - a1 + EPS_S, b1 - a0 - EPS_S));
+                        }
+                    }
+                }
+            }
+        }
+        // Every start in an interval that holds `t` is forbidden up to the farthest end of them.
+        let mut t = t0;
+        loop {
+            let next = forbidden
+                .iter()
+                .filter(|&&(lo, hi)| lo < t && t < hi)
+                .map(|&(_, hi)| hi)
+                .fold(t, f64::max);
+            if next <= t {
+                return t;
+            }
+            t = next;
+        }
+    }
+}
+
+/// Whether two cycles of different arms have conflicting segments that overlap in time.
+pub fn crossing(inst: &Instance, x: &CycleTimes, y: &CycleTimes) -> bool {
+    x.arm != y.arm
+        && x.spans().any(|(p, a0, a1)| {
+            y.spans()
+                .any(|(q, b0, b1)| inst.clash(p, (a0, a1), q, (b0, b1)).is_some())
+        })
+}
+
+/// Whether no two cycles of a timed schedule have conflicting phases at once ([`crossing`]).
 pub fn keeps_apart(inst: &Instance, timed: &Timed) -> bool {
     let c = &timed.cycles;
     (0..c.len()).all(|i| (i + 1..c.len()).all(|k| !crossing(inst, &c[i], &c[k])))
 }
 
-/// Times a bowl sequence: everything as early as its order allows.
-pub fn time_sequence(inst: &Instance, sequence: &[BowlUse]) -> Timed {
-    let m = inst.arms();
+/// Whether two cycles' phases conflict at all (whenever they run): if not, their order in a
+/// sequence changes neither's times.
+fn commute(inst: &Instance, x: &CycleTimes, y: &CycleTimes) -> bool {
+    inst.conflicts.is_empty() || !x.ids().any(|p| y.ids().any(|q| inst.conflict(p, q)))
+}
+
+/// Times a sequence of cycles: each placed as early as its arm and the cycles before it allow
+/// ([`place`]). None if a cycle cannot be placed.
+pub fn time_sequence(inst: &Instance, sequence: &[BowlUse]) -> Option<Timed> {
     let mut state = State::new(inst);
-    let mut cycles = Vec::with_capacity(sequence.len());
+    let mut cycles: Vec<CycleTimes> = Vec::with_capacity(sequence.len());
     for u in sequence {
-        cycles.push(state.append(inst, *u));
+        let c = place(inst, &state, &cycles, *u)?;
+        state.commit(&c);
+        cycles.push(c);
     }
     let finish_s = state.finish(inst);
     let makespan_s = finish_s.iter().copied().fold(0.0, f64::max);
-    debug_assert_eq!(finish_s.len(), m);
-    Timed {
+    Some(Timed {
         cycles,
         finish_s,
         makespan_s,
-    }
+    })
+}
+
+/// For each cycle of a timed sequence, the earlier cycles (indices) of other arms whose bowl
+/// phases conflict with its own and which have dropped when it starts its carry: it waits for
+/// their drops (`bowl_turn`), so the executive keeps the schedule's order where it matters.
+pub fn bowl_waits(inst: &Instance, cycles: &[CycleTimes]) -> Vec<Vec<usize>> {
+    (0..cycles.len())
+        .map(|i| {
+            let c = &cycles[i];
+            (0..i)
+                .filter(|&e| {
+                    let d = &cycles[e];
+                    d.arm != c.arm
+                        && inst.conflict(d.bowl, c.bowl)
+                        && d.dropped_s <= c.carry_start_s + EPS_S
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// The most arms a schedule can have (PSM1 … PSM9).
 pub const MAX_ARMS: usize = 9;
 
-/// The search's state after some bowl uses (fixed-size, so a child costs no allocation).
+/// Each arm's place in the search (fixed-size, so a child costs no allocation).
 #[derive(Debug, Clone, Copy)]
 struct State {
     arms: usize,
     free_s: [f64; MAX_ARMS],
     count: [usize; MAX_ARMS],
-    bowl_free_s: f64,
 }
 
 impl State {
@@ -261,7 +543,6 @@ impl State {
             arms: inst.arms(),
             free_s,
             count: [0; MAX_ARMS],
-            bowl_free_s: 0.0,
         }
     }
 
@@ -269,36 +550,9 @@ impl State {
         &self.free_s[..self.arms]
     }
 
-    fn travel(&self, inst: &Instance, a: usize, j: usize) -> f64 {
-        match self.count[a] {
-            0 => inst.from_start_s[a][j],
-            k => inst.from_spot_s[a][(k - 1) % inst.spots][j],
-        }
-    }
-
-    fn append(&mut self, inst: &Instance, u: BowlUse) -> CycleTimes {
-        let (a, j) = (u.arm, u.piece);
-        let start_s = self.free_s[a];
-        let arrived_s = start_s + self.travel(inst, a, j);
-        let lifted_s = arrived_s + inst.work_s[a][j];
-        let carry_start_s = lifted_s.max(self.bowl_free_s);
-        let spot = self.count[a] % inst.spots;
-        let dropped_s = carry_start_s + inst.carry_s[a][spot][j] + inst.drop_s[a];
-        let end_s = dropped_s + inst.look_s[a];
-        // The next carry may start once this one has arrived (`bowl_turn`).
-        self.bowl_free_s = carry_start_s + inst.carry_s[a][spot][j];
-        self.free_s[a] = end_s;
-        self.count[a] += 1;
-        CycleTimes {
-            arm: a,
-            piece: j,
-            start_s,
-            arrived_s,
-            lifted_s,
-            carry_start_s,
-            dropped_s,
-            end_s,
-        }
+    fn commit(&mut self, c: &CycleTimes) {
+        self.free_s[c.arm] = c.end_s;
+        self.count[c.arm] += 1;
     }
 
     /// Each arm's finish: the last to end stays, the others park (an arm with no piece is home).
@@ -316,17 +570,125 @@ impl State {
     }
 }
 
+/// The phase ids of arm `a`'s next cycle on piece `j` after `k` pieces: hold, approach, work, bowl.
+fn phase_ids(
+    inst: &Instance,
+    a: usize,
+    j: usize,
+    k: usize,
+) -> (Option<usize>, usize, usize, usize) {
+    let s = inst.spots;
+    let (hold, from) = match k {
+        0 => (None, Place::Start),
+        k => {
+            let p = (k - 1) % s;
+            (
+                Some(inst.phase(Phase::Hold { arm: a, spot: p })),
+                Place::Spot(p),
+            )
+        }
+    };
+    (
+        hold,
+        inst.phase(Phase::Approach {
+            arm: a,
+            from,
+            piece: j,
+        }),
+        inst.phase(Phase::Work { arm: a, piece: j }),
+        inst.phase(Phase::Bowl {
+            arm: a,
+            spot: k % s,
+            piece: j,
+        }),
+    )
+}
+
+/// Places cycle `u` after `placed` (the cycles before it in the sequence), its arm's state in
+/// `state` (module docs, *Timing a schedule*). None if it cannot be placed.
+fn place(inst: &Instance, state: &State, placed: &[CycleTimes], u: BowlUse) -> Option<CycleTimes> {
+    let (a, j) = (u.arm, u.piece);
+    let k = state.count[a];
+    let free_s = state.free_s[a];
+    let (travel, spot) = match k {
+        0 => (inst.from_start_s[a][j], 0),
+        k => (inst.from_spot_s[a][(k - 1) % inst.spots][j], k % inst.spots),
+    };
+    let carry = inst.carry_s[a][spot][j];
+    let (hold, approach, work, bowl) = phase_ids(inst, a, j, k);
+    let mut c = CycleTimes {
+        arm: a,
+        piece: j,
+        free_s,
+        start_s: free_s,
+        arrived_s: 0.0,
+        lifted_s: 0.0,
+        carry_start_s: 0.0,
+        dropped_s: 0.0,
+        end_s: 0.0,
+        hold,
+        approach,
+        work,
+        bowl,
+    };
+    let others = || placed.iter().filter(move |e| e.arm != a);
+    let work_s = inst.work_s[a][j];
+    if inst.conflicts.is_empty() {
+        c.arrived_s = c.start_s + travel;
+        c.lifted_s = c.arrived_s + work_s;
+        c.carry_start_s = c.lifted_s;
+    } else {
+        let bowl_len = carry + inst.drop_s[a] + inst.look_s[a];
+        // (A cycle that ended before this one's arm was free cannot meet it.)
+        let live: Vec<&CycleTimes> = others().filter(|e| e.end_s > free_s + EPS_S).collect();
+        // The latest start a phase run over `span` must move to, to clear every earlier phase it
+        // meets.
+        let later = |x: usize, span: (f64, f64)| {
+            live.iter()
+                .flat_map(|e| e.spans())
+                .filter_map(|(y, b0, b1)| inst.clash(x, span, y, (b0, b1)))
+                .map(|(from, end)| end - from)
+                .reduce(f64::max)
+        };
+        let earliest = |x: usize, len: f64, t0: f64| inst.earliest(x, len, t0, &live);
+        // Each pass moves the approach past an earlier segment: a bounded number.
+        let mut passes = 0;
+        loop {
+            passes += 1;
+            if passes > 1_000 {
+                return None;
+            }
+            // The approach, then the work's fixed part (descend, grasp, lift) after it.
+            let t = earliest(approach, travel, c.start_s);
+            let arrive = earliest(work, work_s, t + travel);
+            if arrive > t + travel + EPS_S {
+                c.start_s = arrive - travel;
+                continue;
+            }
+            c.start_s = t;
+            c.arrived_s = t + travel;
+            c.lifted_s = c.arrived_s + work_s;
+            c.carry_start_s = earliest(bowl, bowl_len, c.lifted_s);
+            // Standing above the piece until the carry, clear too, else arrive later.
+            match later(work, (c.arrived_s, c.carry_start_s)) {
+                Some(t) if t - travel > c.start_s + EPS_S => c.start_s = t - travel,
+                Some(_) => return None,
+                None => break,
+            }
+        }
+    }
+    c.dropped_s = c.carry_start_s + carry + inst.drop_s[a];
+    c.end_s = c.dropped_s + inst.look_s[a];
+    Some(c)
+}
+
 /// Per-piece least costs, over arms and places, for the bounds.
 #[derive(Debug, Clone)]
 struct Least {
-    /// Least whole cycle of each piece (travel + work + carry + drop + look).
+    /// Least whole cycle of each piece over the arms (travel + work + carry + drop + look).
     cycle_s: Vec<f64>,
-    /// Least bowl use of each piece (its carry).
-    bowl_s: Vec<f64>,
-    /// Per arm, per piece: least travel + work (to reach the bowl's queue).
-    reach_s: Vec<Vec<f64>>,
-    /// Least drop and look (after the last carry).
-    look_s: f64,
+    /// Per arm, per piece: its least whole cycle on that arm (∞ if the arm may not take it).
+    arm_cycle_s: Vec<Vec<f64>>,
 }
 
 impl Least {
@@ -341,32 +703,28 @@ impl Least {
         };
         let carry = |a: usize, j: usize| min_of(&mut inst.carry_s[a].iter().map(|r| r[j]));
         // A piece an arm may not take costs that arm an infinite time.
-        let reach_s: Vec<Vec<f64>> = (0..m)
+        let arm_cycle_s: Vec<Vec<f64>> = (0..m)
             .map(|a| {
                 (0..n)
                     .map(|j| match inst.allows(a, j) {
-                        true => travel(a, j) + inst.work_s[a][j],
+                        true => {
+                            travel(a, j)
+                                + inst.work_s[a][j]
+                                + carry(a, j)
+                                + inst.drop_s[a]
+                                + inst.look_s[a]
+                        }
                         false => f64::INFINITY,
                     })
                     .collect()
             })
             .collect();
         let cycle_s = (0..n)
-            .map(|j| {
-                min_of(
-                    &mut (0..m)
-                        .map(|a| reach_s[a][j] + carry(a, j) + inst.drop_s[a] + inst.look_s[a]),
-                )
-            })
-            .collect();
-        let bowl_s = (0..n)
-            .map(|j| min_of(&mut (0..m).filter(|&a| inst.allows(a, j)).map(|a| carry(a, j))))
+            .map(|j| min_of(&mut (0..m).map(|a| arm_cycle_s[a][j])))
             .collect();
         Self {
             cycle_s,
-            bowl_s,
-            reach_s,
-            look_s: min_of(&mut (0..m).map(|a| inst.drop_s[a] + inst.look_s[a])),
+            arm_cycle_s,
         }
     }
 }
@@ -381,13 +739,14 @@ fn bound(least: &Least, state: &State, left: u64) -> f64 {
     let pieces = || (0..64).filter(move |j| left & (1 << j) != 0);
     let work: f64 = pieces().map(|j| least.cycle_s[j]).sum();
     let level = water_level(free, work);
-    let earliest = pieces()
-        .flat_map(|j| (0..free.len()).map(move |a| free[a] + least.reach_s[a][j]))
-        .fold(f64::INFINITY, f64::min);
-    let server = earliest.max(state.bowl_free_s)
-        + pieces().map(|j| least.bowl_s[j]).sum::<f64>()
-        + least.look_s;
-    arms_free.max(level).max(server)
+    let single = pieces()
+        .map(|j| {
+            (0..free.len())
+                .map(|a| free[a] + least.arm_cycle_s[a][j])
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max);
+    arms_free.max(level).max(single)
 }
 
 /// The level `L` at which `Σ max(0, L − fᵢ)` equals `work` (work poured over arms free at `fᵢ`).
@@ -413,26 +772,29 @@ fn water_level(free_s: &[f64], work: f64) -> f64 {
 /// The solver's answer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {
-    /// The bowl sequence of the best schedule found.
+    /// The sequence of the best schedule found (earlier cycles have the way where they conflict).
     pub sequence: Vec<BowlUse>,
     pub timed: Timed,
-    /// A lower bound on every schedule's makespan (equal to it when `optimal`).
+    /// For each cycle of the sequence, the earlier ones whose bowl phases conflict with its own
+    /// ([`bowl_waits`]).
+    pub bowl_waits: Vec<Vec<usize>>,
+    /// A lower bound on every schedule's makespan in the model (equal to it when `optimal`).
     pub lower_bound_s: f64,
     /// Whether the search finished within its budget (the schedule is then optimal).
     pub optimal: bool,
     /// Search nodes generated (each bounded once).
     pub nodes: u64,
-    /// The root's bound, which ignores the crossing conflicts: below every schedule of the model, with
-    /// or without them (it keeps the one-carry-at-a-time bowl).
+    /// The root's bound, which uses no conflict: below every schedule of these piece cycles,
+    /// whatever the arms' order where they meet.
     pub relaxed_bound_s: f64,
-    /// Whether the schedule keeps the conflicts (false: none kept them, so they were dropped).
+    /// Whether the schedule keeps the conflicts (false: none could be placed, so they were dropped).
     pub conflicts_kept: bool,
 }
 
-/// Nodes the solver may generate by default. Chosen from the solve-time bench (`cargo bench --bench
-/// schedule`, one core's CPU time): 8 pieces and 2 arms are solved to optimality far inside it
-/// (about 11 ms), 12 pieces and 3 arms reach it in about 0.7 s, inside the 1 s and 10 s limits.
-pub const DEFAULT_NODE_BUDGET: u64 = 2_000_000;
+/// Nodes the solver may generate by default. Timing a cycle against the segments of the cycles
+/// before it costs some 10-30 µs of CPU per node (`cargo bench --bench schedule`), so the budget is
+/// what 8 pieces on 2 arms take to come within a few tenths of a second of the model's optimum.
+pub const DEFAULT_NODE_BUDGET: u64 = 100_000;
 
 /// Two makespans closer than this are equal (1 µs, far below the control period).
 const EPS_S: f64 = 1e-6;
@@ -482,7 +844,8 @@ pub fn solve(inst: &Instance, node_budget: u64) -> Result<Solution, String> {
         }
         return Err("no schedule found within the node budget".to_owned());
     };
-    let timed = time_sequence(inst, &sequence);
+    let timed = time_sequence(inst, &sequence)
+        .ok_or_else(|| "the best schedule cannot be timed again".to_owned())?;
     let optimal = search.open_bound_s == f64::INFINITY;
     let lower_bound_s = if optimal {
         timed.makespan_s
@@ -490,6 +853,7 @@ pub fn solve(inst: &Instance, node_budget: u64) -> Result<Solution, String> {
         root_bound.max(search.open_bound_s.min(timed.makespan_s))
     };
     Ok(Solution {
+        bowl_waits: bowl_waits(inst, &timed.cycles),
         sequence,
         lower_bound_s: lower_bound_s.min(timed.makespan_s),
         relaxed_bound_s: root_bound.min(timed.makespan_s),
@@ -531,12 +895,19 @@ impl Search<'_> {
         let mut children: Vec<(f64, f64, BowlUse, State, CycleTimes)> = Vec::new();
         for j in (0..64).filter(|j| left & (1 << j) != 0) {
             for a in (0..self.inst.arms()).filter(|&a| self.inst.allows(a, j)) {
-                let mut next = *state;
                 let u = BowlUse { arm: a, piece: j };
-                let t = next.append(self.inst, u);
-                if self.cycles.iter().any(|c| crossing(self.inst, c, &t)) {
+                let Some(t) = place(self.inst, state, &self.cycles, u) else {
                     continue;
+                };
+                // The same schedule with the two cycles the other way round is searched instead.
+                if let Some(last) = self.cycles.last() {
+                    let before = (t.start_s, t.arm) < (last.start_s, last.arm);
+                    if last.arm != a && before && commute(self.inst, last, &t) {
+                        continue;
+                    }
                 }
+                let mut next = *state;
+                next.commit(&t);
                 let lb = bound(self.least, &next, left & !(1 << j));
                 self.nodes += 1;
                 children.push((t.dropped_s, lb, u, next, t));
@@ -623,16 +994,17 @@ mod tests {
             park_s,
             allowed: Vec::new(),
             conflicts: Vec::new(),
+            segments: Vec::new(),
+            segment_conflicts: Vec::new(),
         }
     }
 
-    /// The makespan of a schedule given as each arm's order and a bowl interleaving, timed here
-    /// from the cycle's definition (independently of the search's `State`).
+    /// The makespan of a schedule without conflicts given as each arm's order and an interleaving,
+    /// timed here from the cycle's definition (independently of the search's `place`).
     fn makespan_by_hand(inst: &Instance, order: &[Vec<usize>], interleave: &[usize]) -> f64 {
         let m = inst.arms();
         let mut free: Vec<f64> = inst.ready_s.clone();
         let mut k = vec![0usize; m];
-        let mut bowl = 0.0_f64;
         for &a in interleave {
             let j = order[a][k[a]];
             let travel = if k[a] == 0 {
@@ -640,10 +1012,10 @@ mod tests {
             } else {
                 inst.from_spot_s[a][(k[a] - 1) % inst.spots][j]
             };
+            // Nothing shared: the carry follows the lift at once.
             let ready = free[a] + travel + inst.work_s[a][j];
-            let carry = ready.max(bowl);
-            bowl = carry + inst.carry_s[a][k[a] % inst.spots][j];
-            free[a] = bowl + inst.drop_s[a] + inst.look_s[a];
+            free[a] =
+                ready + inst.carry_s[a][k[a] % inst.spots][j] + inst.drop_s[a] + inst.look_s[a];
             k[a] += 1;
         }
         let used: Vec<usize> = (0..m).filter(|&a| k[a] > 0).collect();
@@ -726,27 +1098,44 @@ mod tests {
                     })
                     .collect();
                 for il in &inter {
-                    if !inst.conflicts.is_empty() {
-                        let mut k = vec![0usize; m];
-                        let sequence: Vec<BowlUse> = il
-                            .iter()
-                            .map(|&a| {
-                                k[a] += 1;
-                                BowlUse {
-                                    arm: a,
-                                    piece: order[a][k[a] - 1],
-                                }
-                            })
-                            .collect();
-                        if !keeps_apart(inst, &time_sequence(inst, &sequence)) {
-                            continue;
-                        }
+                    if inst.conflicts.is_empty() {
+                        best = best.min(makespan_by_hand(inst, &order, il));
+                        continue;
                     }
-                    best = best.min(makespan_by_hand(inst, &order, il));
+                    let mut k = vec![0usize; m];
+                    let sequence: Vec<BowlUse> = il
+                        .iter()
+                        .map(|&a| {
+                            k[a] += 1;
+                            BowlUse {
+                                arm: a,
+                                piece: order[a][k[a] - 1],
+                            }
+                        })
+                        .collect();
+                    if let Some(timed) = time_sequence(inst, &sequence) {
+                        assert!(keeps_apart(inst, &timed), "{sequence:?}");
+                        best = best.min(timed.makespan_s);
+                    }
                 }
             }
         }
         best
+    }
+
+    /// Random conflicts between phases of different arms: each pair with probability `p`.
+    fn with_conflicts(mut inst: Instance, seed: u64, p: f64) -> Instance {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+        let per_arm = inst.phase_count() / inst.arms();
+        inst.conflicts = inst.no_conflicts();
+        for x in 0..inst.phase_count() {
+            for y in x + 1..inst.phase_count() {
+                if x / per_arm != y / per_arm && rng.gen_bool(p) {
+                    inst.set_conflict(x, y);
+                }
+            }
+        }
+        inst
     }
 
     #[test]
@@ -755,12 +1144,8 @@ mod tests {
             let (m, n) = if seed % 3 == 2 { (3, 4) } else { (2, 5) };
             let mut inst = instance(seed, m, n);
             if seed % 4 == 0 {
-                // Some pairs of pieces two arms may not take at once.
-                inst.conflicts = vec![vec![vec![0u64; m]; n]; m];
-                for (a, j, b, jj) in [(0, 0, 1, 1), (1, 2, 0, 3), (0, 4 % n, 1, 2)] {
-                    inst.conflicts[a][j][b] |= 1 << jj;
-                    inst.conflicts[b][jj][a] |= 1 << j;
-                }
+                // Some phases two arms may not run at once.
+                inst = with_conflicts(inst, seed, 0.15);
             }
             if seed % 2 == 1 {
                 // Some pieces only some arms may take.
@@ -787,7 +1172,9 @@ mod tests {
             for u in &sol.sequence {
                 order[u.arm].push(u.piece);
             }
-            assert!((makespan_by_hand(&inst, &order, &il) - brute).abs() < 1e-9);
+            if inst.conflicts.is_empty() {
+                assert!((makespan_by_hand(&inst, &order, &il) - brute).abs() < 1e-9);
+            }
         }
     }
 
@@ -823,38 +1210,177 @@ mod tests {
         assert!(solve(&inst, 10).unwrap_err().contains("drop_s"));
     }
 
+    /// Two arms, one piece each, everything 1 s unless set: a two-arm instance to place by hand.
+    fn two_pieces() -> Instance {
+        let one = |m: usize, n: usize| vec![vec![1.0; n]; m];
+        Instance {
+            spots: 2,
+            ready_s: vec![0.0, 0.0],
+            from_start_s: one(2, 2),
+            from_spot_s: vec![one(2, 2), one(2, 2)],
+            work_s: one(2, 2),
+            carry_s: vec![one(2, 2), one(2, 2)],
+            drop_s: vec![0.5, 0.5],
+            look_s: vec![0.0, 0.0],
+            park_s: vec![vec![1.0, 1.0]; 2],
+            allowed: Vec::new(),
+            conflicts: Vec::new(),
+            segments: Vec::new(),
+            segment_conflicts: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn arms_use_the_bowl_at_once_unless_their_bowl_phases_conflict() {
+        let mut inst = two_pieces();
+        let seq = [BowlUse { arm: 0, piece: 0 }, BowlUse { arm: 1, piece: 1 }];
+        // No conflict: both carry at 2 s and drop together.
+        let t = time_sequence(&inst, &seq).unwrap();
+        assert!(
+            (t.cycles[1].carry_start_s - 2.0).abs() < 1e-5,
+            "{}",
+            t.cycles[1].carry_start_s
+        );
+        assert!((t.makespan_s - 4.5).abs() < 1e-12);
+        // Their carries to the bowl meet: the second waits above its piece for the first's look.
+        let bowl = |arm, piece| {
+            inst.phase(Phase::Bowl {
+                arm,
+                spot: 0,
+                piece,
+            })
+        };
+        let (b0, b1) = (bowl(0, 0), bowl(1, 1));
+        inst.set_conflict(b0, b1);
+        let t = time_sequence(&inst, &seq).unwrap();
+        assert!(
+            (t.cycles[1].start_s - 0.0).abs() < 1e-5,
+            "{}",
+            t.cycles[1].start_s
+        );
+        assert!(
+            (t.cycles[1].carry_start_s - 3.5).abs() < 1e-5,
+            "{}",
+            t.cycles[1].carry_start_s
+        );
+        assert_eq!(bowl_waits(&inst, &t.cycles), vec![vec![], vec![0]]);
+        assert!(keeps_apart(&inst, &t));
+        // The second arm (free at 1.5 s) would work at its piece where the first carries (2-3.5 s):
+        // it waits at its start until the first's bowl phase is over, then works.
+        let mut inst = two_pieces();
+        inst.ready_s[1] = 1.5;
+        let w1 = inst.phase(Phase::Work { arm: 1, piece: 1 });
+        let b0 = inst.phase(Phase::Bowl {
+            arm: 0,
+            spot: 0,
+            piece: 0,
+        });
+        inst.set_conflict(b0, w1);
+        let t = time_sequence(&inst, &seq).unwrap();
+        assert!(
+            (t.cycles[1].arrived_s - 3.5).abs() < 1e-5,
+            "{}",
+            t.cycles[1].arrived_s
+        );
+        assert!(keeps_apart(&inst, &t));
+        assert!(bowl_waits(&inst, &t.cycles)[1].is_empty());
+    }
+
+    #[test]
+    fn an_approach_that_would_meet_an_earlier_carry_waits_at_the_spot() {
+        // Three pieces: arm 1 takes piece 1 (slow from its start: carries 4 s to 5.5 s), arm 0
+        // takes piece 0 (ends at 3.5 s at spot 0), then piece 2 from spot 0.
+        let one = |m: usize, n: usize| vec![vec![1.0; n]; m];
+        let mut inst = Instance {
+            from_start_s: vec![vec![1.0; 3], vec![3.0; 3]],
+            from_spot_s: vec![one(2, 3), one(2, 3)],
+            work_s: one(2, 3),
+            carry_s: vec![one(2, 3), one(2, 3)],
+            ..two_pieces()
+        };
+        let seq = [
+            BowlUse { arm: 1, piece: 1 },
+            BowlUse { arm: 0, piece: 0 },
+            BowlUse { arm: 0, piece: 2 },
+        ];
+        let b1 = inst.phase(Phase::Bowl {
+            arm: 1,
+            spot: 0,
+            piece: 1,
+        });
+        let a0 = inst.phase(Phase::Approach {
+            arm: 0,
+            from: Place::Spot(0),
+            piece: 2,
+        });
+        inst.set_conflict(a0, b1);
+        // The approach to piece 2 would meet arm 1's carry: arm 0 holds at spot 0 until 5.5 s.
+        let t = time_sequence(&inst, &seq).unwrap();
+        assert!(
+            (t.cycles[2].free_s - 3.5).abs() < 1e-5,
+            "{}",
+            t.cycles[2].free_s
+        );
+        assert!(
+            (t.cycles[2].start_s - 5.5).abs() < 1e-5,
+            "{}",
+            t.cycles[2].start_s
+        );
+        assert!(keeps_apart(&inst, &t));
+        // Holding at spot 0 is not kept apart (the gate sees to it): the same times.
+        let hold = inst.phase(Phase::Hold { arm: 0, spot: 0 });
+        inst.set_conflict(hold, b1);
+        assert_eq!(time_sequence(&inst, &seq).unwrap(), t);
+        // The other order gives arm 0 the way: arm 1 waits instead.
+        let other = [seq[1], seq[2], seq[0]];
+        let t = time_sequence(&inst, &other).unwrap();
+        assert!(keeps_apart(&inst, &t));
+        assert!(t.cycles[2].carry_start_s >= t.cycles[1].arrived_s - 1e-5);
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
         /// The root bound and every node's bound on the way are never above a schedule's makespan:
-        /// random instances, random schedules.
+        /// random instances (with random conflicts half the time), random schedules.
         #[test]
         fn the_bound_is_never_above_any_schedule(
             seed in 0u64..10_000,
             m in 1usize..4,
             n in 1usize..9,
             picks in proptest::collection::vec((0usize..64, 0usize..8), 8),
+            conflicting in proptest::bool::ANY,
         ) {
-            let inst = instance(seed, m, n);
+            let mut inst = instance(seed, m, n);
+            if conflicting {
+                inst = with_conflicts(inst, seed, 0.1);
+            }
             let least = Least::new(&inst);
-            // A random schedule: the k-th use takes a remaining piece and an arm from `picks`.
+            // A random schedule: the k-th cycle takes a remaining piece and an arm from `picks`.
             let mut left: Vec<usize> = (0..n).collect();
             let mut sequence = Vec::new();
             for (p, a) in picks.iter().take(n) {
                 let j = left.remove(p % left.len());
                 sequence.push(BowlUse { arm: a % m, piece: j });
             }
-            let timed = time_sequence(&inst, &sequence);
+            let sol = solve(&inst, 200).unwrap();
+            prop_assert!(sol.lower_bound_s <= sol.timed.makespan_s + 1e-9);
+            prop_assert!(sol.relaxed_bound_s <= sol.timed.makespan_s + 1e-9);
+            let Some(timed) = time_sequence(&inst, &sequence) else {
+                return Ok(());
+            };
+            prop_assert!(keeps_apart(&inst, &timed));
             let mut state = State::new(&inst);
             let mut rest: u64 = (1u64 << n) - 1;
             prop_assert!(bound(&least, &state, rest) <= timed.makespan_s + 1e-9);
-            for u in &sequence {
-                state.append(&inst, *u);
-                rest &= !(1 << u.piece);
+            for c in &timed.cycles {
+                state.commit(c);
+                rest &= !(1 << c.piece);
                 prop_assert!(bound(&least, &state, rest) <= timed.makespan_s + 1e-9);
             }
-            let sol = solve(&inst, 200).unwrap();
-            prop_assert!(sol.lower_bound_s <= timed.makespan_s + 1e-9);
-            prop_assert!(sol.lower_bound_s <= sol.timed.makespan_s + 1e-9);
+            if sol.conflicts_kept {
+                prop_assert!(sol.lower_bound_s <= timed.makespan_s + 1e-9);
+            }
+            prop_assert!(sol.relaxed_bound_s <= timed.makespan_s + 1e-9);
         }
     }
 }

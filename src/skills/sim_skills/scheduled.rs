@@ -1,7 +1,8 @@
 //! The skills' side of `<ps:schedule>`: the task model built from what the executive perceived and
 //! measured, solved, and followed: each arm's pieces in the schedule's order (`pick` takes them in
-//! turn), and the bowl sequence (`bowl_turn(ARM)`: every earlier bowl use has arrived over the
-//! bowl).
+//! turn), and the order of the bowl uses that conflict (`bowl_turn(ARM)`: every earlier bowl use in
+//! the schedule whose carry and drop the model found to meet this one's has dropped its piece; the
+//! others go at once, and the motion gate keeps every motion apart in any case).
 //! A miss, or a piece that perception sees moved from where it was scheduled, re-solves the pieces
 //! left from where the arms then are.
 
@@ -26,12 +27,13 @@ pub const MOVED_M: f64 = 0.002;
 pub struct ScheduleReport {
     /// Makespan of the schedule from its start (s).
     pub predicted_makespan_s: f64,
-    /// A lower bound on the makespan of every schedule of these pieces that keeps the conflicts
-    /// the model found (pairs of pieces two arms cannot work at once; s).
+    /// A lower bound on the makespan of every schedule of these pieces in the model (the gap to
+    /// the model's optimum; s).
     pub lower_bound_s: f64,
-    /// A lower bound on the makespan of every schedule, conflicts or not (the root's bound; s).
+    /// The root's bound, which uses no conflict: below every schedule of these piece cycles,
+    /// however the arms share space (s).
     pub relaxed_lower_bound_s: f64,
-    /// Whether the schedule keeps the conflicts (false if no schedule could).
+    /// Whether the schedule keeps the model's conflicts (false if no schedule could).
     pub conflicts_kept: bool,
     /// Whether the search proved the schedule optimal within its node budget.
     pub optimal: bool,
@@ -57,6 +59,9 @@ pub(super) struct ActiveSchedule {
     arms: Vec<Arm>,
     /// The bowl sequence: (arm index in `SimSkills::arms`, piece index in that arm's `pieces`).
     sequence: Vec<(usize, usize)>,
+    /// Per entry of `sequence`: the earlier entries it waits for at the bowl (their bowl phases
+    /// conflict with its own).
+    waits: Vec<Vec<usize>>,
     /// The first solve's report (the trial's prediction), with the count of solves.
     pub(super) report: ScheduleReport,
 }
@@ -75,7 +80,7 @@ impl SimSkills {
             return Err(SkillError::new("schedule names no arm"));
         }
         let pieces = self.pieces_on_tissue()?;
-        let (report, groups, sequence) = self.solve(arms, &pieces, true)?;
+        let (report, groups, sequence, waits) = self.solve(arms, &pieces, true)?;
         let indices: Vec<usize> = arms
             .iter()
             .map(|a| self.arm_index(*a))
@@ -84,6 +89,7 @@ impl SimSkills {
         self.schedule = Some(ActiveSchedule {
             arms: arms.to_vec(),
             sequence,
+            waits,
             report,
         });
         Ok(())
@@ -95,14 +101,23 @@ impl SimSkills {
     }
 
     /// Solves for `pieces` over `arms` from where they are now. Returns the report, each arm's
-    /// pieces in order, and the bowl sequence as (arm index in `self.arms`, index in its group).
+    /// pieces in order, the bowl sequence as (arm index in `self.arms`, index in its group), and
+    /// what each entry waits for at the bowl.
     #[allow(clippy::type_complexity)]
     fn solve(
         &self,
         arms: &[Arm],
         pieces: &[Point3<f64>],
         open_jaw_first: bool,
-    ) -> Result<(ScheduleReport, Vec<Vec<Point3<f64>>>, Vec<(usize, usize)>), SkillError> {
+    ) -> Result<
+        (
+            ScheduleReport,
+            Vec<Vec<Point3<f64>>>,
+            Vec<(usize, usize)>,
+            Vec<Vec<usize>>,
+        ),
+        SkillError,
+    > {
         let bowl = self.bowl()?;
         let rcms: Vec<Point3<f64>> = self.arms.iter().map(|(_, a)| a.rcm).collect();
         let mut kinematics = Vec::new();
@@ -187,12 +202,12 @@ impl SimSkills {
             bowl_sequence,
             solves: 1,
         };
-        Ok((report, groups, sequence))
+        Ok((report, groups, sequence, sol.bowl_waits))
     }
 
-    /// `bowl_turn(ARM)`: every bowl use before the arm's current piece's in the bowl sequence has
-    /// arrived over the bowl with its piece or given it up, or is an arm whose motion the motion
-    /// gate has blocked (an arm not in the schedule may always go).
+    /// `bowl_turn(ARM)`: every bowl use the arm's current piece waits for in the schedule (an
+    /// earlier one whose carry and drop meet its own) has dropped its piece or given it up, or is
+    /// an arm whose motion the motion gate has blocked (an arm not in the schedule may always go).
     pub(super) fn bowl_turn(&self, arm: Arm) -> Result<bool, SkillError> {
         let i = self.arm_index(arm)?;
         let Some(s) = &self.schedule else {
@@ -214,9 +229,10 @@ impl SimSkills {
             .as_ref()
             .map(|g| g.blocked_arms())
             .unwrap_or_default();
-        Ok(s.sequence[..at].iter().all(|&(a, k)| {
+        Ok(s.waits[at].iter().all(|&e| {
+            let (a, k) = s.sequence[e];
             let p = &self.arms[a].1.pieces[k];
-            p.arrived
+            p.dropped
                 || p.misses >= MAX_MISSES
                 || (a != i && blocked.contains(&self.arms[a].0.to_string()))
         }))
@@ -289,20 +305,26 @@ impl SimSkills {
             return Ok(());
         }
         let positions: Vec<Point3<f64>> = open.iter().map(|(p, _)| *p).collect();
-        let (_, groups, new_sequence) = self.solve(&s.arms, &positions, false)?;
-        // The kept entries, in their old order, then the new ones.
+        let (_, groups, new_sequence, new_waits) = self.solve(&s.arms, &positions, false)?;
+        // The kept entries, in their old order (with their waits among them), then the new ones
+        // (which also wait for every kept entry of another arm: the new model did not see them).
         let mut sequence = Vec::new();
+        let mut waits: Vec<Vec<usize>> = Vec::new();
+        let mut kept_at: Vec<Option<usize>> = vec![None; s.sequence.len()];
         let mut rebuilt: Vec<Vec<AssignedPiece>> = vec![Vec::new(); self.arms.len()];
         let mut current: Vec<Option<usize>> = vec![None; self.arms.len()];
-        for &(a, k) in &s.sequence {
+        for (old, &(a, k)) in s.sequence.iter().enumerate() {
             if keeps(a, k, self) {
                 if self.arms[a].1.current_piece == Some(k) {
                     current[a] = Some(rebuilt[a].len());
                 }
+                kept_at[old] = Some(sequence.len());
+                waits.push(s.waits[old].iter().filter_map(|&e| kept_at[e]).collect());
                 sequence.push((a, rebuilt[a].len()));
                 rebuilt[a].push(self.arms[a].1.pieces[k].clone());
             }
         }
+        let kept = sequence.len();
         let indices: Vec<usize> = s
             .arms
             .iter()
@@ -321,10 +343,14 @@ impl SimSkills {
                     taken: false,
                     misses,
                     arrived: false,
+                    dropped: false,
                 });
             }
         }
-        for (a, k) in new_sequence {
+        for ((a, k), w) in new_sequence.into_iter().zip(new_waits) {
+            let mut after: Vec<usize> = (0..kept).filter(|&e| sequence[e].0 != a).collect();
+            after.extend(w.into_iter().map(|e| kept + e));
+            waits.push(after);
             sequence.push((a, offsets[a] + k));
         }
         for (a, pieces) in rebuilt.into_iter().enumerate() {
@@ -335,6 +361,7 @@ impl SimSkills {
         }
         if let Some(active) = self.schedule.as_mut() {
             active.sequence = sequence;
+            active.waits = waits;
             active.report.solves += 1;
         }
         Ok(())
