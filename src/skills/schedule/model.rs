@@ -4,9 +4,11 @@
 //! law the sim's controller runs ([`ArmKinematics::timing`]: the same warm-started IK and dVRK
 //! trapezoid the motion gate predicts with).
 //!
-//! An action's duration in the executive is its trapezoid rounded up to control periods plus the
-//! lockstep's round trip (below); a look is the capture round trip. Both are counted in control
-//! periods from the trial loop's protocol, not fitted.
+//! An action's duration in the executive is its trapezoid rounded up to control periods (the
+//! lockstep adds no round trip, below); a look is the capture round trip. Both are counted in
+//! control periods from the trial loop's protocol, not fitted, and checked against a trial's
+//! `exec/event` trace: every state of an arm's cycles that no other arm holds up starts at the
+//! control period the model predicts.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -20,14 +22,16 @@ use crate::skills::sim_skills::{
     own_side_drop_goal, pose_at_height, SkillParams, JAW_CLOSED_RAD, JAW_OPEN_RAD,
 };
 
-/// Control periods an arm command costs besides its trapezoid: the executive sends it at a tick,
-/// the sim applies it at the next period's start, and the arm's idle state at the period after the
-/// trapezoid's end reaches the executive at the tick after that (`trial::exec_node`).
-pub const COMMAND_ROUND_TRIP_PERIODS: u64 = 2;
+/// Control periods an arm command costs besides its trapezoid: none. The executive publishes a
+/// tick's commands before its ack of the tick (`trial::exec_node`), the sim steps from the tick
+/// only after the ack, so the trapezoid starts at the tick the command was sent, and the arm's
+/// state at the period its trapezoid ends is what the executive runs that tick with; the next
+/// command goes out at that same tick.
+pub const COMMAND_ROUND_TRIP_PERIODS: u64 = 0;
 /// Control periods of a look: the sim renders the capture at the tick after the request and the
-/// executive uses its detections from the tick after the frame (`trial::exec_node`), plus the
-/// tick at which the completion's next action starts.
-pub const LOOK_PERIODS: u64 = 3;
+/// executive uses its detections from the tick after the frame (`trial::exec_node`); the next
+/// action starts at that tick.
+pub const LOOK_PERIODS: u64 = 2;
 /// Control periods of an action that ends at once (`pick`): its completion is delivered at the
 /// tick after it started.
 pub const INSTANT_PERIODS: u64 = 0;
@@ -65,7 +69,8 @@ pub(crate) fn periods_s(periods: u64) -> f64 {
     periods as f64 * CONTROL_PERIOD_UTIME as f64 / 1e6
 }
 
-/// A command's time in the executive (s): its trapezoid in whole periods plus the round trip.
+/// A command's time in the executive (s): its trapezoid in whole periods (plus the lockstep's
+/// round trip, none).
 pub fn command_s(t: &MotionTiming) -> f64 {
     periods_s(t.periods + COMMAND_ROUND_TRIP_PERIODS)
 }
@@ -312,8 +317,8 @@ pub const SEGMENT_PERIODS: usize = 5;
 type Stretches = Vec<(f64, f64, Vec<InstrumentVolume>)>;
 
 /// A command's samples as segments from `offset_s` on: each segment's samples (the first at the
-/// command's application, a period after it was sent) over its span, widened by the lockstep's
-/// round trip; the last one to `to_end` (the phase's end) if asked, else to the command's end.
+/// tick the command is sent and applied) over its span (widened by the lockstep's round trip,
+/// none today); the last one to `to_end` (the phase's end) if asked, else to the command's end.
 fn motion_stretches(
     out: &mut Stretches,
     samples: &[InstrumentVolume],

@@ -55,7 +55,8 @@
 //!
 //! None of them depends on the conflicts: the root's bound is below every schedule of these piece
 //! cycles, however the arms share space (`coordinated`'s included, up to the prediction's error).
-//! The last arm to finish does not park; the others go home (`park`) after their last look: a
+//! An arm whose last look ends while another arm still has a piece to take goes home (`park`), as
+//! the plans do; one that ends after every piece is taken stays: a
 //! finished schedule's makespan counts it, the bounds do not (they stay below).
 //!
 //! # Determinism
@@ -361,123 +362,229 @@ impl Instance {
             .and_then(|r| r.get(y / 64))
             .is_some_and(|w| w >> (y % 64) & 1 == 1)
     }
+}
+
+/// A run of [`Pairs`]: `[from_s, to_s]` of the first phase's segment, the run's first `from_s`
+/// and last `to_s`, and its members' place in the pair's entries.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    span: [f64; 4],
+    members: (u32, u32),
+}
+
+/// The pairs of segments that conflict, for each ordered pair of phases (of different arms): what
+/// [`Pairs::earliest`] and [`Pairs::clash`] test, found once per instance so that timing a cycle
+/// looks at no pair of segments that cannot meet (of two phases that come near each other, most
+/// segments stay apart). Each entry is `[from_s, to_s]` of the first phase's segment and of the
+/// second's; a phase with no segments counts as one from 0 to its end.
+struct Pairs {
+    phases: usize,
+    /// Per pair `x · phases + y`: its entries, `entries[offsets[i]..offsets[i + 1]]`.
+    offsets: Vec<u32>,
+    entries: Vec<[f64; 4]>,
+    /// The same with each run of consecutive segments of the second phase that conflict with
+    /// one segment of the first, and overlap each other, as one entry (`[from_s, to_s]` of the
+    /// first's segment, the run's first `from_s` and last `to_s`): the start times a run forbids
+    /// are one interval, the union of its members' (what [`Pairs::earliest`] needs).
+    run_offsets: Vec<u32>,
+    runs: Vec<Run>,
+    /// Whether either phase of a pair has no segments (one volume for the whole phase).
+    whole: Vec<bool>,
+}
+
+impl Pairs {
+    fn new(inst: &Instance) -> Self {
+        let phases = if inst.conflicts.is_empty() {
+            0
+        } else {
+            inst.phase_count()
+        };
+        let whole_phase = [Segment {
+            id: usize::MAX,
+            from_s: 0.0,
+            to_s: f64::INFINITY,
+        }];
+        let mut offsets = Vec::with_capacity(phases * phases + 1);
+        let mut entries = Vec::new();
+        let mut run_offsets = Vec::with_capacity(phases * phases + 1);
+        let mut runs = Vec::new();
+        let mut whole = vec![false; phases * phases];
+        offsets.push(0);
+        run_offsets.push(0);
+        for x in 0..phases {
+            for y in 0..phases {
+                if x != y && inst.conflict(x, y) {
+                    let (sx, sy) = (inst.segments_of(x), inst.segments_of(y));
+                    whole[x * phases + y] = sx.is_empty() || sy.is_empty();
+                    let sx = if sx.is_empty() { &whole_phase[..] } else { sx };
+                    let sy = if sy.is_empty() { &whole_phase[..] } else { sy };
+                    for a in sx {
+                        let mut run: Option<Run> = None;
+                        for b in sy {
+                            let conflict = a.id == usize::MAX
+                                || b.id == usize::MAX
+                                || inst.segment_conflict(a.id, b.id);
+                            if !conflict {
+                                runs.extend(run.take());
+                                continue;
+                            }
+                            let at = entries.len() as u32;
+                            entries.push([a.from_s, a.to_s, b.from_s, b.to_s]);
+                            let single = Run {
+                                span: [a.from_s, a.to_s, b.from_s, b.to_s],
+                                members: (at, at + 1),
+                            };
+                            run = match run {
+                                // Touching or overlapping the run's last segment: one interval.
+                                Some(mut r) if b.from_s <= r.span[3] && b.to_s >= r.span[3] => {
+                                    r.span[3] = b.to_s;
+                                    r.members.1 = at + 1;
+                                    Some(r)
+                                }
+                                Some(r) => {
+                                    runs.push(r);
+                                    Some(single)
+                                }
+                                None => Some(single),
+                            };
+                        }
+                        runs.extend(run);
+                    }
+                }
+                offsets.push(entries.len() as u32);
+                run_offsets.push(runs.len() as u32);
+            }
+        }
+        Self {
+            phases,
+            offsets,
+            entries,
+            run_offsets,
+            runs,
+            whole,
+        }
+    }
+
+    fn of(&self, x: usize, y: usize) -> &[[f64; 4]] {
+        if x >= self.phases || y >= self.phases {
+            return &[];
+        }
+        let i = x * self.phases + y;
+        &self.entries[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+
+    fn runs_of(&self, x: usize, y: usize) -> &[Run] {
+        if x >= self.phases || y >= self.phases {
+            return &[];
+        }
+        let i = x * self.phases + y;
+        &self.runs[self.run_offsets[i] as usize..self.run_offsets[i + 1] as usize]
+    }
 
     /// Where phase `x` run over `xs` meets phase `y` run over `ys` (other arms): of the segments of
     /// `x` that meet a segment of `y` at the same time, the start (s after `x`'s start) of the one
     /// that must move farthest to clear it, and when that segment of `y` ends. None if they never
     /// meet.
     fn clash(&self, x: usize, xs: (f64, f64), y: usize, ys: (f64, f64)) -> Option<(f64, f64)> {
-        if !self.conflict(x, y) || !overlap(xs, ys) {
+        let pairs = self.of(x, y);
+        if pairs.is_empty() || !overlap(xs, ys) {
             return None;
         }
-        let (sx, sy) = (self.segments_of(x), self.segments_of(y));
-        if sx.is_empty() || sy.is_empty() {
+        if self.whole[x * self.phases + y] {
             return Some((0.0, ys.1));
         }
-        // Both in time order (starts and ends rising): a sweep over the pairs that overlap.
-        let span = |s: &Segment, p: (f64, f64)| (p.0 + s.from_s, (p.0 + s.to_s).min(p.1));
-        let mut first = 0;
         let mut worst: Option<(f64, f64)> = None;
-        for a in sx {
-            let sa = span(a, xs);
-            if sa.1 <= sa.0 {
-                continue;
-            }
-            while first < sy.len() && span(&sy[first], ys).1 <= sa.0 + EPS_S {
-                first += 1;
-            }
-            for b in &sy[first..] {
-                let sb = span(b, ys);
-                if sb.0 >= sa.1 - EPS_S {
-                    break;
-                }
-                if sb.1 > sb.0 && overlap(sa, sb) && self.segment_conflict(a.id, b.id) {
-                    // The latest start that clears this pair: the most any pair asks.
-                    let push = sb.1 - a.from_s;
-                    if worst.is_none_or(|(f, e)| push > e - f) {
-                        worst = Some((a.from_s, sb.1));
-                    }
+        for &[a_from, a_to, b_from, b_to] in pairs {
+            let sa = (xs.0 + a_from, (xs.0 + a_to).min(xs.1));
+            let sb = (ys.0 + b_from, (ys.0 + b_to).min(ys.1));
+            if sa.1 > sa.0 && sb.1 > sb.0 && overlap(sa, sb) {
+                // The latest start that clears this pair: the most any pair asks.
+                let push = sb.1 - a_from;
+                if worst.is_none_or(|(f, e)| push > e - f) {
+                    worst = Some((a_from, sb.1));
                 }
             }
         }
         worst
     }
-}
 
-impl Instance {
     /// The earliest start from `t0` on of phase `x` (`len` long; a last segment to the phase's
     /// end ends there) at which none of its segments meets an earlier segment of `placed` that
     /// runs at the same time: the start times each conflicting pair of segments forbids, swept.
     fn earliest(&self, x: usize, len: f64, t0: f64, placed: &[&CycleTimes]) -> f64 {
         let mut forbidden: Vec<(f64, f64)> = Vec::new();
-        let whole = [Segment {
-            id: usize::MAX,
-            from_s: 0.0,
-            to_s: f64::INFINITY,
-        }];
-        let sx = match self.segments_of(x) {
-            [] => &whole[..],
-            s => s,
+        // The start times at which segment `[a0, a1]` of `x` overlaps segment `[b_from, b_to]` of
+        // a phase run over `[y0, y1]`: started at t, when t + a0 < b1 and b0 < t + a1.
+        let push = |out: &mut Vec<(f64, f64)>,
+                    a0: f64,
+                    a1: f64,
+                    b_from: f64,
+                    b_to: f64,
+                    y0: f64,
+                    y1: f64| {
+            let (b0, b1) = (y0 + b_from, (y0 + b_to).min(y1));
+            if b1 > b0 && b1 - a0 > t0 {
+                out.push((b0 - a1 + EPS_S, b1 - a0 - EPS_S));
+            }
         };
         for e in placed {
             for (y, y0, y1) in e.spans() {
-                if y1 <= y0 || !self.conflict(x, y) || y1 <= t0 + EPS_S {
+                if y1 <= y0 || y1 <= t0 + EPS_S {
                     continue;
                 }
-                let sy = match self.segments_of(y) {
-                    [] => &whole[..],
-                    s => s,
-                };
-                for a in sx {
-                    let (a0, a1) = (a.from_s, a.to_s.min(len));
+                // A run forbids the union of what its members do: one interval from its first
+                // member's start to its last's end (members that start after `y` ends forbid
+                // nothing, and the last that does not ends where the run's last would, at `y`'s
+                // end), unless the segment of `x` is so short (under `len`) that the members'
+                // open intervals would leave gaps between them: then member by member.
+                for run in self.runs_of(x, y) {
+                    let [a0, a_to, b_from, b_to] = run.span;
+                    let a1 = a_to.min(len);
                     if a1 <= a0 {
                         continue;
                     }
-                    for b in sy {
-                        let (b0, b1) = (y0 + b.from_s, (y0 + b.to_s).min(y1));
-                        if b1 <= b0 || b1 - a0 <= t0 {
-                            continue;
-                        }
-                        let conflict = a.id == usize::MAX
-                            || b.id == usize::MAX
-                            || self.segment_conflict(a.id, b.id);
-                        if conflict {
-                            // Started at t, segment a overlaps b when t + a0 < b1 and b0 < t + a1.
-                            forbidden.push((b0 - a1 + EPS_S, b1 - a0 - EPS_S));
+                    if a1 - a0 > RUN_MIN_SEGMENT_S {
+                        push(&mut forbidden, a0, a1, b_from, b_to, y0, y1);
+                    } else {
+                        let (first, last) = run.members;
+                        for &[_, _, b_from, b_to] in &self.entries[first as usize..last as usize] {
+                            push(&mut forbidden, a0, a1, b_from, b_to, y0, y1);
                         }
                     }
                 }
             }
         }
-        // Every start in an interval that holds `t` is forbidden up to the farthest end of them.
+        // The least start from `t0` on inside no forbidden (open) interval: by their starts, each
+        // that holds `t` moves it to its end (one that starts at or after `t` holds no later `t`
+        // either, nor does any after it).
+        forbidden.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         let mut t = t0;
-        loop {
-            let next = forbidden
-                .iter()
-                .filter(|&&(lo, hi)| lo < t && t < hi)
-                .map(|&(_, hi)| hi)
-                .fold(t, f64::max);
-            if next <= t {
-                return t;
+        for &(lo, hi) in &forbidden {
+            if lo >= t {
+                break;
             }
-            t = next;
+            if hi > t {
+                t = hi;
+            }
         }
+        t
     }
 }
 
 /// Whether two cycles of different arms have conflicting segments that overlap in time.
-pub fn crossing(inst: &Instance, x: &CycleTimes, y: &CycleTimes) -> bool {
+fn crossing(pairs: &Pairs, x: &CycleTimes, y: &CycleTimes) -> bool {
     x.arm != y.arm
         && x.spans().any(|(p, a0, a1)| {
             y.spans()
-                .any(|(q, b0, b1)| inst.clash(p, (a0, a1), q, (b0, b1)).is_some())
+                .any(|(q, b0, b1)| pairs.clash(p, (a0, a1), q, (b0, b1)).is_some())
         })
 }
 
 /// Whether no two cycles of a timed schedule have conflicting phases at once ([`crossing`]).
 pub fn keeps_apart(inst: &Instance, timed: &Timed) -> bool {
     let c = &timed.cycles;
-    (0..c.len()).all(|i| (i + 1..c.len()).all(|k| !crossing(inst, &c[i], &c[k])))
+    let pairs = Pairs::new(inst);
+    (0..c.len()).all(|i| (i + 1..c.len()).all(|k| !crossing(&pairs, &c[i], &c[k])))
 }
 
 /// Whether two cycles' phases conflict at all (whenever they run): if not, their order in a
@@ -489,10 +596,14 @@ fn commute(inst: &Instance, x: &CycleTimes, y: &CycleTimes) -> bool {
 /// Times a sequence of cycles: each placed as early as its arm and the cycles before it allow
 /// ([`place`]). None if a cycle cannot be placed.
 pub fn time_sequence(inst: &Instance, sequence: &[BowlUse]) -> Option<Timed> {
+    time_with(inst, &Pairs::new(inst), sequence)
+}
+
+fn time_with(inst: &Instance, pairs: &Pairs, sequence: &[BowlUse]) -> Option<Timed> {
     let mut state = State::new(inst);
     let mut cycles: Vec<CycleTimes> = Vec::with_capacity(sequence.len());
     for u in sequence {
-        let c = place(inst, &state, &cycles, *u)?;
+        let c = place(inst, pairs, &state, &cycles, *u)?;
         state.commit(&c);
         cycles.push(c);
     }
@@ -533,6 +644,9 @@ struct State {
     arms: usize,
     free_s: [f64; MAX_ARMS],
     count: [usize; MAX_ARMS],
+    /// When each arm took its latest piece (`pick`: when it was free for that cycle; −∞ before
+    /// its first).
+    took_s: [f64; MAX_ARMS],
 }
 
 impl State {
@@ -543,6 +657,7 @@ impl State {
             arms: inst.arms(),
             free_s,
             count: [0; MAX_ARMS],
+            took_s: [f64::NEG_INFINITY; MAX_ARMS],
         }
     }
 
@@ -551,20 +666,27 @@ impl State {
     }
 
     fn commit(&mut self, c: &CycleTimes) {
+        self.took_s[c.arm] = c.free_s;
         self.free_s[c.arm] = c.end_s;
         self.count[c.arm] += 1;
     }
 
-    /// Each arm's finish: the last to end stays, the others park (an arm with no piece is home).
+    /// Each arm's finish: an arm whose last look ends while another arm has a piece still to take
+    /// goes home out of its way (`park`, as the plans do: `pieces_left` of the others); one that
+    /// ends after every piece is taken stays where it is (an arm with no piece is home).
     fn finish(&self, inst: &Instance) -> Vec<f64> {
-        let last = (0..inst.arms())
-            .filter(|&a| self.count[a] > 0)
-            .max_by(|&a, &b| self.free_s[a].total_cmp(&self.free_s[b]).then(b.cmp(&a)));
         (0..inst.arms())
             .map(|a| match self.count[a] {
                 0 => inst.ready_s[a],
-                k if Some(a) != last => self.free_s[a] + inst.park_s[a][(k - 1) % inst.spots],
-                _ => self.free_s[a],
+                k => {
+                    let end = self.free_s[a];
+                    let others_take_later =
+                        (0..inst.arms()).any(|b| b != a && self.took_s[b] > end + EPS_S);
+                    match others_take_later {
+                        true => end + inst.park_s[a][(k - 1) % inst.spots],
+                        false => end,
+                    }
+                }
             })
             .collect()
     }
@@ -606,7 +728,13 @@ fn phase_ids(
 
 /// Places cycle `u` after `placed` (the cycles before it in the sequence), its arm's state in
 /// `state` (module docs, *Timing a schedule*). None if it cannot be placed.
-fn place(inst: &Instance, state: &State, placed: &[CycleTimes], u: BowlUse) -> Option<CycleTimes> {
+fn place(
+    inst: &Instance,
+    pairs: &Pairs,
+    state: &State,
+    placed: &[CycleTimes],
+    u: BowlUse,
+) -> Option<CycleTimes> {
     let (a, j) = (u.arm, u.piece);
     let k = state.count[a];
     let free_s = state.free_s[a];
@@ -646,11 +774,11 @@ fn place(inst: &Instance, state: &State, placed: &[CycleTimes], u: BowlUse) -> O
         let later = |x: usize, span: (f64, f64)| {
             live.iter()
                 .flat_map(|e| e.spans())
-                .filter_map(|(y, b0, b1)| inst.clash(x, span, y, (b0, b1)))
+                .filter_map(|(y, b0, b1)| pairs.clash(x, span, y, (b0, b1)))
                 .map(|(from, end)| end - from)
                 .reduce(f64::max)
         };
-        let earliest = |x: usize, len: f64, t0: f64| inst.earliest(x, len, t0, &live);
+        let earliest = |x: usize, len: f64, t0: f64| pairs.earliest(x, len, t0, &live);
         // Each pass moves the approach past an earlier segment: a bounded number.
         let mut passes = 0;
         loop {
@@ -682,6 +810,133 @@ fn place(inst: &Instance, state: &State, placed: &[CycleTimes], u: BowlUse) -> O
     Some(c)
 }
 
+/// Most pieces for which [`Sets`] is built (2^n sums per arm and place).
+pub const SET_BOUND_MAX_PIECES: usize = 16;
+
+/// Most partitions of the remaining pieces over the arms a node's bound enumerates
+/// ([`Sets::bound`]); above it, a node uses the root's.
+const SET_BOUND_MAX_PARTITIONS: u64 = 20_000;
+
+/// The conflict-free relaxation by sets of pieces: for each arm, each place it can stand free at
+/// (its start, or above a drop spot after some drops) and each set of pieces, the least time the
+/// arm alone takes to do them all, waiting for nothing. An arm's place after a cycle is always
+/// the drop spot its count of drops gives, so the order within a set changes only which travel
+/// and carry each piece gets, and one pass over the sets in order of size gives every least time
+/// (`2^n · n` sums per arm and place).
+///
+/// Waits only delay a cycle (`place`: a cycle starts no earlier than its arm is free, and every
+/// phase after that no earlier than the one before it ends), so the least over the ways to share
+/// the remaining pieces among the arms of the latest arm's free time plus its set's least time is
+/// below every schedule that goes on from a node: the problem with no conflicts at all, solved
+/// exactly.
+#[derive(Debug, Clone)]
+struct Sets {
+    /// Per arm, per place (0: the start; `1 + p`: above spot `p`), per set of pieces (bits).
+    least_s: Vec<Vec<Vec<f64>>>,
+}
+
+impl Sets {
+    fn new(inst: &Instance) -> Option<Self> {
+        let (m, n, s) = (inst.arms(), inst.pieces(), inst.spots);
+        if n > SET_BOUND_MAX_PIECES {
+            return None;
+        }
+        let full = 1usize << n;
+        let least_s = (0..m)
+            .map(|a| {
+                (0..=s)
+                    .map(|place| {
+                        // The count of drops before the first of the set (mod spots): none at the
+                        // start, else the one after the spot it stands above.
+                        let k0 = if place == 0 { 0 } else { place % s };
+                        let mut t = vec![f64::INFINITY; full];
+                        t[0] = 0.0;
+                        for set in 1..full {
+                            // The set's last piece `j` is its `i`-th cycle.
+                            let i = set.count_ones() as usize - 1;
+                            let spot = (k0 + i) % s;
+                            let mut best = f64::INFINITY;
+                            for j in (0..n).filter(|j| set & (1 << j) != 0) {
+                                if !inst.allows(a, j) {
+                                    continue;
+                                }
+                                let travel = match (i, place) {
+                                    (0, 0) => inst.from_start_s[a][j],
+                                    (0, p) => inst.from_spot_s[a][p - 1][j],
+                                    _ => inst.from_spot_s[a][(k0 + i - 1) % s][j],
+                                };
+                                let cycle = travel
+                                    + inst.work_s[a][j]
+                                    + inst.carry_s[a][spot][j]
+                                    + inst.drop_s[a]
+                                    + inst.look_s[a];
+                                best = best.min(t[set & !(1 << j)] + cycle);
+                            }
+                            t[set] = best;
+                        }
+                        t
+                    })
+                    .collect()
+            })
+            .collect();
+        Some(Self { least_s })
+    }
+
+    /// The relaxation's least makespan from `state` with pieces `left` (None: more partitions than
+    /// a node may enumerate).
+    fn bound(&self, inst: &Instance, state: &State, left: u64) -> Option<f64> {
+        let m = state.arms;
+        let partitions = (m as u64).checked_pow(left.count_ones())?;
+        if partitions > SET_BOUND_MAX_PARTITIONS && left != self.all(inst) {
+            return None;
+        }
+        let place = |a: usize| match state.count[a] {
+            0 => 0,
+            k => 1 + (k - 1) % inst.spots,
+        };
+        let table: Vec<&[f64]> = (0..m).map(|a| &self.least_s[a][place(a)][..]).collect();
+        let mut best = f64::INFINITY;
+        self.share(&table, state.free(), 0, left as usize, 0.0, &mut best);
+        Some(best)
+    }
+
+    fn all(&self, inst: &Instance) -> u64 {
+        (1u64 << inst.pieces()) - 1
+    }
+
+    /// The least, over the ways to share `left` among arms `a..`, of the latest finish, given the
+    /// latest so far `sofar` (the search stops a branch that cannot beat `best`).
+    fn share(
+        &self,
+        table: &[&[f64]],
+        free: &[f64],
+        a: usize,
+        left: usize,
+        sofar: f64,
+        best: &mut f64,
+    ) {
+        if sofar >= *best {
+            return;
+        }
+        if a + 1 == table.len() {
+            *best = best.min(sofar.max(free[a] + table[a][left]));
+            return;
+        }
+        // Every subset of `left` for arm `a`, the rest for the arms after it.
+        let mut sub = left;
+        loop {
+            let finish = free[a] + table[a][sub];
+            if finish < *best {
+                self.share(table, free, a + 1, left & !sub, sofar.max(finish), best);
+            }
+            if sub == 0 {
+                break;
+            }
+            sub = (sub - 1) & left;
+        }
+    }
+}
+
 /// Per-piece least costs, over arms and places, for the bounds.
 #[derive(Debug, Clone)]
 struct Least {
@@ -689,6 +944,9 @@ struct Least {
     cycle_s: Vec<f64>,
     /// Per arm, per piece: its least whole cycle on that arm (∞ if the arm may not take it).
     arm_cycle_s: Vec<Vec<f64>>,
+    /// The relaxation by sets (few enough pieces), and its value at the root.
+    sets: Option<Sets>,
+    root_s: f64,
 }
 
 impl Least {
@@ -722,15 +980,24 @@ impl Least {
         let cycle_s = (0..n)
             .map(|j| min_of(&mut (0..m).map(|a| arm_cycle_s[a][j])))
             .collect();
-        Self {
+        let sets = Sets::new(inst);
+        let mut least = Self {
             cycle_s,
             arm_cycle_s,
+            sets: None,
+            root_s: 0.0,
+        };
+        if let Some(sets) = sets {
+            let root = State::new(inst);
+            least.root_s = sets.bound(inst, &root, sets.all(inst)).unwrap_or(0.0);
+            least.sets = Some(sets);
         }
+        least
     }
 }
 
 /// The lower bound (module docs) of every completion of `state` with pieces `left` (a bit set).
-fn bound(least: &Least, state: &State, left: u64) -> f64 {
+fn bound(inst: &Instance, least: &Least, state: &State, left: u64) -> f64 {
     let free = state.free();
     let arms_free = free.iter().copied().fold(0.0, f64::max);
     if left == 0 {
@@ -746,7 +1013,15 @@ fn bound(least: &Least, state: &State, left: u64) -> f64 {
                 .fold(f64::INFINITY, f64::min)
         })
         .fold(0.0, f64::max);
-    arms_free.max(level).max(single)
+    let simple = arms_free.max(level).max(single).max(least.root_s);
+    match &least.sets {
+        // Only where it can beat the others.
+        Some(sets) => match sets.bound(inst, state, left) {
+            Some(b) => simple.max(b),
+            None => simple,
+        },
+        None => simple,
+    }
 }
 
 /// The level `L` at which `Σ max(0, L − fᵢ)` equals `work` (work poured over arms free at `fᵢ`).
@@ -796,6 +1071,10 @@ pub struct Solution {
 /// what 8 pieces on 2 arms take to come within a few tenths of a second of the model's optimum.
 pub const DEFAULT_NODE_BUDGET: u64 = 100_000;
 
+/// The shortest stretch of a segment for which [`Pairs::earliest`] takes a run of segments as
+/// one interval: the members' intervals overlap when the segment is longer than `2 EPS_S`.
+const RUN_MIN_SEGMENT_S: f64 = 1e-5;
+
 /// Two makespans closer than this are equal (1 µs, far below the control period).
 const EPS_S: f64 = 1e-6;
 
@@ -815,9 +1094,11 @@ pub fn solve(inst: &Instance, node_budget: u64) -> Result<Solution, String> {
     let least = Least::new(inst);
     let state = State::new(inst);
     let all: u64 = if n == 0 { 0 } else { (1u64 << n) - 1 };
-    let root_bound = bound(&least, &state, all);
+    let root_bound = bound(inst, &least, &state, all);
+    let pairs = Pairs::new(inst);
     let mut search = Search {
         inst,
+        pairs: &pairs,
         least: &least,
         best: None,
         best_s: f64::INFINITY,
@@ -844,7 +1125,7 @@ pub fn solve(inst: &Instance, node_budget: u64) -> Result<Solution, String> {
         }
         return Err("no schedule found within the node budget".to_owned());
     };
-    let timed = time_sequence(inst, &sequence)
+    let timed = time_with(inst, &pairs, &sequence)
         .ok_or_else(|| "the best schedule cannot be timed again".to_owned())?;
     let optimal = search.open_bound_s == f64::INFINITY;
     let lower_bound_s = if optimal {
@@ -866,6 +1147,7 @@ pub fn solve(inst: &Instance, node_budget: u64) -> Result<Solution, String> {
 
 struct Search<'a> {
     inst: &'a Instance,
+    pairs: &'a Pairs,
     least: &'a Least,
     best: Option<Vec<BowlUse>>,
     best_s: f64,
@@ -896,7 +1178,7 @@ impl Search<'_> {
         for j in (0..64).filter(|j| left & (1 << j) != 0) {
             for a in (0..self.inst.arms()).filter(|&a| self.inst.allows(a, j)) {
                 let u = BowlUse { arm: a, piece: j };
-                let Some(t) = place(self.inst, state, &self.cycles, u) else {
+                let Some(t) = place(self.inst, self.pairs, state, &self.cycles, u) else {
                     continue;
                 };
                 // The same schedule with the two cycles the other way round is searched instead.
@@ -908,7 +1190,7 @@ impl Search<'_> {
                 }
                 let mut next = *state;
                 next.commit(&t);
-                let lb = bound(self.least, &next, left & !(1 << j));
+                let lb = bound(self.inst, self.least, &next, left & !(1 << j));
                 self.nodes += 1;
                 children.push((t.dropped_s, lb, u, next, t));
             }
@@ -1005,8 +1287,10 @@ mod tests {
         let m = inst.arms();
         let mut free: Vec<f64> = inst.ready_s.clone();
         let mut k = vec![0usize; m];
+        let mut took = vec![f64::NEG_INFINITY; m];
         for &a in interleave {
             let j = order[a][k[a]];
+            took[a] = free[a];
             let travel = if k[a] == 0 {
                 inst.from_start_s[a][j]
             } else {
@@ -1018,19 +1302,15 @@ mod tests {
                 ready + inst.carry_s[a][k[a] % inst.spots][j] + inst.drop_s[a] + inst.look_s[a];
             k[a] += 1;
         }
-        let used: Vec<usize> = (0..m).filter(|&a| k[a] > 0).collect();
-        let last = used
-            .iter()
-            .copied()
-            .max_by(|&a, &b| free[a].total_cmp(&free[b]).then(b.cmp(&a)));
         (0..m)
             .map(|a| {
+                let later = (0..m).any(|b| b != a && took[b] > free[a] + 1e-6);
                 if k[a] == 0 {
                     inst.ready_s[a]
-                } else if Some(a) == last {
-                    free[a]
-                } else {
+                } else if later {
                     free[a] + inst.park_s[a][(k[a] - 1) % inst.spots]
+                } else {
+                    free[a]
                 }
             })
             .fold(0.0, f64::max)
@@ -1241,7 +1521,8 @@ mod tests {
             "{}",
             t.cycles[1].carry_start_s
         );
-        assert!((t.makespan_s - 4.5).abs() < 1e-12);
+        // Both took their pieces at 0 s: neither goes home when it is done.
+        assert!((t.makespan_s - 3.5).abs() < 1e-12);
         // Their carries to the bowl meet: the second waits above its piece for the first's look.
         let bowl = |arm, piece| {
             inst.phase(Phase::Bowl {
@@ -1284,6 +1565,34 @@ mod tests {
         );
         assert!(keeps_apart(&inst, &t));
         assert!(bowl_waits(&inst, &t.cycles)[1].is_empty());
+    }
+
+    #[test]
+    fn an_arm_goes_home_only_while_another_still_has_a_piece_to_take() {
+        let one = |m: usize, n: usize| vec![vec![1.0; n]; m];
+        let inst = Instance {
+            ready_s: vec![0.0, 0.5],
+            from_start_s: one(2, 3),
+            from_spot_s: vec![one(2, 3), one(2, 3)],
+            work_s: one(2, 3),
+            carry_s: vec![one(2, 3), one(2, 3)],
+            ..two_pieces()
+        };
+        // Arm 0 ends at 3.5 s; arm 1 takes its second piece at 4 s, after that: arm 0 goes home
+        // (1 s), arm 1 ends at 7.5 s and stays.
+        let seq = [
+            BowlUse { arm: 0, piece: 0 },
+            BowlUse { arm: 1, piece: 1 },
+            BowlUse { arm: 1, piece: 2 },
+        ];
+        let t = time_sequence(&inst, &seq).unwrap();
+        assert_eq!(t.finish_s, vec![4.5, 7.5]);
+        // Arm 0 takes the third piece instead, at 3.5 s, before arm 1 ends (4 s): nothing is left
+        // to take when either ends, so neither goes home.
+        let seq = [seq[0], seq[1], BowlUse { arm: 0, piece: 2 }];
+        let t = time_sequence(&inst, &seq).unwrap();
+        assert_eq!(t.finish_s, vec![7.0, 4.0]);
+        assert!((t.makespan_s - 7.0).abs() < 1e-12);
     }
 
     #[test]
@@ -1371,11 +1680,11 @@ mod tests {
             prop_assert!(keeps_apart(&inst, &timed));
             let mut state = State::new(&inst);
             let mut rest: u64 = (1u64 << n) - 1;
-            prop_assert!(bound(&least, &state, rest) <= timed.makespan_s + 1e-9);
+            prop_assert!(bound(&inst, &least, &state, rest) <= timed.makespan_s + 1e-9);
             for c in &timed.cycles {
                 state.commit(c);
                 rest &= !(1 << c.piece);
-                prop_assert!(bound(&least, &state, rest) <= timed.makespan_s + 1e-9);
+                prop_assert!(bound(&inst, &least, &state, rest) <= timed.makespan_s + 1e-9);
             }
             if sol.conflicts_kept {
                 prop_assert!(sol.lower_bound_s <= timed.makespan_s + 1e-9);

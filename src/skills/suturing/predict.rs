@@ -4,8 +4,8 @@
 //! throws' marks) and measured (the arm's joints), with the very goals the skills command (the same
 //! functions: [`entry_goal`], [`insert_end_rad`], [`extract_end_rad`], `regrasp_on`) and the motion
 //! law the sim's controller runs: `move_cp` and the jaw's `move_jp` by [`ArmKinematics::timing`] (the
-//! warm-started IK and dVRK trapezoid), each costing its trapezoid in whole control periods plus the
-//! lockstep's round trip ([`command_s`], as the debridement schedule counts them), a look
+//! warm-started IK and dVRK trapezoid), each costing its trapezoid in whole control periods (the
+//! lockstep adds none: [`command_s`], as the debridement schedule counts them), a look
 //! [`look_s`]; the needle streams by the same [`crate::skills::arc_stream::StreamArm::plan`] the
 //! skills stream with, one `servo_cp` setpoint per control period: a stream of `k` setpoints ends
 //! `k` periods after it starts (the first setpoint goes out with the start, the next each period
