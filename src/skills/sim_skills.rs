@@ -138,6 +138,9 @@ struct AssignedPiece {
     misses: u32,
     /// The arm arrived over the bowl holding it.
     arrived: bool,
+    /// The arm's move to the bowl with it was asked for (its carry started, or waits for the
+    /// motion gate).
+    carrying: bool,
     /// The arm opened its jaw over the bowl on it.
     dropped: bool,
 }
@@ -497,6 +500,7 @@ impl SimSkills {
                     taken: false,
                     misses: 0,
                     arrived: false,
+                    carrying: false,
                     dropped: false,
                 })
                 .collect();
@@ -723,6 +727,12 @@ impl Skills for SimSkills {
                 if to.is_over_bowl() {
                     self.drops += 1;
                     self.arms[i].1.drops += 1;
+                    let slot = &mut self.arms[i].1;
+                    if let Some(p) = slot.current_piece {
+                        if slot.pieces[p].taken {
+                            slot.pieces[p].carrying = true;
+                        }
+                    }
                 }
                 self.arms[i].1.over_bowl = to.is_over_bowl();
                 self.send(id, i, ArmCommand::MoveCp(goal), false);

@@ -10,7 +10,7 @@ pub mod solver;
 use serde::Serialize;
 
 pub use model::{build, ArmState, ModelError};
-pub use solver::{solve, BowlUse, Instance, Solution, DEFAULT_NODE_BUDGET};
+pub use solver::{solve, BowlUse, Instance, Solution, Turn, DEFAULT_NODE_BUDGET};
 
 /// One piece in a schedule, as `parsurg plan schedule` prints it.
 #[derive(Debug, Clone, PartialEq, Serialize)]

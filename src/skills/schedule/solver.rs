@@ -616,19 +616,36 @@ fn time_with(inst: &Instance, pairs: &Pairs, sequence: &[BowlUse]) -> Option<Tim
     })
 }
 
+/// What a bowl use waits for of an earlier one ([`bowl_waits`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Turn {
+    /// Its carry to the bowl has started (the earlier arm has the way; the motion gate lets this
+    /// one follow as soon as it is clear).
+    Carrying,
+    /// Its piece is dropped.
+    Dropped,
+}
+
 /// For each cycle of a timed sequence, the earlier cycles (indices) of other arms whose bowl
-/// phases conflict with its own and which have dropped when it starts its carry: it waits for
-/// their drops (`bowl_turn`), so the executive keeps the schedule's order where it matters.
-pub fn bowl_waits(inst: &Instance, cycles: &[CycleTimes]) -> Vec<Vec<usize>> {
+/// phases conflict with its own and whose carry starts no later than its own: it waits
+/// (`bowl_turn`) for their drops where they have dropped when it starts its carry, else for their
+/// carries to start, so the executive keeps the schedule's order where it matters (left to the
+/// motion gate, the arm that asks first goes first).
+pub fn bowl_waits(inst: &Instance, cycles: &[CycleTimes]) -> Vec<Vec<(usize, Turn)>> {
     (0..cycles.len())
         .map(|i| {
             let c = &cycles[i];
             (0..i)
-                .filter(|&e| {
+                .filter_map(|e| {
                     let d = &cycles[e];
-                    d.arm != c.arm
+                    let before = d.arm != c.arm
                         && inst.conflict(d.bowl, c.bowl)
-                        && d.dropped_s <= c.carry_start_s + EPS_S
+                        && d.carry_start_s <= c.carry_start_s + EPS_S;
+                    match (before, d.dropped_s <= c.carry_start_s + EPS_S) {
+                        (false, _) => None,
+                        (true, true) => Some((e, Turn::Dropped)),
+                        (true, false) => Some((e, Turn::Carrying)),
+                    }
                 })
                 .collect()
         })
@@ -1052,7 +1069,7 @@ pub struct Solution {
     pub timed: Timed,
     /// For each cycle of the sequence, the earlier ones whose bowl phases conflict with its own
     /// ([`bowl_waits`]).
-    pub bowl_waits: Vec<Vec<usize>>,
+    pub bowl_waits: Vec<Vec<(usize, Turn)>>,
     /// A lower bound on every schedule's makespan in the model (equal to it when `optimal`).
     pub lower_bound_s: f64,
     /// Whether the search finished within its budget (the schedule is then optimal).
@@ -1544,7 +1561,10 @@ mod tests {
             "{}",
             t.cycles[1].carry_start_s
         );
-        assert_eq!(bowl_waits(&inst, &t.cycles), vec![vec![], vec![0]]);
+        assert_eq!(
+            bowl_waits(&inst, &t.cycles),
+            vec![vec![], vec![(0, Turn::Dropped)]]
+        );
         assert!(keeps_apart(&inst, &t));
         // The second arm (free at 1.5 s) would work at its piece where the first carries (2-3.5 s):
         // it waits at its start until the first's bowl phase is over, then works.

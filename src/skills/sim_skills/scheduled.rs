@@ -15,7 +15,7 @@ use super::{seen_at, AssignedPiece, SimSkills, MAX_MISSES};
 use crate::exec::{Arm, SkillError};
 use crate::skills::coordination::ArmStart;
 use crate::skills::piece_split::xy_distance;
-use crate::skills::schedule::{self, ArmState, ScheduledPiece, DEFAULT_NODE_BUDGET};
+use crate::skills::schedule::{self, ArmState, ScheduledPiece, Turn, DEFAULT_NODE_BUDGET};
 
 /// A piece perceived this far (xy) from where the schedule placed it has moved: the schedule is
 /// solved again. Chosen: 2 mm, well above perception's scatter of the same piece between looks
@@ -60,8 +60,8 @@ pub(super) struct ActiveSchedule {
     /// The bowl sequence: (arm index in `SimSkills::arms`, piece index in that arm's `pieces`).
     sequence: Vec<(usize, usize)>,
     /// Per entry of `sequence`: the earlier entries it waits for at the bowl (their bowl phases
-    /// conflict with its own).
-    waits: Vec<Vec<usize>>,
+    /// conflict with its own), and for what of them.
+    waits: Vec<Vec<(usize, Turn)>>,
     /// The first solve's report (the trial's prediction), with the count of solves.
     pub(super) report: ScheduleReport,
 }
@@ -114,7 +114,7 @@ impl SimSkills {
             ScheduleReport,
             Vec<Vec<Point3<f64>>>,
             Vec<(usize, usize)>,
-            Vec<Vec<usize>>,
+            Vec<Vec<(usize, Turn)>>,
         ),
         SkillError,
     > {
@@ -229,10 +229,11 @@ impl SimSkills {
             .as_ref()
             .map(|g| g.blocked_arms())
             .unwrap_or_default();
-        Ok(s.waits[at].iter().all(|&e| {
+        Ok(s.waits[at].iter().all(|&(e, turn)| {
             let (a, k) = s.sequence[e];
             let p = &self.arms[a].1.pieces[k];
             p.dropped
+                || (turn == Turn::Carrying && p.carrying)
                 || p.misses >= MAX_MISSES
                 || (a != i && blocked.contains(&self.arms[a].0.to_string()))
         }))
@@ -309,7 +310,7 @@ impl SimSkills {
         // The kept entries, in their old order (with their waits among them), then the new ones
         // (which also wait for every kept entry of another arm: the new model did not see them).
         let mut sequence = Vec::new();
-        let mut waits: Vec<Vec<usize>> = Vec::new();
+        let mut waits: Vec<Vec<(usize, Turn)>> = Vec::new();
         let mut kept_at: Vec<Option<usize>> = vec![None; s.sequence.len()];
         let mut rebuilt: Vec<Vec<AssignedPiece>> = vec![Vec::new(); self.arms.len()];
         let mut current: Vec<Option<usize>> = vec![None; self.arms.len()];
@@ -319,7 +320,12 @@ impl SimSkills {
                     current[a] = Some(rebuilt[a].len());
                 }
                 kept_at[old] = Some(sequence.len());
-                waits.push(s.waits[old].iter().filter_map(|&e| kept_at[e]).collect());
+                waits.push(
+                    s.waits[old]
+                        .iter()
+                        .filter_map(|&(e, turn)| kept_at[e].map(|k| (k, turn)))
+                        .collect(),
+                );
                 sequence.push((a, rebuilt[a].len()));
                 rebuilt[a].push(self.arms[a].1.pieces[k].clone());
             }
@@ -343,13 +349,17 @@ impl SimSkills {
                     taken: false,
                     misses,
                     arrived: false,
+                    carrying: false,
                     dropped: false,
                 });
             }
         }
         for ((a, k), w) in new_sequence.into_iter().zip(new_waits) {
-            let mut after: Vec<usize> = (0..kept).filter(|&e| sequence[e].0 != a).collect();
-            after.extend(w.into_iter().map(|e| kept + e));
+            let mut after: Vec<(usize, Turn)> = (0..kept)
+                .filter(|&e| sequence[e].0 != a)
+                .map(|e| (e, Turn::Dropped))
+                .collect();
+            after.extend(w.into_iter().map(|(e, turn)| (kept + e, turn)));
             waits.push(after);
             sequence.push((a, offsets[a] + k));
         }
