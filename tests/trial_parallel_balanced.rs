@@ -31,10 +31,10 @@ fn the_balanced_plan_completes_every_throw_and_predicts_its_time() {
             }
             let predicted = t.predicted_completion_time_s.expect("a prediction");
             let error = (predicted - t.completion_time_s).abs() / t.completion_time_s;
-            // `experiment` over 40 trials per scene: every error 1.7-1.8 %, too long by the model's
-            // round trips (2 periods per command, 1 per look) that these trials do not take.
+            // The prediction is the trial's to the control period (seeds 1-3 of both scenes: 0);
+            // it was 1.7-1.8 % long when the model counted a lockstep round trip per command.
             assert!(
-                error < 0.05,
+                error < 0.01,
                 "{scene} seed {}: predicted {predicted} s, achieved {} s",
                 t.seed,
                 t.completion_time_s

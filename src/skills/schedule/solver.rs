@@ -29,12 +29,12 @@
 //! ([`place`]): its approach, and the work after it, at the earliest start from the arm's free time
 //! at which none of their segments meets a segment of an earlier cycle at the same time (the arm
 //! holds at its drop spot meanwhile); its bowl phase likewise from the lift on (the arm waits above
-//! the piece), the work's standing above the piece kept clear too. Where a bowl use waits for an
-//! earlier one that conflicts with it, the executive waits for that drop (`bowl_turn`, from
-//! [`bowl_waits`]), so the two keep the schedule's order; everything else is left to the gate.
-//! The hold itself is not kept apart: an arm
-//! waiting at its own drop spot is taken to be out of the way (where it is not, the motion gate
-//! holds whichever arm comes second, and the prediction is off by that wait).
+//! the piece), the work's standing above the piece kept clear too. The hold at the drop spot is
+//! kept clear of by the cycles after it, not by its own cycle of those before (waiting longer only
+//! lengthens it; where it meets one, the motion gate sees to it). Where a bowl use
+//! follows an earlier one that conflicts with it, the executive waits for that drop or that carry's
+//! start (`bowl_turn`, from [`bowl_waits`]), so the two keep the schedule's order; everything else
+//! is left to the gate.
 //!
 //! # The search
 //! The search appends one (piece, arm) cycle at a time, depth first, children tried in order of
@@ -52,6 +52,11 @@
 //! - the water level `L` with `Σₐ max(0, L − fₐ) = Σ_{j∈R} cⱼ` (the pieces' least work poured over
 //!   the arms, split at will: the anchors' load bound, with release times);
 //! - for every remaining piece, `minₐ (fₐ + its shortest cycle on a)`: it must be done by someone.
+//!
+//! - the conflict-free problem solved exactly ([`Sets`], up to [`SET_BOUND_MAX_PIECES`] pieces):
+//!   the least, over the ways to share `R` among the arms, of the latest `fₐ` plus the least time
+//!   arm `a` alone takes for its share from where it stands (at every node where the ways to share
+//!   are few enough, else the root's value).
 //!
 //! None of them depends on the conflicts: the root's bound is below every schedule of these piece
 //! cycles, however the arms share space (`coordinated`'s included, up to the prediction's error).
@@ -318,10 +323,19 @@ pub struct CycleTimes {
 }
 
 impl CycleTimes {
-    /// The phases with their spans (the hold's may be empty).
-    /// (The hold is not one of them: an arm waiting at its drop spot is taken to be out of the
-    /// way; where it is not, the motion gate holds the arm that would meet it.)
+    /// The phases with their spans, the hold at the drop spot first (it may be empty): what later
+    /// cycles keep clear of.
     fn spans(&self) -> impl Iterator<Item = (usize, f64, f64)> + '_ {
+        self.hold
+            .map(|h| (h, self.free_s, self.start_s))
+            .into_iter()
+            .chain(self.moving())
+    }
+
+    /// The phases the cycle keeps clear of earlier cycles: all but the hold. An arm's wait at its
+    /// drop spot is not kept clear of the cycles before it (it would only grow by waiting longer;
+    /// where it meets one, the motion gate sees to it, and the prediction is off by that).
+    fn moving(&self) -> impl Iterator<Item = (usize, f64, f64)> + '_ {
         [
             (self.approach, self.start_s, self.arrived_s),
             (self.work, self.arrived_s, self.carry_start_s),
@@ -487,7 +501,7 @@ impl Pairs {
     /// meet.
     fn clash(&self, x: usize, xs: (f64, f64), y: usize, ys: (f64, f64)) -> Option<(f64, f64)> {
         let pairs = self.of(x, y);
-        if pairs.is_empty() || !overlap(xs, ys) {
+        if pairs.is_empty() || xs.1 <= xs.0 || ys.1 <= ys.0 || !overlap(xs, ys) {
             return None;
         }
         if self.whole[x * self.phases + y] {
@@ -575,7 +589,7 @@ impl Pairs {
 fn crossing(pairs: &Pairs, x: &CycleTimes, y: &CycleTimes) -> bool {
     x.arm != y.arm
         && x.spans().any(|(p, a0, a1)| {
-            y.spans()
+            y.moving()
                 .any(|(q, b0, b1)| pairs.clash(p, (a0, a1), q, (b0, b1)).is_some())
         })
 }
@@ -1656,7 +1670,8 @@ mod tests {
             t.cycles[2].start_s
         );
         assert!(keeps_apart(&inst, &t));
-        // Holding at spot 0 is not kept apart (the gate sees to it): the same times.
+        // Holding at spot 0 is not kept clear of the earlier carry (the gate sees to it): the same
+        // times.
         let hold = inst.phase(Phase::Hold { arm: 0, spot: 0 });
         inst.set_conflict(hold, b1);
         assert_eq!(time_sequence(&inst, &seq).unwrap(), t);
