@@ -17,13 +17,13 @@ fn the_optimal_plan_succeeds_without_collisions_and_predicts_its_time() {
         assert_eq!(t.collisions, 0, "seed {}", t.seed);
         let predicted = t.predicted_completion_time_s.expect("a prediction");
         let bound = t.lower_bound_s.expect("a bound");
-        // The bound is the search's (the load bound where the node budget ends the search): below
-        // the schedule's prediction.
+        // The bound is the search's (at least the conflict-free problem's optimum, where the node
+        // budget ends the search): below the schedule's prediction.
         assert!(bound <= predicted + 1e-9, "seed {}", t.seed);
         let error = (predicted - t.completion_time_s).abs() / t.completion_time_s;
-        // `experiment` over 20 trials of seed 1: median 2.4 %, worst 9.3 %.
+        // `experiment` over 20 trials of seeds 1 and 2: medians 0.1 % and 0.0 %, worst 3.8 %.
         assert!(
-            error < 0.12,
+            error < 0.06,
             "seed {}: predicted {predicted} s, achieved {} s",
             t.seed,
             t.completion_time_s
