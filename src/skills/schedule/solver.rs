@@ -1521,6 +1521,12 @@ mod tests {
         assert!(solve(&inst, 10).unwrap_err().contains("drop_s"));
     }
 
+    /// `value` within 10 µs of `want` (times placed by hand).
+    #[track_caller]
+    fn assert_near(value: f64, want: f64) {
+        assert!((value - want).abs() < 1e-5, "{value}, not {want}");
+    }
+
     /// Two arms, one piece each, everything 1 s unless set: a two-arm instance to place by hand.
     fn two_pieces() -> Instance {
         let one = |m: usize, n: usize| vec![vec![1.0; n]; m];
@@ -1547,11 +1553,7 @@ mod tests {
         let seq = [BowlUse { arm: 0, piece: 0 }, BowlUse { arm: 1, piece: 1 }];
         // No conflict: both carry at 2 s and drop together.
         let t = time_sequence(&inst, &seq).unwrap();
-        assert!(
-            (t.cycles[1].carry_start_s - 2.0).abs() < 1e-5,
-            "{}",
-            t.cycles[1].carry_start_s
-        );
+        assert_near(t.cycles[1].carry_start_s, 2.0);
         // Both took their pieces at 0 s: neither goes home when it is done.
         assert!((t.makespan_s - 3.5).abs() < 1e-12);
         // Their carries to the bowl meet: the second waits above its piece for the first's look.
@@ -1565,16 +1567,8 @@ mod tests {
         let (b0, b1) = (bowl(0, 0), bowl(1, 1));
         inst.set_conflict(b0, b1);
         let t = time_sequence(&inst, &seq).unwrap();
-        assert!(
-            (t.cycles[1].start_s - 0.0).abs() < 1e-5,
-            "{}",
-            t.cycles[1].start_s
-        );
-        assert!(
-            (t.cycles[1].carry_start_s - 3.5).abs() < 1e-5,
-            "{}",
-            t.cycles[1].carry_start_s
-        );
+        assert_near(t.cycles[1].start_s, 0.0);
+        assert_near(t.cycles[1].carry_start_s, 3.5);
         assert_eq!(
             bowl_waits(&inst, &t.cycles),
             vec![vec![], vec![(0, Turn::Dropped)]]
@@ -1592,11 +1586,7 @@ mod tests {
         });
         inst.set_conflict(b0, w1);
         let t = time_sequence(&inst, &seq).unwrap();
-        assert!(
-            (t.cycles[1].arrived_s - 3.5).abs() < 1e-5,
-            "{}",
-            t.cycles[1].arrived_s
-        );
+        assert_near(t.cycles[1].arrived_s, 3.5);
         assert!(keeps_apart(&inst, &t));
         assert!(bowl_waits(&inst, &t.cycles)[1].is_empty());
     }
@@ -1659,16 +1649,8 @@ mod tests {
         inst.set_conflict(a0, b1);
         // The approach to piece 2 would meet arm 1's carry: arm 0 holds at spot 0 until 5.5 s.
         let t = time_sequence(&inst, &seq).unwrap();
-        assert!(
-            (t.cycles[2].free_s - 3.5).abs() < 1e-5,
-            "{}",
-            t.cycles[2].free_s
-        );
-        assert!(
-            (t.cycles[2].start_s - 5.5).abs() < 1e-5,
-            "{}",
-            t.cycles[2].start_s
-        );
+        assert_near(t.cycles[2].free_s, 3.5);
+        assert_near(t.cycles[2].start_s, 5.5);
         assert!(keeps_apart(&inst, &t));
         // Holding at spot 0 is not kept clear of the earlier carry (the gate sees to it): the same
         // times.
