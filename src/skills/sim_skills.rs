@@ -136,8 +136,6 @@ struct AssignedPiece {
     position: Point3<f64>,
     taken: bool,
     misses: u32,
-    /// The arm arrived over the bowl holding it.
-    arrived: bool,
     /// The arm's move to the bowl with it was asked for (its carry started, or waits for the
     /// motion gate).
     carrying: bool,
@@ -391,12 +389,11 @@ impl SimSkills {
                         }
                     }
                     OperatingState::Idle => {
-                        // A move over the bowl ended, or the jaw opening there.
-                        if slot.over_bowl {
+                        // The jaw opening over the bowl ended: the piece is dropped.
+                        if slot.over_bowl && *opening_jaw {
                             if let Some(p) = slot.current_piece {
                                 if slot.pieces[p].taken {
-                                    slot.pieces[p].arrived = true;
-                                    slot.pieces[p].dropped |= *opening_jaw;
+                                    slot.pieces[p].dropped = true;
                                 }
                             }
                         }
@@ -499,7 +496,6 @@ impl SimSkills {
                     position,
                     taken: false,
                     misses: 0,
-                    arrived: false,
                     carrying: false,
                     dropped: false,
                 })

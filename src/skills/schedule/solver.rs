@@ -51,8 +51,7 @@
 //! - every arm's `fₐ`;
 //! - the water level `L` with `Σₐ max(0, L − fₐ) = Σ_{j∈R} cⱼ` (the pieces' least work poured over
 //!   the arms, split at will: the anchors' load bound, with release times);
-//! - for every remaining piece, `minₐ (fₐ + its shortest cycle on a)`: it must be done by someone.
-//!
+//! - for every remaining piece, `minₐ (fₐ + its shortest cycle on a)`: it must be done by someone;
 //! - the conflict-free problem solved exactly ([`Sets`], up to [`SET_BOUND_MAX_PIECES`] pieces):
 //!   the least, over the ways to share `R` among the arms, of the latest `fₐ` plus the least time
 //!   arm `a` alone takes for its share from where it stands (at every node where the ways to share
@@ -122,6 +121,24 @@ pub enum Place {
     Spot(usize),
 }
 
+impl Place {
+    /// Where an arm is free after `drops` drops (each at the next of `spots` spots in turn).
+    fn after(drops: usize, spots: usize) -> Self {
+        match drops {
+            0 => Self::Start,
+            k => Self::Spot((k - 1) % spots),
+        }
+    }
+
+    /// Its index among an arm's places: the start 0, spot `p` `1 + p`.
+    fn index(self) -> usize {
+        match self {
+            Self::Start => 0,
+            Self::Spot(p) => 1 + p,
+        }
+    }
+}
+
 /// A phase of a piece cycle (module docs), as the conflict table names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
@@ -168,13 +185,7 @@ impl Instance {
         let base = |arm: usize| arm * self.phases_per_arm();
         match phase {
             Phase::Hold { arm, spot } => base(arm) + spot,
-            Phase::Approach { arm, from, piece } => {
-                let place = match from {
-                    Place::Start => 0,
-                    Place::Spot(p) => 1 + p,
-                };
-                base(arm) + s + place * n + piece
-            }
+            Phase::Approach { arm, from, piece } => base(arm) + s + from.index() * n + piece,
             Phase::Work { arm, piece } => base(arm) + s + (s + 1) * n + piece,
             Phase::Bowl { arm, spot, piece } => base(arm) + s + (s + 2) * n + spot * n + piece,
         }
@@ -182,10 +193,7 @@ impl Instance {
 
     /// Whether phases `x` and `y` (ids) conflict.
     pub fn conflict(&self, x: usize, y: usize) -> bool {
-        self.conflicts
-            .get(x)
-            .and_then(|r| r.get(y / 64))
-            .is_some_and(|w| w >> (y % 64) & 1 == 1)
+        bit(&self.conflicts, x, y)
     }
 
     /// An empty conflict table of the right shape.
@@ -200,6 +208,14 @@ impl Instance {
         }
         self.conflicts[x][y / 64] |= 1 << (y % 64);
         self.conflicts[y][x / 64] |= 1 << (x % 64);
+    }
+
+    /// Arm `a`'s travel from `from` to above piece `j`.
+    fn travel_s(&self, a: usize, from: Place, j: usize) -> f64 {
+        match from {
+            Place::Start => self.from_start_s[a][j],
+            Place::Spot(p) => self.from_spot_s[a][p][j],
+        }
     }
 
     /// Whether arm `a` may take piece `j`.
@@ -371,11 +387,16 @@ impl Instance {
     }
 
     fn segment_conflict(&self, x: usize, y: usize) -> bool {
-        self.segment_conflicts
-            .get(x)
-            .and_then(|r| r.get(y / 64))
-            .is_some_and(|w| w >> (y % 64) & 1 == 1)
+        bit(&self.segment_conflicts, x, y)
     }
+}
+
+/// Bit `y` of row `x` of a conflict table (rows of 64-bit words; false outside it).
+fn bit(table: &[Vec<u64>], x: usize, y: usize) -> bool {
+    table
+        .get(x)
+        .and_then(|r| r.get(y / 64))
+        .is_some_and(|w| w >> (y % 64) & 1 == 1)
 }
 
 /// A run of [`Pairs`]: `[from_s, to_s]` of the first phase's segment, the run's first `from_s`
@@ -479,20 +500,21 @@ impl Pairs {
         }
     }
 
-    fn of(&self, x: usize, y: usize) -> &[[f64; 4]] {
+    /// The stretch of `offsets` that holds pair (`x`, `y`) (empty outside the table).
+    fn range(&self, offsets: &[u32], x: usize, y: usize) -> std::ops::Range<usize> {
         if x >= self.phases || y >= self.phases {
-            return &[];
+            return 0..0;
         }
         let i = x * self.phases + y;
-        &self.entries[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+        offsets[i] as usize..offsets[i + 1] as usize
+    }
+
+    fn of(&self, x: usize, y: usize) -> &[[f64; 4]] {
+        &self.entries[self.range(&self.offsets, x, y)]
     }
 
     fn runs_of(&self, x: usize, y: usize) -> &[Run] {
-        if x >= self.phases || y >= self.phases {
-            return &[];
-        }
-        let i = x * self.phases + y;
-        &self.runs[self.run_offsets[i] as usize..self.run_offsets[i + 1] as usize]
+        &self.runs[self.range(&self.run_offsets, x, y)]
     }
 
     /// Where phase `x` run over `xs` meets phase `y` run over `ys` (other arms): of the segments of
@@ -730,16 +752,10 @@ fn phase_ids(
     j: usize,
     k: usize,
 ) -> (Option<usize>, usize, usize, usize) {
-    let s = inst.spots;
-    let (hold, from) = match k {
-        0 => (None, Place::Start),
-        k => {
-            let p = (k - 1) % s;
-            (
-                Some(inst.phase(Phase::Hold { arm: a, spot: p })),
-                Place::Spot(p),
-            )
-        }
+    let from = Place::after(k, inst.spots);
+    let hold = match from {
+        Place::Start => None,
+        Place::Spot(spot) => Some(inst.phase(Phase::Hold { arm: a, spot })),
     };
     (
         hold,
@@ -751,7 +767,7 @@ fn phase_ids(
         inst.phase(Phase::Work { arm: a, piece: j }),
         inst.phase(Phase::Bowl {
             arm: a,
-            spot: k % s,
+            spot: k % inst.spots,
             piece: j,
         }),
     )
@@ -769,10 +785,8 @@ fn place(
     let (a, j) = (u.arm, u.piece);
     let k = state.count[a];
     let free_s = state.free_s[a];
-    let (travel, spot) = match k {
-        0 => (inst.from_start_s[a][j], 0),
-        k => (inst.from_spot_s[a][(k - 1) % inst.spots][j], k % inst.spots),
-    };
+    let travel = inst.travel_s(a, Place::after(k, inst.spots), j);
+    let spot = k % inst.spots;
     let carry = inst.carry_s[a][spot][j];
     let (hold, approach, work, bowl) = phase_ids(inst, a, j, k);
     let mut c = CycleTimes {
@@ -790,7 +804,6 @@ fn place(
         work,
         bowl,
     };
-    let others = || placed.iter().filter(move |e| e.arm != a);
     let work_s = inst.work_s[a][j];
     if inst.conflicts.is_empty() {
         c.arrived_s = c.start_s + travel;
@@ -799,7 +812,10 @@ fn place(
     } else {
         let bowl_len = carry + inst.drop_s[a] + inst.look_s[a];
         // (A cycle that ended before this one's arm was free cannot meet it.)
-        let live: Vec<&CycleTimes> = others().filter(|e| e.end_s > free_s + EPS_S).collect();
+        let live: Vec<&CycleTimes> = placed
+            .iter()
+            .filter(|e| e.arm != a && e.end_s > free_s + EPS_S)
+            .collect();
         // The latest start a phase run over `span` must move to, to clear every earlier phase it
         // meets.
         let later = |x: usize, span: (f64, f64)| {
@@ -862,8 +878,10 @@ const SET_BOUND_MAX_PARTITIONS: u64 = 20_000;
 /// exactly.
 #[derive(Debug, Clone)]
 struct Sets {
-    /// Per arm, per place (0: the start; `1 + p`: above spot `p`), per set of pieces (bits).
+    /// Per arm, per place ([`Place::index`]), per set of pieces (bits).
     least_s: Vec<Vec<Vec<f64>>>,
+    /// The drop spots each arm takes in turn.
+    spots: usize,
 }
 
 impl Sets {
@@ -873,30 +891,37 @@ impl Sets {
             return None;
         }
         let full = 1usize << n;
+        let places: Vec<Place> = std::iter::once(Place::Start)
+            .chain((0..s).map(Place::Spot))
+            .collect();
         let least_s = (0..m)
             .map(|a| {
-                (0..=s)
-                    .map(|place| {
+                places
+                    .iter()
+                    .map(|&place| {
                         // The count of drops before the first of the set (mod spots): none at the
                         // start, else the one after the spot it stands above.
-                        let k0 = if place == 0 { 0 } else { place % s };
+                        let k0 = match place {
+                            Place::Start => 0,
+                            Place::Spot(p) => (p + 1) % s,
+                        };
                         let mut t = vec![f64::INFINITY; full];
                         t[0] = 0.0;
                         for set in 1..full {
-                            // The set's last piece `j` is its `i`-th cycle.
+                            // The set's last piece `j` is its `i`-th cycle, from where the one
+                            // before left the arm.
                             let i = set.count_ones() as usize - 1;
                             let spot = (k0 + i) % s;
+                            let from = match i {
+                                0 => place,
+                                _ => Place::Spot((k0 + i - 1) % s),
+                            };
                             let mut best = f64::INFINITY;
                             for j in (0..n).filter(|j| set & (1 << j) != 0) {
                                 if !inst.allows(a, j) {
                                     continue;
                                 }
-                                let travel = match (i, place) {
-                                    (0, 0) => inst.from_start_s[a][j],
-                                    (0, p) => inst.from_spot_s[a][p - 1][j],
-                                    _ => inst.from_spot_s[a][(k0 + i - 1) % s][j],
-                                };
-                                let cycle = travel
+                                let cycle = inst.travel_s(a, from, j)
                                     + inst.work_s[a][j]
                                     + inst.carry_s[a][spot][j]
                                     + inst.drop_s[a]
@@ -910,25 +935,24 @@ impl Sets {
                     .collect()
             })
             .collect();
-        Some(Self { least_s })
+        Some(Self { least_s, spots: s })
     }
 
-    /// The relaxation's least makespan from `state` with pieces `left` (None: more partitions than
-    /// a node may enumerate).
-    fn bound(&self, inst: &Instance, state: &State, left: u64) -> Option<f64> {
-        let m = state.arms;
-        let partitions = (m as u64).checked_pow(left.count_ones())?;
-        if partitions > SET_BOUND_MAX_PARTITIONS && left != self.all(inst) {
-            return None;
-        }
-        let place = |a: usize| match state.count[a] {
-            0 => 0,
-            k => 1 + (k - 1) % inst.spots,
-        };
-        let table: Vec<&[f64]> = (0..m).map(|a| &self.least_s[a][place(a)][..]).collect();
+    /// The relaxation's least makespan from `state` with pieces `left`, where the ways to share
+    /// them are few enough for a node (else None).
+    fn bound(&self, state: &State, left: u64) -> Option<f64> {
+        let partitions = (state.arms as u64).checked_pow(left.count_ones())?;
+        (partitions <= SET_BOUND_MAX_PARTITIONS).then(|| self.least(state, left))
+    }
+
+    /// The relaxation's least makespan from `state` with pieces `left`.
+    fn least(&self, state: &State, left: u64) -> f64 {
+        let table: Vec<&[f64]> = (0..state.arms)
+            .map(|a| &self.least_s[a][Place::after(state.count[a], self.spots).index()][..])
+            .collect();
         let mut best = f64::INFINITY;
         self.share(&table, state.free(), 0, left as usize, 0.0, &mut best);
-        Some(best)
+        best
     }
 
     fn all(&self, inst: &Instance) -> u64 {
@@ -1019,8 +1043,7 @@ impl Least {
             root_s: 0.0,
         };
         if let Some(sets) = sets {
-            let root = State::new(inst);
-            least.root_s = sets.bound(inst, &root, sets.all(inst)).unwrap_or(0.0);
+            least.root_s = sets.least(&State::new(inst), sets.all(inst));
             least.sets = Some(sets);
         }
         least
@@ -1045,13 +1068,13 @@ fn bound(inst: &Instance, least: &Least, state: &State, left: u64) -> f64 {
         })
         .fold(0.0, f64::max);
     let simple = arms_free.max(level).max(single).max(least.root_s);
+    // At the root it is `root_s` already.
     match &least.sets {
-        // Only where it can beat the others.
-        Some(sets) => match sets.bound(inst, state, left) {
+        Some(sets) if left != sets.all(inst) => match sets.bound(state, left) {
             Some(b) => simple.max(b),
             None => simple,
         },
-        None => simple,
+        _ => simple,
     }
 }
 
@@ -1081,8 +1104,8 @@ pub struct Solution {
     /// The sequence of the best schedule found (earlier cycles have the way where they conflict).
     pub sequence: Vec<BowlUse>,
     pub timed: Timed,
-    /// For each cycle of the sequence, the earlier ones whose bowl phases conflict with its own
-    /// ([`bowl_waits`]).
+    /// For each cycle of the sequence, the earlier ones whose bowl phases conflict with its own, and
+    /// what of them it waits for ([`bowl_waits`]).
     pub bowl_waits: Vec<Vec<(usize, Turn)>>,
     /// A lower bound on every schedule's makespan in the model (equal to it when `optimal`).
     pub lower_bound_s: f64,
@@ -1097,9 +1120,10 @@ pub struct Solution {
     pub conflicts_kept: bool,
 }
 
-/// Nodes the solver may generate by default. Timing a cycle against the segments of the cycles
-/// before it costs some 10-30 µs of CPU per node (`cargo bench --bench schedule`), so the budget is
-/// what 8 pieces on 2 arms take to come within a few tenths of a second of the model's optimum.
+/// Nodes the solver may generate by default. Timing a cycle against the conflicting segments of the
+/// cycles before it costs some 4-7 µs of CPU per node (`cargo bench --bench schedule`: 8 pieces and
+/// 2 arms 0.43 s, 12 pieces and 3 arms 0.69 s), inside the 1 s and 10 s limits; with 4 times the
+/// budget, two-arm layouts end proven optimal, some 0.03 s shorter on average.
 pub const DEFAULT_NODE_BUDGET: u64 = 100_000;
 
 /// The shortest stretch of a segment for which [`Pairs::earliest`] takes a run of segments as
@@ -1529,14 +1553,19 @@ mod tests {
 
     /// Two arms, one piece each, everything 1 s unless set: a two-arm instance to place by hand.
     fn two_pieces() -> Instance {
-        let one = |m: usize, n: usize| vec![vec![1.0; n]; m];
+        pieces_of_one_second(2)
+    }
+
+    /// Two arms and `n` pieces, every motion 1 s, the drop 0.5 s, no look, parking 1 s.
+    fn pieces_of_one_second(n: usize) -> Instance {
+        let one = || vec![vec![1.0; n]; 2];
         Instance {
             spots: 2,
             ready_s: vec![0.0, 0.0],
-            from_start_s: one(2, 2),
-            from_spot_s: vec![one(2, 2), one(2, 2)],
-            work_s: one(2, 2),
-            carry_s: vec![one(2, 2), one(2, 2)],
+            from_start_s: one(),
+            from_spot_s: vec![one(), one()],
+            work_s: one(),
+            carry_s: vec![one(), one()],
             drop_s: vec![0.5, 0.5],
             look_s: vec![0.0, 0.0],
             park_s: vec![vec![1.0, 1.0]; 2],
@@ -1593,14 +1622,9 @@ mod tests {
 
     #[test]
     fn an_arm_goes_home_only_while_another_still_has_a_piece_to_take() {
-        let one = |m: usize, n: usize| vec![vec![1.0; n]; m];
         let inst = Instance {
             ready_s: vec![0.0, 0.5],
-            from_start_s: one(2, 3),
-            from_spot_s: vec![one(2, 3), one(2, 3)],
-            work_s: one(2, 3),
-            carry_s: vec![one(2, 3), one(2, 3)],
-            ..two_pieces()
+            ..pieces_of_one_second(3)
         };
         // Arm 0 ends at 3.5 s; arm 1 takes its second piece at 4 s, after that: arm 0 goes home
         // (1 s), arm 1 ends at 7.5 s and stays.
@@ -1623,13 +1647,9 @@ mod tests {
     fn an_approach_that_would_meet_an_earlier_carry_waits_at_the_spot() {
         // Three pieces: arm 1 takes piece 1 (slow from its start: carries 4 s to 5.5 s), arm 0
         // takes piece 0 (ends at 3.5 s at spot 0), then piece 2 from spot 0.
-        let one = |m: usize, n: usize| vec![vec![1.0; n]; m];
         let mut inst = Instance {
             from_start_s: vec![vec![1.0; 3], vec![3.0; 3]],
-            from_spot_s: vec![one(2, 3), one(2, 3)],
-            work_s: one(2, 3),
-            carry_s: vec![one(2, 3), one(2, 3)],
-            ..two_pieces()
+            ..pieces_of_one_second(3)
         };
         let seq = [
             BowlUse { arm: 1, piece: 1 },

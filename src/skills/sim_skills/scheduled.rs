@@ -1,8 +1,9 @@
 //! The skills' side of `<ps:schedule>`: the task model built from what the executive perceived and
 //! measured, solved, and followed: each arm's pieces in the schedule's order (`pick` takes them in
 //! turn), and the order of the bowl uses that conflict (`bowl_turn(ARM)`: every earlier bowl use in
-//! the schedule whose carry and drop the model found to meet this one's has dropped its piece; the
-//! others go at once, and the motion gate keeps every motion apart in any case).
+//! the schedule whose carry and drop the model found to meet this one's has dropped its piece, or
+//! has started its carry where the model has this one follow it before that drop; the others go at
+//! once, and the motion gate keeps every motion apart in any case).
 //! A miss, or a piece that perception sees moved from where it was scheduled, re-solves the pieces
 //! left from where the arms then are.
 
@@ -348,7 +349,6 @@ impl SimSkills {
                     position,
                     taken: false,
                     misses,
-                    arrived: false,
                     carrying: false,
                     dropped: false,
                 });
