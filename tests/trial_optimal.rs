@@ -21,7 +21,7 @@ fn the_optimal_plan_succeeds_without_collisions_and_predicts_its_time() {
         // budget ends the search): below the schedule's prediction.
         assert!(bound <= predicted + 1e-9, "seed {}", t.seed);
         let error = (predicted - t.completion_time_s).abs() / t.completion_time_s;
-        // `experiment` over 20 trials of seeds 1 and 2: medians 0.1 % and 0.0 %, worst 3.8 %.
+        // `experiment` over 20 trials of seeds 1 and 2: medians 0.0 % and 0.0 %, worst 1.2 %.
         assert!(
             error < 0.06,
             "seed {}: predicted {predicted} s, achieved {} s",
@@ -32,5 +32,25 @@ fn the_optimal_plan_succeeds_without_collisions_and_predicts_its_time() {
         assert!(json["predicted_completion_time_s"].is_f64());
         assert!(json["lower_bound_s"].is_f64());
         assert!(json.get("schedule").is_none());
+    }
+}
+
+#[test]
+fn three_arms_follow_their_schedule_without_collisions() {
+    let trials: Vec<TrialResult> =
+        crate::support::on_seeds(1..=2, 2, |seed| trial("debridement3", seed));
+    for t in &trials {
+        assert!(t.success, "seed {}: {:?}", t.seed, t.failure);
+        assert_eq!(t.collisions, 0, "seed {}", t.seed);
+        let predicted = t.predicted_completion_time_s.expect("a prediction");
+        let error = (predicted - t.completion_time_s).abs() / t.completion_time_s;
+        // Seeds 1 and 2: 3.9 % and 0.3 % (every wait kept clear, each motion started at its
+        // time); before waits were kept clear, the trials ran 5-20 % longer than predicted.
+        assert!(
+            error < 0.06,
+            "seed {}: predicted {predicted} s, achieved {} s",
+            t.seed,
+            t.completion_time_s
+        );
     }
 }

@@ -30,7 +30,8 @@ fn guard_arms(guard: &Guard, out: &mut Vec<Arm>) {
                 NamedGuard::PiecesLeft(arm)
                 | NamedGuard::ThrowsLeft(arm)
                 | NamedGuard::BowlFirst(arm)
-                | NamedGuard::BowlTurn(arm) => out.push(*arm),
+                | NamedGuard::BowlTurn(arm)
+                | NamedGuard::WaitsHome(arm) => out.push(*arm),
                 NamedGuard::GraspedTogether => {}
             },
             Guard::Not(inner) => todo.push(inner),

@@ -410,6 +410,7 @@ impl Skills for FakeSkills {
             NamedGuard::GraspedTogether => self.tied_grasp().len() > 1,
             // The double does not schedule: every arm may always go to the bowl.
             NamedGuard::BowlTurn(_) => true,
+            NamedGuard::WaitsHome(_) => false,
             NamedGuard::BowlFirst(arm) => {
                 // Among the arms of the tie; outside a tie, among all.
                 let tied = self.tied_grasp();

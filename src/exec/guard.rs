@@ -24,15 +24,19 @@ pub enum NamedGuard {
     /// Under a schedule (`ps:schedule`): every bowl use before this arm's next one in the schedule's
     /// bowl sequence has dropped its piece (or given it up), so the arm may carry its piece there.
     BowlTurn(Arm),
+    /// Under a schedule (`ps:schedule`): the schedule has this arm wait at home before its approach
+    /// to its current piece (waiting at its drop spot would stand in an earlier cycle's way).
+    WaitsHome(Arm),
 }
 
 /// The named guards a plan may use: name, and whether it takes an arm.
-pub const NAMED_GUARDS: [(&str, bool); 5] = [
+pub const NAMED_GUARDS: [(&str, bool); 6] = [
     ("pieces_left", true),
     ("throws_left", true),
     ("grasped_together", false),
     ("bowl_first", true),
     ("bowl_turn", true),
+    ("waits_home", true),
 ];
 
 impl fmt::Display for NamedGuard {
@@ -43,6 +47,7 @@ impl fmt::Display for NamedGuard {
             NamedGuard::GraspedTogether => write!(f, "grasped_together()"),
             NamedGuard::BowlFirst(arm) => write!(f, "bowl_first({arm})"),
             NamedGuard::BowlTurn(arm) => write!(f, "bowl_turn({arm})"),
+            NamedGuard::WaitsHome(arm) => write!(f, "waits_home({arm})"),
         }
     }
 }
@@ -373,13 +378,14 @@ impl Parser<'_> {
                     arm: arm(1)?,
                 })
             }
-            "pieces_left" | "throws_left" | "bowl_first" | "bowl_turn" => {
+            "pieces_left" | "throws_left" | "bowl_first" | "bowl_turn" | "waits_home" => {
                 arity(1)?;
                 let arm = arm(0)?;
                 Ok(Guard::Named(match name {
                     "pieces_left" => NamedGuard::PiecesLeft(arm),
                     "throws_left" => NamedGuard::ThrowsLeft(arm),
                     "bowl_turn" => NamedGuard::BowlTurn(arm),
+                    "waits_home" => NamedGuard::WaitsHome(arm),
                     _ => NamedGuard::BowlFirst(arm),
                 }))
             }
@@ -453,7 +459,7 @@ mod tests {
             (
                 "pieces_lef(PSM1)",
                 "unknown guard `pieces_lef` (known: In, holds, pieces_left, throws_left, \
-                 grasped_together, bowl_first, bowl_turn)",
+                 grasped_together, bowl_first, bowl_turn, waits_home)",
             ),
             (
                 "holds(r, ECM)",

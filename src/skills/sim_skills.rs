@@ -141,6 +141,9 @@ struct AssignedPiece {
     carrying: bool,
     /// The arm opened its jaw over the bowl on it.
     dropped: bool,
+    /// Under a schedule: the sim times its cycle was scheduled at (its approach and its carry are
+    /// not started before them).
+    due: Option<scheduled::CycleDue>,
 }
 
 #[derive(Debug, Clone)]
@@ -182,6 +185,10 @@ pub struct SimSkills {
     drops: usize,
     /// Motion coordination (`<ps:coordinate>`), once a plan asks for it (`sim_skills/coordinated.rs`).
     gate: Option<MotionGate>,
+    /// Commands of coordinated arms that a schedule has start later: (due utime, arm, command),
+    /// given to the gate at their time, as the schedule placed them (the gate reserves from
+    /// what it is asked, and a reservation far ahead would hold up the arms around it).
+    deferred: Vec<(i64, String, GatedCommand)>,
     /// Trace entries of the gate (held and sent commands), for `exec/event`.
     notes: Vec<TraceEntry>,
     /// The action being started, as the trace writes it (the label of its motion).
@@ -245,6 +252,7 @@ impl SimSkills {
             suturing,
             drops: 0,
             gate: None,
+            deferred: Vec::new(),
             notes: Vec::new(),
             starting: String::new(),
             yield_to: None,
@@ -311,11 +319,12 @@ impl SimSkills {
     pub fn waits(&self) -> Option<SkillWaits> {
         let pending = !self.completions.is_empty() || !self.outbox.is_empty();
         let streaming = self.suturing.as_ref().is_some_and(|s| s.streaming());
-        let gated = self.gate.as_ref().is_some_and(|g| {
-            self.arms
-                .iter()
-                .any(|(arm, _)| g.holds_any(&arm.to_string()))
-        });
+        let gated = !self.deferred.is_empty()
+            || self.gate.as_ref().is_some_and(|g| {
+                self.arms
+                    .iter()
+                    .any(|(arm, _)| g.holds_any(&arm.to_string()))
+            });
         if pending || streaming || gated || !self.notes.is_empty() {
             return None;
         }
@@ -498,6 +507,7 @@ impl SimSkills {
                     misses: 0,
                     carrying: false,
                     dropped: false,
+                    due: None,
                 })
                 .collect();
             slot.current_piece = None;
@@ -589,6 +599,19 @@ impl SimSkills {
     }
 
     fn send(&mut self, id: ActionId, i: usize, command: ArmCommand, closing_jaw: bool) {
+        self.send_not_before(id, i, command, closing_jaw, None);
+    }
+
+    /// [`Self::send`] for a command that a coordinated arm is not to start before
+    /// `not_before_utime` (its schedule's time).
+    fn send_not_before(
+        &mut self,
+        id: ActionId,
+        i: usize,
+        command: ArmCommand,
+        closing_jaw: bool,
+        not_before_utime: Option<i64>,
+    ) {
         let command_id = self.next_command_id;
         self.next_command_id += 1;
         let opening_jaw = matches!(command, ArmCommand::JawMoveJp(rad) if rad > JAW_CLOSED_RAD);
@@ -609,7 +632,10 @@ impl SimSkills {
                 command_id,
                 command,
             };
-            self.submit_gated(&arm, gated);
+            match not_before_utime {
+                Some(due) if due > self.utime => self.deferred.push((due, arm, gated)),
+                _ => self.submit_gated(&arm, gated),
+            }
             return;
         }
         self.outbox.push(ExecCommand::Arm {
@@ -731,7 +757,8 @@ impl Skills for SimSkills {
                     }
                 }
                 self.arms[i].1.over_bowl = to.is_over_bowl();
-                self.send(id, i, ArmCommand::MoveCp(goal), false);
+                let due = self.scheduled_start(i, *to);
+                self.send_not_before(id, i, ArmCommand::MoveCp(goal), false, due);
             }
             SkillAction::Jaw { arm, to } => {
                 let i = self.arm_index(*arm)?;
@@ -773,6 +800,7 @@ impl Skills for SimSkills {
             },
             NamedGuard::GraspedTogether => Ok(self.tied_grasp().len() > 1),
             NamedGuard::BowlTurn(arm) => self.bowl_turn(*arm),
+            NamedGuard::WaitsHome(arm) => self.waits_home(*arm),
             NamedGuard::BowlFirst(arm) => {
                 let tied = self.tied_grasp();
                 let tie_utime = tied

@@ -109,6 +109,7 @@ pub fn build(
         drop_s: Vec::new(),
         look_s: Vec::new(),
         park_s: Vec::new(),
+        from_home_s: Vec::new(),
         allowed: Vec::new(),
         conflicts: Vec::new(),
         segments: Vec::new(),
@@ -195,11 +196,21 @@ pub fn build(
             .timing(&closed, &MotionGoal::JawMoveJp(JAW_OPEN_RAD), "open")
             .map_err(fail(usize::MAX))?;
         let mut park = Vec::with_capacity(s);
+        let mut at_home = start;
         for at in &at_spot {
             let t = k
                 .timing(at, &MotionGoal::MoveCp(arm.home), "home")
                 .map_err(fail(usize::MAX))?;
             park.push(command_s(&t));
+            at_home = t.end;
+        }
+        // Back from home to each piece, for an arm that waits at home between pieces.
+        let mut from_home = vec![0.0; n];
+        for (j, goal) in above.iter().enumerate() {
+            let t = k
+                .timing(&at_home, &MotionGoal::MoveCp(*goal), "above_piece")
+                .map_err(fail(j))?;
+            from_home[j] = pick + command_s(&t);
         }
         inst.ready_s.push(ready);
         inst.from_start_s.push(from_start);
@@ -209,6 +220,7 @@ pub fn build(
         inst.drop_s.push(command_s(&drop));
         inst.look_s.push(look_s());
         inst.park_s.push(park);
+        inst.from_home_s.push(from_home);
     }
     let (conflicts, segments, segment_conflicts) =
         conflicts(&inst, params, rcms, bowl, &above, &down, arms)?;
@@ -415,13 +427,30 @@ fn conflicts(
             ));
             spots.push((goal, t.end, hold));
         }
+        // From each spot home, and standing there.
+        let mut home = arm.start;
+        for (p, (_, at, _)) in spots.iter().enumerate() {
+            let m = k
+                .predict(
+                    &jaw(*at, JAW_OPEN_RAD),
+                    &MotionGoal::MoveCp(arm.home),
+                    "home",
+                )
+                .map_err(&err)?;
+            let mut st = Stretches::new();
+            motion_stretches(&mut st, &m.samples, 0.0, true);
+            phases.push((inst.phase(Phase::Retreat { arm: a, spot: p }), st));
+            home = m.end;
+        }
         for j in 0..n {
-            let places = std::iter::once((Place::Start, arm.start)).chain(
-                spots
-                    .iter()
-                    .enumerate()
-                    .map(|(p, sp)| (Place::Spot(p), sp.1)),
-            );
+            let places = std::iter::once((Place::Start, arm.start))
+                .chain(
+                    spots
+                        .iter()
+                        .enumerate()
+                        .map(|(p, sp)| (Place::Spot(p), sp.1)),
+                )
+                .chain(std::iter::once((Place::Home, home)));
             let mut there = None;
             for (from, at) in places {
                 let m = k

@@ -8,9 +8,9 @@
 //! (`k` from 0), in four phases:
 //!
 //! ```text
-//! [hold: wait at drop spot (k−1) mod S] → approach (from its start, or from that spot)
-//!   → work (descend, grasp, lift; then wait above the piece) → bowl (carry to drop spot k mod S,
-//!   drop, look)
+//! [hold: wait at drop spot (k−1) mod S, or go home and wait there] → approach (from its start,
+//!   that spot or home) → work (descend, grasp, lift; then wait above the piece) → bowl (carry to
+//!   drop spot k mod S, drop, look)
 //! ```
 //!
 //! Two arms may do anything at once — carry and drop at their own sides of the bowl together —
@@ -30,11 +30,15 @@
 //! at which none of their segments meets a segment of an earlier cycle at the same time (the arm
 //! holds at its drop spot meanwhile); its bowl phase likewise from the lift on (the arm waits above
 //! the piece), the work's standing above the piece kept clear too. The hold at the drop spot is
-//! kept clear of by the cycles after it, not by its own cycle of those before (waiting longer only
-//! lengthens it; where it meets one, the motion gate sees to it). Where a bowl use
-//! follows an earlier one that conflicts with it, the executive waits for that drop or that carry's
-//! start (`bowl_turn`, from [`bowl_waits`]), so the two keep the schedule's order; everything else
-//! is left to the gate.
+//! kept clear of by the cycles after it and must itself keep clear of those before: where it would
+//! meet one, the arm goes home to wait (`Retreat`: leaving the spot as soon as the way home is
+//! clear, and approaching from home), and where that is not clear either, the cycle cannot follow
+//! those before it in that order. So every phase of a schedule, waits included, keeps clear of
+//! every other arm's, and the executive, which starts each approach, descend and carry at the
+//! schedule's time (never sooner), finds the motion gate letting them go as the model did. Where a
+//! bowl use follows an earlier one that conflicts with it, it also waits for that drop or that
+//! carry's start (`bowl_turn`, from [`bowl_waits`]), so the two keep the schedule's order when an
+//! arm runs late.
 //!
 //! # The search
 //! The search appends one (piece, arm) cycle at a time, depth first, children tried in order of
@@ -42,7 +46,12 @@
 //! reaches the best makespan found. Two adjacent cycles of different arms with no conflict between
 //! their phases give the same times in either order, so only one order is searched (the one that
 //! starts first, then the lower arm; partial-order reduction: every schedule keeps a
-//! representative).
+//! representative). Where the budget ends the search unproven, a local search goes on from its
+//! best schedule ([`iterated`]): one cycle moved elsewhere in the sequence (and possibly to another
+//! arm) at a time while that shortens the makespan, then a few random moves from the best so far
+//! and again, for a fixed number of timed sequences. With three arms most sequences cannot be
+//! timed (an arm would wait in another's way), and depth first from the greedy dive finds few good
+//! ones; the local search does.
 //!
 //! # The bound
 //! At a node with arm `a` free at `fₐ` and pieces `R` left, each piece costs at least
@@ -64,8 +73,9 @@
 //! finished schedule's makespan counts it, the bounds do not (they stay below).
 //!
 //! # Determinism
-//! The search stops after a node budget, not a timer: the same instance gives the same schedule
-//! and bound on any machine. When the budget ends the search, the bound is the least bound of the
+//! The search stops after a node budget and the local search after a count of timed sequences, its
+//! random moves drawn from a generator of fixed seed, not a timer: the same instance gives the
+//! same schedule and bound on any machine. When the budget ends the search, the bound is the least bound of the
 //! nodes left unexplored (and at most the best makespan): the gap to the optimum is known.
 
 /// The durations (s) the solver schedules, all predicted by [`super::model`], and the conflicts
@@ -88,8 +98,12 @@ pub struct Instance {
     pub drop_s: Vec<f64>,
     /// Per arm: the look after the drop.
     pub look_s: Vec<f64>,
-    /// Per arm, per spot: from above drop spot `p` home (an arm that finishes before the last).
+    /// Per arm, per spot: from above drop spot `p` home (an arm that finishes before the last,
+    /// or that waits there for its next approach).
     pub park_s: Vec<Vec<f64>>,
+    /// Per arm, per piece: from home to above the piece (empty: no arm waits at home between
+    /// pieces).
+    pub from_home_s: Vec<Vec<f64>>,
     /// Per arm, per piece: whether the arm may take the piece (empty: every arm every piece).
     pub allowed: Vec<Vec<bool>>,
     /// Per phase ([`Instance::phase`]): the phases of other arms it conflicts with, as bits of
@@ -119,6 +133,8 @@ pub enum Place {
     Start,
     /// Above one of its drop spots.
     Spot(usize),
+    /// Home, where it went from a drop spot to wait out of the other arms' way.
+    Home,
 }
 
 impl Place {
@@ -130,11 +146,12 @@ impl Place {
         }
     }
 
-    /// Its index among an arm's places: the start 0, spot `p` `1 + p`.
-    fn index(self) -> usize {
+    /// Its index among an arm's places: the start 0, spot `p` `1 + p`, home `1 + spots`.
+    fn index(self, spots: usize) -> usize {
         match self {
             Self::Start => 0,
             Self::Spot(p) => 1 + p,
+            Self::Home => 1 + spots,
         }
     }
 }
@@ -152,6 +169,8 @@ pub enum Phase {
     },
     /// Descend, grasp, lift, and standing above the piece until the carry.
     Work { arm: usize, piece: usize },
+    /// From above drop spot `spot` home, and standing there until the next approach.
+    Retreat { arm: usize, spot: usize },
     /// Carry to drop spot `spot`, drop, look.
     Bowl {
         arm: usize,
@@ -171,7 +190,7 @@ impl Instance {
 
     fn phases_per_arm(&self) -> usize {
         let (n, s) = (self.pieces(), self.spots);
-        s + (s + 1) * n + n + s * n
+        s + (s + 2) * n + n + s * n + s
     }
 
     /// Number of phase ids.
@@ -185,9 +204,10 @@ impl Instance {
         let base = |arm: usize| arm * self.phases_per_arm();
         match phase {
             Phase::Hold { arm, spot } => base(arm) + spot,
-            Phase::Approach { arm, from, piece } => base(arm) + s + from.index() * n + piece,
-            Phase::Work { arm, piece } => base(arm) + s + (s + 1) * n + piece,
-            Phase::Bowl { arm, spot, piece } => base(arm) + s + (s + 2) * n + spot * n + piece,
+            Phase::Approach { arm, from, piece } => base(arm) + s + from.index(s) * n + piece,
+            Phase::Work { arm, piece } => base(arm) + s + (s + 2) * n + piece,
+            Phase::Bowl { arm, spot, piece } => base(arm) + s + (s + 3) * n + spot * n + piece,
+            Phase::Retreat { arm, spot } => base(arm) + s + (s + 4) * n + spot,
         }
     }
 
@@ -215,6 +235,24 @@ impl Instance {
         match from {
             Place::Start => self.from_start_s[a][j],
             Place::Spot(p) => self.from_spot_s[a][p][j],
+            Place::Home => self.from_home_s[a][j],
+        }
+    }
+
+    /// Whether an arm may wait at home between pieces.
+    fn retreats(&self) -> bool {
+        !self.from_home_s.is_empty()
+    }
+
+    /// The least of arm `a`'s ways from `from` to above piece `j`: straight, or (from a drop
+    /// spot) by way of home.
+    fn least_travel_s(&self, a: usize, from: Place, j: usize) -> f64 {
+        let direct = self.travel_s(a, from, j);
+        match from {
+            Place::Spot(p) if self.retreats() => {
+                direct.min(self.park_s[a][p] + self.from_home_s[a][j])
+            }
+            _ => direct,
         }
     }
 
@@ -245,6 +283,9 @@ impl Instance {
         };
         flat(&self.from_start_s, "from_start_s")?;
         flat(&self.work_s, "work_s")?;
+        if self.retreats() {
+            flat(&self.from_home_s, "from_home_s")?;
+        }
         for (t, what) in [
             (&self.from_spot_s, "from_spot_s"),
             (&self.carry_s, "carry_s"),
@@ -316,12 +357,18 @@ pub struct CycleTimes {
     pub arm: usize,
     pub piece: usize,
     /// When the arm was free for it (its previous look ended; it holds at its drop spot until
-    /// `start_s`).
+    /// `start_s`, or until it leaves for home at `retreat_s`).
     pub free_s: f64,
+    /// When it leaves its drop spot for home to wait there (the `Retreat` phase `retreat`), if it
+    /// does.
+    pub retreat_s: Option<f64>,
+    pub retreat: Option<usize>,
     /// When the arm starts moving to the piece.
     pub start_s: f64,
     /// When it is above the piece.
     pub arrived_s: f64,
+    /// When it starts down to the piece (it stands above the piece from `arrived_s` until then).
+    pub descend_s: f64,
     /// When it is back above the piece with it, ready for the bowl.
     pub lifted_s: f64,
     /// When its carry to the bowl starts (it may wait above the piece after the lift).
@@ -343,7 +390,7 @@ impl CycleTimes {
     /// cycles keep clear of.
     fn spans(&self) -> impl Iterator<Item = (usize, f64, f64)> + '_ {
         self.hold
-            .map(|h| (h, self.free_s, self.start_s))
+            .map(|h| (h, self.free_s, self.retreat_s.unwrap_or(self.start_s)))
             .into_iter()
             .chain(self.moving())
     }
@@ -352,17 +399,21 @@ impl CycleTimes {
     /// drop spot is not kept clear of the cycles before it (it would only grow by waiting longer;
     /// where it meets one, the motion gate sees to it, and the prediction is off by that).
     fn moving(&self) -> impl Iterator<Item = (usize, f64, f64)> + '_ {
-        [
-            (self.approach, self.start_s, self.arrived_s),
-            (self.work, self.arrived_s, self.carry_start_s),
+        let retreat = match (self.retreat, self.retreat_s) {
+            (Some(r), Some(t)) => Some((r, t, self.start_s)),
+            _ => None,
+        };
+        retreat.into_iter().chain([
+            (self.approach, self.start_s, self.descend_s),
+            (self.work, self.descend_s, self.carry_start_s),
             (self.bowl, self.carry_start_s, self.end_s),
-        ]
-        .into_iter()
+        ])
     }
 
     fn ids(&self) -> impl Iterator<Item = usize> + '_ {
         self.hold
             .into_iter()
+            .chain(self.retreat)
             .chain([self.approach, self.work, self.bowl])
     }
 }
@@ -753,8 +804,9 @@ fn phase_ids(
     k: usize,
 ) -> (Option<usize>, usize, usize, usize) {
     let from = Place::after(k, inst.spots);
+    // (`Place::after` is never home: an arm is free at its start or above a drop spot.)
     let hold = match from {
-        Place::Start => None,
+        Place::Start | Place::Home => None,
         Place::Spot(spot) => Some(inst.phase(Phase::Hold { arm: a, spot })),
     };
     (
@@ -793,8 +845,11 @@ fn place(
         arm: a,
         piece: j,
         free_s,
+        retreat_s: None,
+        retreat: None,
         start_s: free_s,
         arrived_s: 0.0,
+        descend_s: 0.0,
         lifted_s: 0.0,
         carry_start_s: 0.0,
         dropped_s: 0.0,
@@ -807,6 +862,7 @@ fn place(
     let work_s = inst.work_s[a][j];
     if inst.conflicts.is_empty() {
         c.arrived_s = c.start_s + travel;
+        c.descend_s = c.arrived_s;
         c.lifted_s = c.arrived_s + work_s;
         c.carry_start_s = c.lifted_s;
     } else {
@@ -826,29 +882,60 @@ fn place(
                 .reduce(f64::max)
         };
         let earliest = |x: usize, len: f64, t0: f64| pairs.earliest(x, len, t0, &live);
-        // Each pass moves the approach past an earlier segment: a bounded number.
-        let mut passes = 0;
-        loop {
-            passes += 1;
-            if passes > 1_000 {
+        let fit = |c: &mut CycleTimes, approach: usize, travel: f64| -> Option<()> {
+            // Each pass moves the approach past an earlier segment: a bounded number.
+            for _ in 0..1_000 {
+                // The approach, then the work's fixed part (descend, grasp, lift) after it.
+                let t = earliest(approach, travel, c.start_s);
+                let arrive = earliest(work, work_s, t + travel);
+                if arrive > t + travel + EPS_S {
+                    c.start_s = arrive - travel;
+                    continue;
+                }
+                c.start_s = t;
+                c.arrived_s = t + travel;
+                c.descend_s = c.arrived_s;
+                c.lifted_s = c.arrived_s + work_s;
+                c.carry_start_s = earliest(bowl, bowl_len, c.lifted_s);
+                // Standing above the piece until the carry, clear too, else arrive later.
+                match later(work, (c.arrived_s, c.carry_start_s)) {
+                    Some(t) if t - travel > c.start_s + EPS_S => c.start_s = t - travel,
+                    Some(_) => return None,
+                    None => return Some(()),
+                }
+            }
+            None
+        };
+        fit(&mut c, approach, travel)?;
+        // Waiting at the drop spot would stand in the way of an earlier cycle (which has the
+        // way): the arm waits at home instead, if the way there, the wait and the way back are
+        // clear of the cycles before; else the cycle cannot follow them.
+        if let Some(h) = hold.filter(|&h| later(h, (free_s, c.start_s)).is_some()) {
+            let Place::Spot(p) = Place::after(k, inst.spots) else {
+                return None;
+            };
+            if !inst.retreats() {
                 return None;
             }
-            // The approach, then the work's fixed part (descend, grasp, lift) after it.
-            let t = earliest(approach, travel, c.start_s);
-            let arrive = earliest(work, work_s, t + travel);
-            if arrive > t + travel + EPS_S {
-                c.start_s = arrive - travel;
-                continue;
+            let retreat = inst.phase(Phase::Retreat { arm: a, spot: p });
+            let park = inst.park_s[a][p];
+            let leave = earliest(retreat, park, free_s);
+            if later(h, (free_s, leave)).is_some() {
+                return None;
             }
-            c.start_s = t;
-            c.arrived_s = t + travel;
-            c.lifted_s = c.arrived_s + work_s;
-            c.carry_start_s = earliest(bowl, bowl_len, c.lifted_s);
-            // Standing above the piece until the carry, clear too, else arrive later.
-            match later(work, (c.arrived_s, c.carry_start_s)) {
-                Some(t) if t - travel > c.start_s + EPS_S => c.start_s = t - travel,
-                Some(_) => return None,
-                None => break,
+            c.retreat_s = Some(leave);
+            c.retreat = Some(retreat);
+            let from_home = inst.phase(Phase::Approach {
+                arm: a,
+                from: Place::Home,
+                piece: j,
+            });
+            c.approach = from_home;
+            c.start_s = leave + park;
+            fit(&mut c, from_home, inst.from_home_s[a][j])?;
+            // Standing at home until the approach (the retreat's last segment), clear too.
+            if later(retreat, (leave, c.start_s)).is_some() {
+                return None;
             }
         }
     }
@@ -902,7 +989,7 @@ impl Sets {
                         // The count of drops before the first of the set (mod spots): none at the
                         // start, else the one after the spot it stands above.
                         let k0 = match place {
-                            Place::Start => 0,
+                            Place::Start | Place::Home => 0,
                             Place::Spot(p) => (p + 1) % s,
                         };
                         let mut t = vec![f64::INFINITY; full];
@@ -921,7 +1008,7 @@ impl Sets {
                                 if !inst.allows(a, j) {
                                     continue;
                                 }
-                                let cycle = inst.travel_s(a, from, j)
+                                let cycle = inst.least_travel_s(a, from, j)
                                     + inst.work_s[a][j]
                                     + inst.carry_s[a][spot][j]
                                     + inst.drop_s[a]
@@ -947,9 +1034,12 @@ impl Sets {
 
     /// The relaxation's least makespan from `state` with pieces `left`.
     fn least(&self, state: &State, left: u64) -> f64 {
-        let table: Vec<&[f64]> = (0..state.arms)
-            .map(|a| &self.least_s[a][Place::after(state.count[a], self.spots).index()][..])
-            .collect();
+        let table: Vec<&[f64]> =
+            (0..state.arms)
+                .map(|a| {
+                    &self.least_s[a][Place::after(state.count[a], self.spots).index(self.spots)][..]
+                })
+                .collect();
         let mut best = f64::INFINITY;
         self.share(&table, state.free(), 0, left as usize, 0.0, &mut best);
         best
@@ -1010,8 +1100,9 @@ impl Least {
         let min_of = |it: &mut dyn Iterator<Item = f64>| it.fold(f64::INFINITY, f64::min);
         let travel = |a: usize, j: usize| {
             min_of(
-                &mut std::iter::once(inst.from_start_s[a][j])
-                    .chain(inst.from_spot_s[a].iter().map(|r| r[j])),
+                &mut std::iter::once(Place::Start)
+                    .chain((0..inst.spots).map(Place::Spot))
+                    .map(|from| inst.least_travel_s(a, from, j)),
             )
         };
         let carry = |a: usize, j: usize| min_of(&mut inst.carry_s[a].iter().map(|r| r[j]));
@@ -1180,9 +1271,14 @@ pub fn solve(inst: &Instance, node_budget: u64) -> Result<Solution, String> {
         }
         return Err("no schedule found within the node budget".to_owned());
     };
+    let optimal = search.open_bound_s == f64::INFINITY;
+    let sequence = if optimal {
+        sequence
+    } else {
+        iterated(inst, &pairs, sequence, IMPROVE_TIMINGS)
+    };
     let timed = time_with(inst, &pairs, &sequence)
         .ok_or_else(|| "the best schedule cannot be timed again".to_owned())?;
-    let optimal = search.open_bound_s == f64::INFINITY;
     let lower_bound_s = if optimal {
         timed.makespan_s
     } else {
@@ -1198,6 +1294,105 @@ pub fn solve(inst: &Instance, node_budget: u64) -> Result<Solution, String> {
         nodes,
         conflicts_kept: true,
     })
+}
+
+/// Sequences the local search after the branch-and-bound may time in all ([`iterated`]; each
+/// some 12 cycles placed, 50-100 µs with three arms).
+pub const IMPROVE_TIMINGS: usize = 20_000;
+
+/// Sequences one descent of [`improve`] may time.
+const IMPROVE_ROUND_TIMINGS: usize = 2_000;
+
+/// Local search from the search's best sequence: moves one cycle to another place in the sequence
+/// (and possibly to another arm), keeping any move that shortens the makespan, until no move does
+/// or `timings` sequences were timed. Deterministic: the moves are tried in a fixed order.
+fn improve(
+    inst: &Instance,
+    pairs: &Pairs,
+    mut best: Vec<BowlUse>,
+    timings: usize,
+) -> (Vec<BowlUse>, usize) {
+    let makespan = |seq: &[BowlUse]| time_with(inst, pairs, seq).map(|t| t.makespan_s);
+    let Some(mut best_s) = makespan(&best) else {
+        return (best, 1);
+    };
+    let n = best.len();
+    let mut timed = 0;
+    let mut improved = true;
+    while improved {
+        improved = false;
+        'moves: for i in 0..n {
+            for to in 0..n {
+                for arm in 0..inst.arms() {
+                    if (to == i && arm == best[i].arm) || !inst.allows(arm, best[i].piece) {
+                        continue;
+                    }
+                    if timed >= timings {
+                        return (best, timed);
+                    }
+                    timed += 1;
+                    let mut seq = best.clone();
+                    let mut u = seq.remove(i);
+                    u.arm = arm;
+                    seq.insert(to, u);
+                    if let Some(m) = makespan(&seq) {
+                        if m < best_s - EPS_S {
+                            best_s = m;
+                            best = seq;
+                            improved = true;
+                            break 'moves;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (best, timed)
+}
+
+/// Iterated local search: [`improve`], then from the best so far a few random moves (a seeded
+/// generator: the same answer every run) and [`improve`] again, until `timings` sequences were
+/// timed in all.
+fn iterated(inst: &Instance, pairs: &Pairs, start: Vec<BowlUse>, timings: usize) -> Vec<BowlUse> {
+    use rand::{Rng, SeedableRng};
+    let makespan = |seq: &[BowlUse]| time_with(inst, pairs, seq).map(|t| t.makespan_s);
+    let (per_round, total) = (IMPROVE_ROUND_TIMINGS, timings);
+    let (mut best, mut spent) = improve(inst, pairs, start, per_round);
+    let Some(mut best_s) = makespan(&best) else {
+        return best;
+    };
+    let n = best.len();
+    if n < 2 {
+        return best;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed);
+    while spent < total {
+        let mut seq = best.clone();
+        let kicks = rng.gen_range(2..=4);
+        for _ in 0..kicks {
+            let i = rng.gen_range(0..n);
+            let to = rng.gen_range(0..n);
+            let mut u = seq.remove(i);
+            let arm = rng.gen_range(0..inst.arms());
+            if inst.allows(arm, u.piece) {
+                u.arm = arm;
+            }
+            seq.insert(to, u);
+        }
+        spent += 1;
+        if makespan(&seq).is_none() {
+            continue;
+        }
+        let (seq, used) = improve(inst, pairs, seq, per_round);
+        spent += used;
+        if let Some(m) = makespan(&seq) {
+            if m < best_s - EPS_S {
+                best_s = m;
+                best = seq;
+            }
+        }
+    }
+    best
 }
 
 struct Search<'a> {
@@ -1329,6 +1524,7 @@ mod tests {
             drop_s,
             look_s,
             park_s,
+            from_home_s: Vec::new(),
             allowed: Vec::new(),
             conflicts: Vec::new(),
             segments: Vec::new(),
@@ -1514,6 +1710,28 @@ mod tests {
     }
 
     #[test]
+    fn the_local_search_mends_a_poor_schedule_and_never_lengthens_one() {
+        for seed in 0..8 {
+            let inst = with_conflicts(instance(seed, 3, 6), seed, 0.1);
+            let pairs = Pairs::new(&inst);
+            // A poor start: every piece on arm 0.
+            let poor: Vec<BowlUse> = (0..6).map(|piece| BowlUse { arm: 0, piece }).collect();
+            let before = time_with(&inst, &pairs, &poor).unwrap().makespan_s;
+            let (mended, _) = improve(&inst, &pairs, poor, IMPROVE_TIMINGS);
+            let after = time_with(&inst, &pairs, &mended).unwrap().makespan_s;
+            assert!(after < before - 1e-9, "seed {seed}: {after} from {before}");
+            let mut pieces: Vec<usize> = mended.iter().map(|u| u.piece).collect();
+            pieces.sort_unstable();
+            assert_eq!(pieces, (0..6).collect::<Vec<_>>());
+            let exact = solve(&inst, u64::MAX).unwrap();
+            assert!(after >= exact.timed.makespan_s - 1e-9);
+            // From the optimum it finds nothing shorter, and keeps it.
+            let (kept, _) = improve(&inst, &pairs, exact.sequence.clone(), IMPROVE_TIMINGS);
+            assert_eq!(kept, exact.sequence);
+        }
+    }
+
+    #[test]
     fn a_small_budget_still_gives_a_schedule_and_a_valid_bound() {
         let inst = instance(7, 3, 6);
         let exact = solve(&inst, u64::MAX).unwrap();
@@ -1569,6 +1787,7 @@ mod tests {
             drop_s: vec![0.5, 0.5],
             look_s: vec![0.0, 0.0],
             park_s: vec![vec![1.0, 1.0]; 2],
+            from_home_s: Vec::new(),
             allowed: Vec::new(),
             conflicts: Vec::new(),
             segments: Vec::new(),
@@ -1672,11 +1891,21 @@ mod tests {
         assert_near(t.cycles[2].free_s, 3.5);
         assert_near(t.cycles[2].start_s, 5.5);
         assert!(keeps_apart(&inst, &t));
-        // Holding at spot 0 is not kept clear of the earlier carry (the gate sees to it): the same
-        // times.
+        // Where holding at spot 0 would meet the earlier carry too, the arm waits at home instead
+        // (the way there and back clear): it leaves at once, 1 s home, 1 s back to piece 2.
         let hold = inst.phase(Phase::Hold { arm: 0, spot: 0 });
         inst.set_conflict(hold, b1);
-        assert_eq!(time_sequence(&inst, &seq).unwrap(), t);
+        assert!(time_sequence(&inst, &seq).is_none(), "no way from home");
+        inst.from_home_s = vec![vec![1.0; 3]; 2];
+        let home = time_sequence(&inst, &seq).unwrap();
+        assert_eq!(home.cycles[2].retreat_s, Some(3.5));
+        assert_near(home.cycles[2].start_s, 4.5);
+        assert!(keeps_apart(&inst, &home));
+        // Unless the way home meets the carry as well: then the cycle cannot follow it.
+        let retreat = inst.phase(Phase::Retreat { arm: 0, spot: 0 });
+        inst.set_conflict(retreat, b1);
+        assert!(time_sequence(&inst, &seq).is_none());
+        inst.from_home_s.clear();
         // The other order gives arm 0 the way: arm 1 waits instead.
         let other = [seq[1], seq[2], seq[0]];
         let t = time_sequence(&inst, &other).unwrap();

@@ -137,6 +137,15 @@ impl SimSkills {
     }
 
     pub(super) fn gate_tick(&mut self) {
+        // Deferred commands whose time has come, in the order they were deferred.
+        let now = self.utime;
+        let (due, later): (Vec<_>, Vec<_>) = std::mem::take(&mut self.deferred)
+            .into_iter()
+            .partition(|(at, ..)| *at <= now);
+        self.deferred = later;
+        for (_, arm, command) in due {
+            self.submit_gated(&arm, command);
+        }
         if let Some(gate) = self.gate.as_mut() {
             let arms = &self.arms;
             gate.tick(self.utime, |n| measured(arms, n));

@@ -3,7 +3,9 @@
 //! turn), and the order of the bowl uses that conflict (`bowl_turn(ARM)`: every earlier bowl use in
 //! the schedule whose carry and drop the model found to meet this one's has dropped its piece, or
 //! has started its carry where the model has this one follow it before that drop; the others go at
-//! once, and the motion gate keeps every motion apart in any case).
+//! once, and the motion gate keeps every motion apart in any case). Each approach, descend and
+//! carry of a scheduled cycle is given to the motion gate at the schedule's time, not before
+//! ([`CycleDue`]), and an arm the schedule has wait at home goes there first (`waits_home(ARM)`).
 //! A miss, or a piece that perception sees moved from where it was scheduled, re-solves the pieces
 //! left from where the arms then are.
 
@@ -13,7 +15,8 @@ use nalgebra::Point3;
 use serde::Serialize;
 
 use super::{seen_at, AssignedPiece, SimSkills, MAX_MISSES};
-use crate::exec::{Arm, SkillError};
+use crate::arm_api::CONTROL_PERIOD_UTIME;
+use crate::exec::{Arm, MoveTarget, SkillError};
 use crate::skills::coordination::ArmStart;
 use crate::skills::piece_split::xy_distance;
 use crate::skills::schedule::{self, ArmState, ScheduledPiece, Turn, DEFAULT_NODE_BUDGET};
@@ -22,6 +25,19 @@ use crate::skills::schedule::{self, ArmState, ScheduledPiece, Turn, DEFAULT_NODE
 /// solved again. Chosen: 2 mm, well above perception's scatter of the same piece between looks
 /// (below 0.5 mm in the debridement scenes) and below the 6 mm that would make it another piece.
 pub const MOVED_M: f64 = 0.002;
+
+/// The sim times a schedule gives a piece's cycle: its arm's approach to the piece, its descend to
+/// it and its carry to the bowl are not started before them (µs; each on a control period). The arm waits for them
+/// where the model has it wait (at its drop spot, above the piece), so the motions happen in the
+/// model's order and the motion gate finds what the model found free.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct CycleDue {
+    /// When it leaves its drop spot for home, if it waits there (`waits_home`).
+    pub(super) retreat_utime: Option<i64>,
+    pub(super) approach_utime: i64,
+    pub(super) descend_utime: i64,
+    pub(super) carry_utime: i64,
+}
 
 /// What a solved schedule predicts, as `parsurg plan schedule` and `parsurg run --json` report it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -67,6 +83,12 @@ pub(super) struct ActiveSchedule {
     pub(super) report: ScheduleReport,
 }
 
+/// `s` seconds after `from_utime`, on the nearest control period (µs).
+fn on_period(from_utime: i64, s: f64) -> i64 {
+    let period = CONTROL_PERIOD_UTIME as f64;
+    from_utime + ((s * 1e6 / period).round() * period) as i64
+}
+
 /// A time in seconds to the microsecond (sim time's unit), so that sums of control periods print
 /// as they read (`20.22`, not `20.220000000000002`).
 fn to_us(s: f64) -> f64 {
@@ -86,7 +108,16 @@ impl SimSkills {
             .iter()
             .map(|a| self.arm_index(*a))
             .collect::<Result<_, _>>()?;
-        self.give_pieces(&indices, groups);
+        let positions = groups
+            .iter()
+            .map(|g| g.iter().map(|(p, _)| *p).collect())
+            .collect();
+        self.give_pieces(&indices, positions);
+        for (&i, group) in indices.iter().zip(&groups) {
+            for (piece, (_, due)) in self.arms[i].1.pieces.iter_mut().zip(group) {
+                piece.due = Some(*due);
+            }
+        }
         self.schedule = Some(ActiveSchedule {
             arms: arms.to_vec(),
             sequence,
@@ -102,7 +133,7 @@ impl SimSkills {
     }
 
     /// Solves for `pieces` over `arms` from where they are now. Returns the report, each arm's
-    /// pieces in order, the bowl sequence as (arm index in `self.arms`, index in its group), and
+    /// pieces in order with their cycles' times, the bowl sequence as (arm index in `self.arms`, index in its group), and
     /// what each entry waits for at the bowl.
     #[allow(clippy::type_complexity)]
     fn solve(
@@ -113,7 +144,7 @@ impl SimSkills {
     ) -> Result<
         (
             ScheduleReport,
-            Vec<Vec<Point3<f64>>>,
+            Vec<Vec<(Point3<f64>, CycleDue)>>,
             Vec<(usize, usize)>,
             Vec<Vec<(usize, Turn)>>,
         ),
@@ -164,7 +195,7 @@ impl SimSkills {
             .map_err(|e| SkillError::new(format!("schedule: {e}")))?;
         let sol = schedule::solve(&inst, DEFAULT_NODE_BUDGET)
             .map_err(|e| SkillError::new(format!("schedule: {e}")))?;
-        let mut groups: Vec<Vec<Point3<f64>>> = vec![Vec::new(); arms.len()];
+        let mut groups: Vec<Vec<(Point3<f64>, CycleDue)>> = vec![Vec::new(); arms.len()];
         let mut per_arm: BTreeMap<String, Vec<ScheduledPiece>> =
             arms.iter().map(|a| (a.to_string(), Vec::new())).collect();
         let mut sequence = Vec::new();
@@ -172,7 +203,13 @@ impl SimSkills {
         for (turn, (u, t)) in sol.sequence.iter().zip(&sol.timed.cycles).enumerate() {
             let p = pieces[u.piece];
             sequence.push((starts[u.arm].0, groups[u.arm].len()));
-            groups[u.arm].push(p);
+            let due = CycleDue {
+                retreat_utime: t.retreat_s.map(|r| on_period(self.utime, r)),
+                approach_utime: on_period(self.utime, t.start_s),
+                descend_utime: on_period(self.utime, t.descend_s),
+                carry_utime: on_period(self.utime, t.carry_start_s),
+            };
+            groups[u.arm].push((p, due));
             bowl_sequence.push((arms[u.arm].to_string(), u.piece));
             per_arm
                 .entry(arms[u.arm].to_string())
@@ -180,7 +217,9 @@ impl SimSkills {
                 .push(ScheduledPiece {
                     piece: u.piece,
                     position_m: [p.x, p.y, p.z],
+                    retreat_s: t.retreat_s.map(to_us),
                     start_s: to_us(t.start_s),
+                    descend_s: to_us(t.descend_s),
                     lifted_s: to_us(t.lifted_s),
                     carry_start_s: to_us(t.carry_start_s),
                     dropped_s: to_us(t.dropped_s),
@@ -238,6 +277,40 @@ impl SimSkills {
                 || p.misses >= MAX_MISSES
                 || (a != i && blocked.contains(&self.arms[a].0.to_string()))
         }))
+    }
+
+    /// Under a schedule, the soonest the arm's `move` `to` may start: its current piece's approach
+    /// (`above_piece` before the grasp), descend (`piece`) or carry (over the bowl with it) at the schedule's time.
+    pub(super) fn scheduled_start(&self, i: usize, to: MoveTarget) -> Option<i64> {
+        let s = self.schedule.as_ref()?;
+        if !s.arms.contains(&self.arms[i].0) {
+            return None;
+        }
+        let slot = &self.arms[i].1;
+        let piece = &slot.pieces[slot.current_piece?];
+        let due = piece.due?;
+        match to {
+            MoveTarget::Home if !piece.taken => due.retreat_utime,
+            MoveTarget::AbovePiece if !piece.taken => Some(due.approach_utime),
+            MoveTarget::Piece if !piece.taken => Some(due.descend_utime),
+            to if to.is_over_bowl() && piece.taken => Some(due.carry_utime),
+            _ => None,
+        }
+    }
+
+    /// `waits_home(ARM)`: the schedule has the arm wait at home before the approach to its current
+    /// piece. False without a schedule, or for an arm it does not cover.
+    pub(super) fn waits_home(&self, arm: Arm) -> Result<bool, SkillError> {
+        let i = self.arm_index(arm)?;
+        let slot = &self.arms[i].1;
+        Ok(self
+            .schedule
+            .as_ref()
+            .is_some_and(|s| s.arms.contains(&arm))
+            && slot
+                .current_piece
+                .and_then(|k| slot.pieces[k].due)
+                .is_some_and(|d| d.retreat_utime.is_some()))
     }
 
     /// Under a schedule, `pick` takes the arm's next piece in its order. A miss on it, or the piece
@@ -340,7 +413,7 @@ impl SimSkills {
         let offsets: Vec<usize> = (0..self.arms.len()).map(|a| rebuilt[a].len()).collect();
         for (g, group) in groups.into_iter().enumerate() {
             let a = indices[g];
-            for position in group {
+            for (position, due) in group {
                 let misses = open
                     .iter()
                     .find(|(p, _)| *p == position)
@@ -351,6 +424,7 @@ impl SimSkills {
                     misses,
                     carrying: false,
                     dropped: false,
+                    due: Some(due),
                 });
             }
         }
