@@ -46,8 +46,9 @@
 //! reaches the best makespan found. Two adjacent cycles of different arms with no conflict between
 //! their phases give the same times in either order, so only one order is searched (the one that
 //! starts first, then the lower arm; partial-order reduction: every schedule keeps a
-//! representative). Where the budget ends the search unproven, a local search goes on from its
-//! best schedule ([`iterated`]): one cycle moved elsewhere in the sequence (and possibly to another
+//! representative). Where the budget ends the search unproven and more than
+//! [`IMPROVE_FROM_GAP`] above its bound, a local search goes on from its best schedule
+//! ([`iterated`]): one cycle moved elsewhere in the sequence (and possibly to another
 //! arm) at a time while that shortens the makespan, then a few random moves from the best so far
 //! and again, for a fixed number of timed sequences. With three arms most sequences cannot be
 //! timed (an arm would wait in another's way), and depth first from the greedy dive finds few good
@@ -1212,9 +1213,9 @@ pub struct Solution {
 }
 
 /// Nodes the solver may generate by default. Timing a cycle against the conflicting segments of the
-/// cycles before it costs some 4-7 µs of CPU per node (`cargo bench --bench schedule`: 8 pieces and
-/// 2 arms 0.43 s, 12 pieces and 3 arms 0.69 s), inside the 1 s and 10 s limits; with 4 times the
-/// budget, two-arm layouts end proven optimal, some 0.03 s shorter on average.
+/// cycles before it costs some 5-8 µs of CPU per node (`cargo bench --bench schedule`: 8 pieces and
+/// 2 arms 0.75 s, its budget spent; 12 pieces and 3 arms 2.7 s with the local search after it),
+/// inside the 1 s and 10 s limits.
 pub const DEFAULT_NODE_BUDGET: u64 = 100_000;
 
 /// The shortest stretch of a segment for which [`Pairs::earliest`] takes a run of segments as
@@ -1272,10 +1273,11 @@ pub fn solve(inst: &Instance, node_budget: u64) -> Result<Solution, String> {
         return Err("no schedule found within the node budget".to_owned());
     };
     let optimal = search.open_bound_s == f64::INFINITY;
-    let sequence = if optimal {
-        sequence
-    } else {
+    let open = root_bound.max(search.open_bound_s);
+    let sequence = if !optimal && search.best_s - open > IMPROVE_FROM_GAP * search.best_s {
         iterated(inst, &pairs, sequence, IMPROVE_TIMINGS)
+    } else {
+        sequence
     };
     let timed = time_with(inst, &pairs, &sequence)
         .ok_or_else(|| "the best schedule cannot be timed again".to_owned())?;
@@ -1302,6 +1304,12 @@ pub const IMPROVE_TIMINGS: usize = 20_000;
 
 /// Sequences one descent of [`improve`] may time.
 const IMPROVE_ROUND_TIMINGS: usize = 2_000;
+
+/// The local search runs where the branch-and-bound ends more than this far above its bound
+/// ((best − bound) / best). Chosen: two-arm layouts end within 4.1 % (where the local search found
+/// no shorter schedule on any of 20 layouts, and would take the solve past its 1 s), three-arm
+/// layouts 11-24 % above it.
+pub const IMPROVE_FROM_GAP: f64 = 0.05;
 
 /// Local search from the search's best sequence: moves one cycle to another place in the sequence
 /// (and possibly to another arm), keeping any move that shortens the makespan, until no move does
