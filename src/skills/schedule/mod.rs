@@ -19,11 +19,9 @@ pub struct ScheduledPiece {
     pub piece: usize,
     /// Its perceived position (world, m).
     pub position_m: [f64; 3],
-    /// Predicted times (s from the schedule's start): the arm leaves for it, starts down to it
-    /// (after standing above it, if it must wait there), lifts it, starts carrying it to the bowl,
-    /// has dropped it, has looked after the drop.
+    /// Predicted times (s from the schedule's start): the arm leaves for it, lifts it, starts
+    /// carrying it to the bowl, has dropped it, has looked after the drop.
     pub start_s: f64,
-    pub descend_s: f64,
     /// When it leaves its drop spot to wait at home before this piece (null: it waits at the
     /// spot, or does not wait).
     pub retreat_s: Option<f64>,

@@ -34,7 +34,7 @@
 //! meet one, the arm goes home to wait (`Retreat`: leaving the spot as soon as the way home is
 //! clear, and approaching from home), and where that is not clear either, the cycle cannot follow
 //! those before it in that order. So every phase of a schedule, waits included, keeps clear of
-//! every other arm's, and the executive, which starts each approach, descend and carry at the
+//! every other arm's, and the executive, which starts each approach and carry at the
 //! schedule's time (never sooner), finds the motion gate letting them go as the model did. Where a
 //! bowl use follows an earlier one that conflicts with it, it also waits for that drop or that
 //! carry's start (`bowl_turn`, from [`bowl_waits`]), so the two keep the schedule's order when an
@@ -360,16 +360,14 @@ pub struct CycleTimes {
     /// When the arm was free for it (its previous look ended; it holds at its drop spot until
     /// `start_s`, or until it leaves for home at `retreat_s`).
     pub free_s: f64,
-    /// When it leaves its drop spot for home to wait there (the `Retreat` phase `retreat`), if it
-    /// does.
+    /// When it leaves its drop spot for home to wait there, if it does, and that `Retreat` phase's
+    /// id.
     pub retreat_s: Option<f64>,
     pub retreat: Option<usize>,
     /// When the arm starts moving to the piece.
     pub start_s: f64,
     /// When it is above the piece.
     pub arrived_s: f64,
-    /// When it starts down to the piece (it stands above the piece from `arrived_s` until then).
-    pub descend_s: f64,
     /// When it is back above the piece with it, ready for the bowl.
     pub lifted_s: f64,
     /// When its carry to the bowl starts (it may wait above the piece after the lift).
@@ -396,17 +394,17 @@ impl CycleTimes {
             .chain(self.moving())
     }
 
-    /// The phases the cycle keeps clear of earlier cycles: all but the hold. An arm's wait at its
-    /// drop spot is not kept clear of the cycles before it (it would only grow by waiting longer;
-    /// where it meets one, the motion gate sees to it, and the prediction is off by that).
+    /// The phases the cycle places clear of earlier cycles at their earliest start: all but the
+    /// hold at the drop spot (the way home and the wait there where it has one). The hold is only
+    /// checked against them ([`place`]): it starts when the arm is free, whatever comes.
     fn moving(&self) -> impl Iterator<Item = (usize, f64, f64)> + '_ {
         let retreat = match (self.retreat, self.retreat_s) {
             (Some(r), Some(t)) => Some((r, t, self.start_s)),
             _ => None,
         };
         retreat.into_iter().chain([
-            (self.approach, self.start_s, self.descend_s),
-            (self.work, self.descend_s, self.carry_start_s),
+            (self.approach, self.start_s, self.arrived_s),
+            (self.work, self.arrived_s, self.carry_start_s),
             (self.bowl, self.carry_start_s, self.end_s),
         ])
     }
@@ -850,7 +848,6 @@ fn place(
         retreat: None,
         start_s: free_s,
         arrived_s: 0.0,
-        descend_s: 0.0,
         lifted_s: 0.0,
         carry_start_s: 0.0,
         dropped_s: 0.0,
@@ -863,7 +860,6 @@ fn place(
     let work_s = inst.work_s[a][j];
     if inst.conflicts.is_empty() {
         c.arrived_s = c.start_s + travel;
-        c.descend_s = c.arrived_s;
         c.lifted_s = c.arrived_s + work_s;
         c.carry_start_s = c.lifted_s;
     } else {
@@ -883,6 +879,8 @@ fn place(
                 .reduce(f64::max)
         };
         let earliest = |x: usize, len: f64, t0: f64| pairs.earliest(x, len, t0, &live);
+        // Approach phase `approach` (`travel` long) from `c.start_s` on, the work after it and the
+        // bowl phase after that, each at its earliest clear start.
         let fit = |c: &mut CycleTimes, approach: usize, travel: f64| -> Option<()> {
             // Each pass moves the approach past an earlier segment: a bounded number.
             for _ in 0..1_000 {
@@ -895,7 +893,6 @@ fn place(
                 }
                 c.start_s = t;
                 c.arrived_s = t + travel;
-                c.descend_s = c.arrived_s;
                 c.lifted_s = c.arrived_s + work_s;
                 c.carry_start_s = earliest(bowl, bowl_len, c.lifted_s);
                 // Standing above the piece until the carry, clear too, else arrive later.

@@ -3,8 +3,8 @@
 //! turn), and the order of the bowl uses that conflict (`bowl_turn(ARM)`: every earlier bowl use in
 //! the schedule whose carry and drop the model found to meet this one's has dropped its piece, or
 //! has started its carry where the model has this one follow it before that drop; the others go at
-//! once, and the motion gate keeps every motion apart in any case). Each approach, descend and
-//! carry of a scheduled cycle is given to the motion gate at the schedule's time, not before
+//! once, and the motion gate keeps every motion apart in any case). Each approach and carry of a
+//! scheduled cycle is given to the motion gate at the schedule's time, not before
 //! ([`CycleDue`]), and an arm the schedule has wait at home goes there first (`waits_home(ARM)`).
 //! A miss, or a piece that perception sees moved from where it was scheduled, re-solves the pieces
 //! left from where the arms then are.
@@ -26,8 +26,8 @@ use crate::skills::schedule::{self, ArmState, ScheduledPiece, Turn, DEFAULT_NODE
 /// (below 0.5 mm in the debridement scenes) and below the 6 mm that would make it another piece.
 pub const MOVED_M: f64 = 0.002;
 
-/// The sim times a schedule gives a piece's cycle: its arm's approach to the piece, its descend to
-/// it and its carry to the bowl are not started before them (µs; each on a control period). The arm waits for them
+/// The sim times a schedule gives a piece's cycle: its arm's way home (where it waits there), its
+/// approach to the piece and its carry to the bowl are not started before them (µs; each on a control period). The arm waits for them
 /// where the model has it wait (at its drop spot, above the piece), so the motions happen in the
 /// model's order and the motion gate finds what the model found free.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,7 +35,6 @@ pub(super) struct CycleDue {
     /// When it leaves its drop spot for home, if it waits there (`waits_home`).
     pub(super) retreat_utime: Option<i64>,
     pub(super) approach_utime: i64,
-    pub(super) descend_utime: i64,
     pub(super) carry_utime: i64,
 }
 
@@ -206,7 +205,6 @@ impl SimSkills {
             let due = CycleDue {
                 retreat_utime: t.retreat_s.map(|r| on_period(self.utime, r)),
                 approach_utime: on_period(self.utime, t.start_s),
-                descend_utime: on_period(self.utime, t.descend_s),
                 carry_utime: on_period(self.utime, t.carry_start_s),
             };
             groups[u.arm].push((p, due));
@@ -219,7 +217,6 @@ impl SimSkills {
                     position_m: [p.x, p.y, p.z],
                     retreat_s: t.retreat_s.map(to_us),
                     start_s: to_us(t.start_s),
-                    descend_s: to_us(t.descend_s),
                     lifted_s: to_us(t.lifted_s),
                     carry_start_s: to_us(t.carry_start_s),
                     dropped_s: to_us(t.dropped_s),
@@ -280,7 +277,8 @@ impl SimSkills {
     }
 
     /// Under a schedule, the soonest the arm's `move` `to` may start: its current piece's approach
-    /// (`above_piece` before the grasp), descend (`piece`) or carry (over the bowl with it) at the schedule's time.
+    /// (`above_piece` before the grasp), carry (over the bowl with it) or way home (`home`, where
+    /// the schedule has it wait there) at the schedule's time.
     pub(super) fn scheduled_start(&self, i: usize, to: MoveTarget) -> Option<i64> {
         let s = self.schedule.as_ref()?;
         if !s.arms.contains(&self.arms[i].0) {
@@ -292,7 +290,6 @@ impl SimSkills {
         match to {
             MoveTarget::Home if !piece.taken => due.retreat_utime,
             MoveTarget::AbovePiece if !piece.taken => Some(due.approach_utime),
-            MoveTarget::Piece if !piece.taken => Some(due.descend_utime),
             to if to.is_over_bowl() && piece.taken => Some(due.carry_utime),
             _ => None,
         }
