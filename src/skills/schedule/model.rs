@@ -377,9 +377,9 @@ fn hull(volumes: &[InstrumentVolume]) -> InstrumentVolume {
 
 /// The conflict tables (`solver::Instance::conflicts`, `segments`, `segment_conflicts`): every
 /// phase of every arm's cycles, predicted with the motions the skills command — the approach from
-/// the arm's start or either drop spot, the descend and lift (and the grasp between, jaws anywhere
-/// between open and closed), the carry to either drop spot and the drop there, the arm standing
-/// over a spot or above a piece — cut into segments of [`SEGMENT_PERIODS`] at the times the
+/// the arm's start, either drop spot or home, the descend and lift (and the grasp between, jaws
+/// anywhere between open and closed), the carry to either drop spot and the drop there, the way
+/// from either spot home, the arm standing over a spot, above a piece or at home — cut into segments of [`SEGMENT_PERIODS`] at the times the
 /// executive runs them, and each pair of segments of different arms tested volume against volume
 /// with the motion gate's margin.
 #[allow(clippy::type_complexity)]

@@ -1308,19 +1308,17 @@ const IMPROVE_ROUND_TIMINGS: usize = 2_000;
 /// layouts 11-24 % above it.
 pub const IMPROVE_FROM_GAP: f64 = 0.05;
 
-/// Local search from the search's best sequence: moves one cycle to another place in the sequence
-/// (and possibly to another arm), keeping any move that shortens the makespan, until no move does
-/// or `timings` sequences were timed. Deterministic: the moves are tried in a fixed order.
+/// Local search from `best` (of makespan `best_s`): moves one cycle to another place in the
+/// sequence (and possibly to another arm), keeping any move that shortens the makespan, until no
+/// move does or `timings` sequences were timed. Returns the best sequence, its makespan and the
+/// sequences timed. Deterministic: the moves are tried in a fixed order.
 fn improve(
     inst: &Instance,
     pairs: &Pairs,
     mut best: Vec<BowlUse>,
+    mut best_s: f64,
     timings: usize,
-) -> (Vec<BowlUse>, usize) {
-    let makespan = |seq: &[BowlUse]| time_with(inst, pairs, seq).map(|t| t.makespan_s);
-    let Some(mut best_s) = makespan(&best) else {
-        return (best, 1);
-    };
+) -> (Vec<BowlUse>, f64, usize) {
     let n = best.len();
     let mut timed = 0;
     let mut improved = true;
@@ -1333,14 +1331,11 @@ fn improve(
                         continue;
                     }
                     if timed >= timings {
-                        return (best, timed);
+                        return (best, best_s, timed);
                     }
                     timed += 1;
-                    let mut seq = best.clone();
-                    let mut u = seq.remove(i);
-                    u.arm = arm;
-                    seq.insert(to, u);
-                    if let Some(m) = makespan(&seq) {
+                    let seq = moved(&best, i, to, arm);
+                    if let Some(m) = makespan(inst, pairs, &seq) {
                         if m < best_s - EPS_S {
                             best_s = m;
                             best = seq;
@@ -1352,7 +1347,21 @@ fn improve(
             }
         }
     }
-    (best, timed)
+    (best, best_s, timed)
+}
+
+/// `seq` with its cycle at `i` moved to place `to` (in the sequence without it) and to `arm`.
+fn moved(seq: &[BowlUse], i: usize, to: usize, arm: usize) -> Vec<BowlUse> {
+    let mut seq = seq.to_vec();
+    let mut u = seq.remove(i);
+    u.arm = arm;
+    seq.insert(to, u);
+    seq
+}
+
+/// The makespan of `seq`, if it can be timed.
+fn makespan(inst: &Instance, pairs: &Pairs, seq: &[BowlUse]) -> Option<f64> {
+    time_with(inst, pairs, seq).map(|t| t.makespan_s)
 }
 
 /// Iterated local search: [`improve`], then from the best so far a few random moves (a seeded
@@ -1360,12 +1369,11 @@ fn improve(
 /// timed in all.
 fn iterated(inst: &Instance, pairs: &Pairs, start: Vec<BowlUse>, timings: usize) -> Vec<BowlUse> {
     use rand::{Rng, SeedableRng};
-    let makespan = |seq: &[BowlUse]| time_with(inst, pairs, seq).map(|t| t.makespan_s);
     let (per_round, total) = (IMPROVE_ROUND_TIMINGS, timings);
-    let (mut best, mut spent) = improve(inst, pairs, start, per_round);
-    let Some(mut best_s) = makespan(&best) else {
-        return best;
+    let Some(start_s) = makespan(inst, pairs, &start) else {
+        return start;
     };
+    let (mut best, mut best_s, mut spent) = improve(inst, pairs, start, start_s, per_round);
     let n = best.len();
     if n < 2 {
         return best;
@@ -1377,24 +1385,23 @@ fn iterated(inst: &Instance, pairs: &Pairs, start: Vec<BowlUse>, timings: usize)
         for _ in 0..kicks {
             let i = rng.gen_range(0..n);
             let to = rng.gen_range(0..n);
-            let mut u = seq.remove(i);
             let arm = rng.gen_range(0..inst.arms());
-            if inst.allows(arm, u.piece) {
-                u.arm = arm;
-            }
-            seq.insert(to, u);
+            let arm = if inst.allows(arm, seq[i].piece) {
+                arm
+            } else {
+                seq[i].arm
+            };
+            seq = moved(&seq, i, to, arm);
         }
         spent += 1;
-        if makespan(&seq).is_none() {
+        let Some(kicked_s) = makespan(inst, pairs, &seq) else {
             continue;
-        }
-        let (seq, used) = improve(inst, pairs, seq, per_round);
+        };
+        let (seq, m, used) = improve(inst, pairs, seq, kicked_s, per_round);
         spent += used;
-        if let Some(m) = makespan(&seq) {
-            if m < best_s - EPS_S {
-                best_s = m;
-                best = seq;
-            }
+        if m < best_s - EPS_S {
+            best_s = m;
+            best = seq;
         }
     }
     best
@@ -1722,7 +1729,7 @@ mod tests {
             // A poor start: every piece on arm 0.
             let poor: Vec<BowlUse> = (0..6).map(|piece| BowlUse { arm: 0, piece }).collect();
             let before = time_with(&inst, &pairs, &poor).unwrap().makespan_s;
-            let (mended, _) = improve(&inst, &pairs, poor, IMPROVE_TIMINGS);
+            let (mended, _, _) = improve(&inst, &pairs, poor, before, IMPROVE_TIMINGS);
             let after = time_with(&inst, &pairs, &mended).unwrap().makespan_s;
             assert!(after < before - 1e-9, "seed {seed}: {after} from {before}");
             let mut pieces: Vec<usize> = mended.iter().map(|u| u.piece).collect();
@@ -1731,7 +1738,13 @@ mod tests {
             let exact = solve(&inst, u64::MAX).unwrap();
             assert!(after >= exact.timed.makespan_s - 1e-9);
             // From the optimum it finds nothing shorter, and keeps it.
-            let (kept, _) = improve(&inst, &pairs, exact.sequence.clone(), IMPROVE_TIMINGS);
+            let (kept, _, _) = improve(
+                &inst,
+                &pairs,
+                exact.sequence.clone(),
+                exact.timed.makespan_s,
+                IMPROVE_TIMINGS,
+            );
             assert_eq!(kept, exact.sequence);
         }
     }

@@ -26,10 +26,11 @@ use crate::skills::schedule::{self, ArmState, ScheduledPiece, Turn, DEFAULT_NODE
 /// (below 0.5 mm in the debridement scenes) and below the 6 mm that would make it another piece.
 pub const MOVED_M: f64 = 0.002;
 
-/// The sim times a schedule gives a piece's cycle: its arm's way home (where it waits there), its
-/// approach to the piece and its carry to the bowl are not started before them (µs; each on a control period). The arm waits for them
-/// where the model has it wait (at its drop spot, above the piece), so the motions happen in the
-/// model's order and the motion gate finds what the model found free.
+/// The sim times a schedule gives a piece's cycle (µs, each on a control period): its arm's way
+/// home (where it waits there), its approach to the piece and its carry to the bowl are not
+/// started before them. The arm waits for them where the model has it wait (at its drop spot or
+/// home, above the piece), so the motions happen in the model's order and the motion gate finds
+/// what the model found free.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) struct CycleDue {
     /// When it leaves its drop spot for home, if it waits there (`waits_home`).
@@ -132,8 +133,8 @@ impl SimSkills {
     }
 
     /// Solves for `pieces` over `arms` from where they are now. Returns the report, each arm's
-    /// pieces in order with their cycles' times, the bowl sequence as (arm index in `self.arms`, index in its group), and
-    /// what each entry waits for at the bowl.
+    /// pieces in order with their cycles' times, the bowl sequence as (arm index in `self.arms`,
+    /// index in its group), and what each entry waits for at the bowl.
     #[allow(clippy::type_complexity)]
     fn solve(
         &self,
@@ -280,13 +281,7 @@ impl SimSkills {
     /// (`above_piece` before the grasp), carry (over the bowl with it) or way home (`home`, where
     /// the schedule has it wait there) at the schedule's time.
     pub(super) fn scheduled_start(&self, i: usize, to: MoveTarget) -> Option<i64> {
-        let s = self.schedule.as_ref()?;
-        if !s.arms.contains(&self.arms[i].0) {
-            return None;
-        }
-        let slot = &self.arms[i].1;
-        let piece = &slot.pieces[slot.current_piece?];
-        let due = piece.due?;
+        let (piece, due) = self.current_due(i)?;
         match to {
             MoveTarget::Home if !piece.taken => due.retreat_utime,
             MoveTarget::AbovePiece if !piece.taken => Some(due.approach_utime),
@@ -299,15 +294,20 @@ impl SimSkills {
     /// piece. False without a schedule, or for an arm it does not cover.
     pub(super) fn waits_home(&self, arm: Arm) -> Result<bool, SkillError> {
         let i = self.arm_index(arm)?;
-        let slot = &self.arms[i].1;
         Ok(self
-            .schedule
-            .as_ref()
-            .is_some_and(|s| s.arms.contains(&arm))
-            && slot
-                .current_piece
-                .and_then(|k| slot.pieces[k].due)
-                .is_some_and(|d| d.retreat_utime.is_some()))
+            .current_due(i)
+            .is_some_and(|(_, d)| d.retreat_utime.is_some()))
+    }
+
+    /// Arm `i`'s current piece and its cycle's times, if a schedule covering the arm gave them.
+    fn current_due(&self, i: usize) -> Option<(&AssignedPiece, CycleDue)> {
+        let s = self.schedule.as_ref()?;
+        if !s.arms.contains(&self.arms[i].0) {
+            return None;
+        }
+        let slot = &self.arms[i].1;
+        let piece = &slot.pieces[slot.current_piece?];
+        Some((piece, piece.due?))
     }
 
     /// Under a schedule, `pick` takes the arm's next piece in its order. A miss on it, or the piece
