@@ -475,6 +475,9 @@ struct Pairs {
     runs: Vec<Run>,
     /// Whether either phase of a pair has no segments (one volume for the whole phase).
     whole: Vec<bool>,
+    /// [`Pairs::earliest`]'s forbidden start times, kept from call to call (no allocation per
+    /// cycle timed).
+    forbidden: std::cell::RefCell<Vec<(f64, f64)>>,
 }
 
 impl Pairs {
@@ -547,6 +550,7 @@ impl Pairs {
             run_offsets,
             runs,
             whole,
+            forbidden: std::cell::RefCell::new(Vec::new()),
         }
     }
 
@@ -598,7 +602,8 @@ impl Pairs {
     /// end ends there) at which none of its segments meets an earlier segment of `placed` that
     /// runs at the same time: the start times each conflicting pair of segments forbids, swept.
     fn earliest(&self, x: usize, len: f64, t0: f64, placed: &[&CycleTimes]) -> f64 {
-        let mut forbidden: Vec<(f64, f64)> = Vec::new();
+        let mut forbidden = self.forbidden.borrow_mut();
+        forbidden.clear();
         // The start times at which segment `[a0, a1]` of `x` overlaps segment `[b_from, b_to]` of
         // a phase run over `[y0, y1]`: started at t, when t + a0 < b1 and b0 < t + a1.
         let push = |out: &mut Vec<(f64, f64)>,
@@ -640,17 +645,21 @@ impl Pairs {
                 }
             }
         }
-        // The least start from `t0` on inside no forbidden (open) interval: by their starts, each
-        // that holds `t` moves it to its end (one that starts at or after `t` holds no later `t`
-        // either, nor does any after it).
-        forbidden.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        // The least start from `t0` on inside no forbidden (open) interval: each interval that
+        // holds `t` moves it to its end (every start it passes is forbidden by that interval),
+        // until none holds it. There is one least such start, so the order of the intervals does
+        // not matter (a sort costs more than the few passes).
         let mut t = t0;
-        for &(lo, hi) in &forbidden {
-            if lo >= t {
-                break;
+        loop {
+            let mut moved = false;
+            for &(lo, hi) in forbidden.iter() {
+                if lo < t && hi > t {
+                    t = hi;
+                    moved = true;
+                }
             }
-            if hi > t {
-                t = hi;
+            if !moved {
+                break;
             }
         }
         t
