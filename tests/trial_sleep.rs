@@ -99,12 +99,14 @@ fn by_channel(events: &[Event]) -> BTreeMap<&str, Vec<(i64, &[u8])>> {
 #[test]
 fn sleeping_peers_give_every_tick_results_and_messages_in_one_process() {
     let dir = tempfile::tempdir().unwrap();
-    // Debridement with both arms at once, one arm, and coordinated (the motion gate holds and
-    // releases commands); MTS streams a servo_cp setpoint every period.
+    // Debridement with both arms at once, one arm, coordinated (the motion gate holds and
+    // releases commands) and optimal (commands held for their schedule's time: the executive
+    // sleeps until then); MTS streams a servo_cp setpoint every period.
     for (task, plan, seed) in [
         ("debridement", "hcsm", 1),
         ("debridement", "case1_one_arm", 3),
         ("debridement", "coordinated", 2),
+        ("debridement", "optimal", 3),
         ("mts", "parallel", 1),
     ] {
         let what = format!("{task} {plan} seed {seed}");

@@ -311,24 +311,26 @@ impl SimSkills {
         self.take_completions()
     }
 
-    /// What the skills wait for, if nothing but an arm's operating state or a look's detections can
-    /// make them act (observing a tick that shows neither then changes nothing and sends nothing);
-    /// `None` if they must see the next tick: a needle stream sends a setpoint every control
-    /// period, the motion gate retries or releases held commands, or something is still to hand
-    /// over.
+    /// What the skills wait for, if nothing but an arm's operating state, a look's detections or
+    /// the time of a command held for its schedule can make them act (observing a tick that shows
+    /// none of them then changes nothing and sends nothing); `None` if they must see the next
+    /// tick: a needle stream sends a setpoint every control period, the motion gate retries or
+    /// releases held commands, or something is still to hand over.
     pub fn waits(&self) -> Option<SkillWaits> {
         let pending = !self.completions.is_empty() || !self.outbox.is_empty();
         let streaming = self.suturing.as_ref().is_some_and(|s| s.streaming());
-        let gated = !self.deferred.is_empty()
-            || self.gate.as_ref().is_some_and(|g| {
-                self.arms
-                    .iter()
-                    .any(|(arm, _)| g.holds_any(&arm.to_string()))
-            });
+        let gated = self.gate.as_ref().is_some_and(|g| {
+            self.arms
+                .iter()
+                .any(|(arm, _)| g.holds_any(&arm.to_string()))
+        });
         if pending || streaming || gated || !self.notes.is_empty() {
             return None;
         }
-        let mut waits = SkillWaits::default();
+        let mut waits = SkillWaits {
+            until_utime: self.deferred.iter().map(|(at, ..)| *at).min(),
+            ..SkillWaits::default()
+        };
         for flight in &self.in_flight {
             match flight.waiting {
                 Waiting::Arm { command_id, .. } => {

@@ -58,4 +58,7 @@ pub struct SkillWaits {
     pub arms: Vec<(String, i64)>,
     /// Whether a look is in flight (it ends with the detections of the frame it asked for).
     pub looking: bool,
+    /// The sim time (µs) at which the skills act by themselves: the earliest command held for its
+    /// schedule's time (`ps:schedule`); none if only the world can end the wait.
+    pub until_utime: Option<i64>,
 }

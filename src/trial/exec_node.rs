@@ -150,7 +150,8 @@ impl ExecNode {
 
     /// What the executive waits for after running the tick at `utime`: the arm commands and the look
     /// in flight (a look's detections are used from two periods after the request, see
-    /// [`Self::step`]), or nothing once the run has ended; the next tick if the skills cannot say.
+    /// [`Self::step`]) and the time of the first command held for its schedule, or nothing once the
+    /// run has ended; the next tick if the skills cannot say.
     fn next_wake(&self, utime: i64, period_us: i64) -> Wake {
         let on = |at_utime, arms| {
             Wake::On(WakeOn {
@@ -165,12 +166,13 @@ impl ExecNode {
         let Some(waits) = self.skills.waits() else {
             return Wake::NextTick;
         };
-        let at_utime = match self.look_requested {
-            Some(requested) => requested + 2 * period_us,
+        let look_utime = match self.look_requested {
+            Some(requested) => Some(requested + 2 * period_us),
             None if waits.looking => return Wake::NextTick,
-            None => -1,
+            None => None,
         };
-        on(at_utime, waits.arms).capped(utime)
+        let at_utime = look_utime.into_iter().chain(waits.until_utime).min();
+        on(at_utime.unwrap_or(-1), waits.arms).capped(utime)
     }
 
     /// If the tick's clock has arrived (and, for an outstanding look, its detections), runs the
