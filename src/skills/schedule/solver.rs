@@ -1218,14 +1218,15 @@ pub struct Solution {
     pub conflicts_kept: bool,
 }
 
-/// Nodes the solver may generate by default. With two arms and eight pieces the search proved
-/// each of 120 layouts optimal within 164,000 nodes (scene seeds 0–39 and 100–139 with the
-/// layout's own pieces, and 40 trials' perceived ones); the budget leaves room above that. Timing
-/// a cycle against the conflicting segments of the cycles before it costs some 3-5 µs of CPU per
-/// node (`cargo bench --bench schedule`: 8 pieces and 2 arms 0.48 s, proven at 116,000 nodes; 12
-/// pieces and 3 arms 3.7 s, its budget spent, with the local search after it), inside the 1 s and
-/// 10 s limits.
-pub const DEFAULT_NODE_BUDGET: u64 = 300_000;
+/// Nodes the solver may generate by default. A count, not a clock, so a seed gives the same
+/// schedule on every machine. With two arms and eight pieces the search proved each of 120 layouts
+/// optimal within 164,000 nodes (scene seeds 0–39 and 100–139 with the layout's own pieces, and 40
+/// trials' perceived ones); the budget leaves room above that. Timing a cycle against the
+/// conflicting segments of the cycles before it costs some 4–6 µs of CPU per node (two arms,
+/// budgets of 100,000 spent: 0.42–0.59 s), so a spent budget takes about 0.85–1.2 s with two arms
+/// (`cargo bench --bench schedule`: 8 pieces and 2 arms 0.59 s, proven at 116,000 nodes; 12 pieces
+/// and 3 arms 3.0 s, its budget spent, with the local search after it).
+pub const DEFAULT_NODE_BUDGET: u64 = 200_000;
 
 /// The shortest stretch of a segment for which [`Pairs::earliest`] takes a run of segments as
 /// one interval: the members' intervals overlap when the segment is longer than `2 EPS_S`.
