@@ -450,10 +450,13 @@ fn bit(table: &[Vec<u64>], x: usize, y: usize) -> bool {
 }
 
 /// A run of [`Pairs`]: `[from_s, to_s]` of the first phase's segment, the run's first `from_s`
-/// and last `to_s`, and its members' place in the pair's entries.
+/// and last `to_s`, and its members' place in the pair's entries. `b_from_min` is the least
+/// `from_s` of its members: `[b_from_min, span[3]]` holds every member's segment (what
+/// [`Pairs::clash`] skips a run by).
 #[derive(Debug, Clone, Copy)]
 struct Run {
     span: [f64; 4],
+    b_from_min: f64,
     members: (u32, u32),
 }
 
@@ -520,12 +523,14 @@ impl Pairs {
                             entries.push([a.from_s, a.to_s, b.from_s, b.to_s]);
                             let single = Run {
                                 span: [a.from_s, a.to_s, b.from_s, b.to_s],
+                                b_from_min: b.from_s,
                                 members: (at, at + 1),
                             };
                             run = match run {
                                 // Touching or overlapping the run's last segment: one interval.
                                 Some(mut r) if b.from_s <= r.span[3] && b.to_s >= r.span[3] => {
                                     r.span[3] = b.to_s;
+                                    r.b_from_min = r.b_from_min.min(b.from_s);
                                     r.members.1 = at + 1;
                                     Some(r)
                                 }
@@ -584,14 +589,24 @@ impl Pairs {
             return Some((0.0, ys.1));
         }
         let mut worst: Option<(f64, f64)> = None;
-        for &[a_from, a_to, b_from, b_to] in pairs {
+        // Run by run (the entries in their order): a run none of whose members can meet the
+        // segment of `x` (it misses the interval that holds them all) is skipped whole.
+        for run in self.runs_of(x, y) {
+            let [a_from, a_to, _, b_to_max] = run.span;
             let sa = (xs.0 + a_from, (xs.0 + a_to).min(xs.1));
-            let sb = (ys.0 + b_from, (ys.0 + b_to).min(ys.1));
-            if sa.1 > sa.0 && sb.1 > sb.0 && overlap(sa, sb) {
-                // The latest start that clears this pair: the most any pair asks.
-                let push = sb.1 - a_from;
-                if worst.is_none_or(|(f, e)| push > e - f) {
-                    worst = Some((a_from, sb.1));
+            let all = (ys.0 + run.b_from_min, (ys.0 + b_to_max).min(ys.1));
+            if sa.1 <= sa.0 || all.1 <= all.0 || !overlap(sa, all) {
+                continue;
+            }
+            let (first, last) = run.members;
+            for &[_, _, b_from, b_to] in &self.entries[first as usize..last as usize] {
+                let sb = (ys.0 + b_from, (ys.0 + b_to).min(ys.1));
+                if sb.1 > sb.0 && overlap(sa, sb) {
+                    // The latest start that clears this pair: the most any pair asks.
+                    let push = sb.1 - a_from;
+                    if worst.is_none_or(|(f, e)| push > e - f) {
+                        worst = Some((a_from, sb.1));
+                    }
                 }
             }
         }
@@ -645,24 +660,38 @@ impl Pairs {
                 }
             }
         }
-        // The least start from `t0` on inside no forbidden (open) interval: each interval that
-        // holds `t` moves it to its end (every start it passes is forbidden by that interval),
-        // until none holds it. There is one least such start, so the order of the intervals does
-        // not matter (a sort costs more than the few passes).
-        let mut t = t0;
-        loop {
-            let mut moved = false;
-            for &(lo, hi) in forbidden.iter() {
-                if lo < t && hi > t {
-                    t = hi;
-                    moved = true;
-                }
+        least_clear_start(t0, &mut forbidden)
+    }
+}
+
+/// The least start from `t0` on inside none of the `forbidden` (open) intervals: each interval
+/// that holds `t` moves it to its end (every start it passes is forbidden by that interval), until
+/// none holds it. There is one least such start, so the order of the intervals does not matter (a
+/// sort costs more than the few passes). `t` only grows, so an interval that ends at or before it,
+/// or has just moved it, can never hold it again: each pass keeps only the intervals still ahead
+/// of `t` (`forbidden` is left with some of them).
+fn least_clear_start(t0: f64, forbidden: &mut Vec<(f64, f64)>) -> f64 {
+    let mut t = t0;
+    loop {
+        let mut moved = false;
+        let mut kept = 0;
+        for i in 0..forbidden.len() {
+            let (lo, hi) = forbidden[i];
+            if hi <= t {
+                continue;
             }
-            if !moved {
-                break;
+            if lo < t {
+                t = hi;
+                moved = true;
+                continue;
             }
+            forbidden[kept] = (lo, hi);
+            kept += 1;
         }
-        t
+        forbidden.truncate(kept);
+        if !moved {
+            return t;
+        }
     }
 }
 
@@ -1222,10 +1251,10 @@ pub struct Solution {
 /// schedule on every machine. With two arms and eight pieces the search proved each of 120 layouts
 /// optimal within 164,000 nodes (scene seeds 0–39 and 100–139 with the layout's own pieces, and 40
 /// trials' perceived ones); the budget leaves room above that. Timing a cycle against the
-/// conflicting segments of the cycles before it costs some 4–6 µs of CPU per node (two arms,
-/// budgets of 100,000 spent: 0.42–0.59 s), so a spent budget takes about 0.85–1.2 s with two arms
-/// (`cargo bench --bench schedule`: 8 pieces and 2 arms 0.59 s, proven at 116,000 nodes; 12 pieces
-/// and 3 arms 3.0 s, its budget spent, with the local search after it).
+/// conflicting segments of the cycles before it costs some 3.3–5 µs of CPU per node (two arms,
+/// budgets of 100,000 spent: 0.33–0.50 s), so a spent budget takes about 0.7–1.0 s with two arms
+/// (`cargo bench --bench schedule`: 8 pieces and 2 arms 0.42 s, proven at 116,000 nodes; 12 pieces
+/// and 3 arms 2.3 s, its budget spent, with the local search after it).
 pub const DEFAULT_NODE_BUDGET: u64 = 200_000;
 
 /// The shortest stretch of a segment for which [`Pairs::earliest`] takes a run of segments as
@@ -1942,6 +1971,129 @@ mod tests {
         let t = time_sequence(&inst, &other).unwrap();
         assert!(keeps_apart(&inst, &t));
         assert!(t.cycles[2].carry_start_s >= t.cycles[1].arrived_s - 1e-5);
+    }
+
+    /// Random segments for every phase of `inst` (each a few, in time order, touching, now and
+    /// then overlapping, some far shorter than [`RUN_MIN_SEGMENT_S`]; some phases none) and
+    /// random conflicts between segments of different arms, with probability `p`.
+    fn with_segments(mut inst: Instance, seed: u64, p: f64) -> Instance {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5e9);
+        let per_arm = inst.phase_count() / inst.arms();
+        let mut arm_of = Vec::new();
+        inst.segments = (0..inst.phase_count())
+            .map(|x| {
+                let mut t = 0.0;
+                (0..rng.gen_range(0..6usize))
+                    .map(|_| {
+                        let len = [1e-6, 0.05, 0.1, 0.3][rng.gen_range(0..4usize)];
+                        let from_s = if rng.gen_bool(0.2) { t * 0.9 } else { t };
+                        t = from_s + len;
+                        arm_of.push(x / per_arm);
+                        Segment {
+                            id: arm_of.len() - 1,
+                            from_s,
+                            to_s: t,
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let total = arm_of.len();
+        inst.segment_conflicts = vec![vec![0u64; total.div_ceil(64)]; total];
+        for a in 0..total {
+            for b in a + 1..total {
+                if arm_of[a] != arm_of[b] && rng.gen_bool(p) {
+                    inst.segment_conflicts[a][b / 64] |= 1 << (b % 64);
+                    inst.segment_conflicts[b][a / 64] |= 1 << (a % 64);
+                }
+            }
+        }
+        inst
+    }
+
+    /// [`Pairs::clash`] as a scan of every conflicting pair of segments, no run skipped.
+    fn clash_by_scan(
+        pairs: &Pairs,
+        x: usize,
+        xs: (f64, f64),
+        y: usize,
+        ys: (f64, f64),
+    ) -> Option<(f64, f64)> {
+        let entries = pairs.of(x, y);
+        if entries.is_empty() || xs.1 <= xs.0 || ys.1 <= ys.0 || !overlap(xs, ys) {
+            return None;
+        }
+        if pairs.whole[x * pairs.phases + y] {
+            return Some((0.0, ys.1));
+        }
+        let mut worst: Option<(f64, f64)> = None;
+        for &[a_from, a_to, b_from, b_to] in entries {
+            let sa = (xs.0 + a_from, (xs.0 + a_to).min(xs.1));
+            let sb = (ys.0 + b_from, (ys.0 + b_to).min(ys.1));
+            if sa.1 > sa.0 && sb.1 > sb.0 && overlap(sa, sb) {
+                let push = sb.1 - a_from;
+                if worst.is_none_or(|(f, e)| push > e - f) {
+                    worst = Some((a_from, sb.1));
+                }
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn a_clash_found_run_by_run_is_the_one_a_scan_of_every_pair_finds() {
+        let mut met = 0;
+        for seed in 0..40 {
+            let inst = with_segments(with_conflicts(instance(seed, 2, 3), seed, 0.5), seed, 0.4);
+            let pairs = Pairs::new(&inst);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let per_arm = inst.phase_count() / inst.arms();
+            for _ in 0..400 {
+                let x = rng.gen_range(0..inst.phase_count());
+                let y = rng.gen_range(0..inst.phase_count());
+                if x / per_arm == y / per_arm {
+                    continue;
+                }
+                let mut span = || {
+                    let from = rng.gen_range(0.0..1.5);
+                    (from, from + rng.gen_range(0.0..1.5))
+                };
+                let (xs, ys) = (span(), span());
+                let found = pairs.clash(x, xs, y, ys);
+                assert_eq!(found, clash_by_scan(&pairs, x, xs, y, ys), "seed {seed}");
+                met += usize::from(found.is_some() && !pairs.whole[x * pairs.phases + y]);
+            }
+        }
+        // The segment-by-segment cases, not only whole phases, were met.
+        assert!(met > 100, "{met}");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        /// The passes find the start a sweep of the intervals in order of their start finds: the
+        /// least from `t0` on that no interval holds. Ends on a coarse grid, so that many meet.
+        #[test]
+        fn the_least_clear_start_is_the_one_a_sorted_sweep_finds(
+            t0 in 0u32..8,
+            ends in proptest::collection::vec((0u32..16, 0u32..16), 0..24),
+        ) {
+            let t0 = f64::from(t0) * 0.25;
+            let mut forbidden: Vec<(f64, f64)> = ends
+                .iter()
+                .map(|&(lo, hi)| (f64::from(lo) * 0.25, f64::from(hi) * 0.25))
+                .collect();
+            let mut sorted = forbidden.clone();
+            sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let mut swept = t0;
+            for &(lo, hi) in &sorted {
+                if lo < swept && hi > swept {
+                    swept = hi;
+                }
+            }
+            let t = least_clear_start(t0, &mut forbidden);
+            prop_assert_eq!(t, swept);
+            prop_assert!(sorted.iter().all(|&(lo, hi)| !(lo < t && hi > t)));
+        }
     }
 
     proptest! {
