@@ -44,8 +44,9 @@ fn the_optimal_plan_succeeds_without_collisions_and_predicts_its_time() {
 #[test]
 fn three_arms_follow_their_schedule_without_collisions() {
     for t in &trials("debridement3") {
-        // Seeds 1-3: 3.9 %, 0.3 %, 0.0 % (every wait kept clear, each motion started at its
+        // Seeds 1-3: 5.4 %, 2.7 %, 0.0 % (every wait kept clear, each motion started at its
         // time); before waits were kept clear, the trials ran 5-20 % longer than predicted.
+        // `experiment` over 20 trials of seeds 1 and 2: medians 1.7 % and 2.0 %, worst 7.9 %.
         assert_follows_its_schedule(t, 0.06);
     }
 }
