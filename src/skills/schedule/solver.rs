@@ -581,16 +581,15 @@ impl Pairs {
     /// that must move farthest to clear it, and when that segment of `y` ends. None if they never
     /// meet.
     fn clash(&self, x: usize, xs: (f64, f64), y: usize, ys: (f64, f64)) -> Option<(f64, f64)> {
-        let pairs = self.of(x, y);
-        if pairs.is_empty() || xs.1 <= xs.0 || ys.1 <= ys.0 || !overlap(xs, ys) {
+        if self.of(x, y).is_empty() || xs.1 <= xs.0 || ys.1 <= ys.0 || !overlap(xs, ys) {
             return None;
         }
         if self.whole[x * self.phases + y] {
             return Some((0.0, ys.1));
         }
         let mut worst: Option<(f64, f64)> = None;
-        // Run by run (the entries in their order): a run none of whose members can meet the
-        // segment of `x` (it misses the interval that holds them all) is skipped whole.
+        // Run by run (the runs hold every entry, in their order): a run none of whose members can
+        // meet the segment of `x` (it misses the interval that holds them all) is skipped whole.
         for run in self.runs_of(x, y) {
             let [a_from, a_to, _, b_to_max] = run.span;
             let sa = (xs.0 + a_from, (xs.0 + a_to).min(xs.1));

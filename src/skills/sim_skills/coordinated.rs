@@ -137,13 +137,11 @@ impl SimSkills {
     }
 
     pub(super) fn gate_tick(&mut self) {
-        // Deferred commands whose time has come, in the order they were deferred.
+        // Deferred commands whose time has come, in the order they were deferred (a few at most,
+        // one per arm: nothing is allocated on a tick).
         let now = self.utime;
-        let (due, later): (Vec<_>, Vec<_>) = std::mem::take(&mut self.deferred)
-            .into_iter()
-            .partition(|(at, ..)| *at <= now);
-        self.deferred = later;
-        for (_, arm, command) in due {
+        while let Some(k) = self.deferred.iter().position(|(at, ..)| *at <= now) {
+            let (_, arm, command) = self.deferred.remove(k);
             self.submit_gated(&arm, command);
         }
         if let Some(gate) = self.gate.as_mut() {
